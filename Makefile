@@ -1,0 +1,67 @@
+# make setup: install everything (idempotent, quick when nothing changed)
+# make demo:  setup + the main job on bundled defaults
+# make test:  setup + pytest + the C++ tests (ctest)
+# make bench: setup + the speed benchmark
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+BUILD := build/py
+
+# Debian 12 packages: the toolchain, the C++ libraries, and WordNet's data.
+APT_PACKAGES := build-essential cmake python3-dev python3-venv \
+  libbox2d-dev libfcl-dev libompl-dev libeigen3-dev nlohmann-json3-dev libgtest-dev \
+  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev \
+  wordnet-base wordnet-sense-index
+
+# Python packages; torch pinned to the CPU build (an unpinned torch pulls a CUDA build of GBs).
+PY_PACKAGES := torch==2.13.0 numpy nltk tqdm pytest hypothesis box2d==2.3.10 pillow \
+  pybind11 scikit-build-core gymnasium
+
+DEPS_STAMP := $(VENV)/.deps-stamp
+PKG_STAMP := $(VENV)/.package-stamp
+CORE_SOURCES := $(wildcard cpp/*.cpp cpp/*.h tests/cpp/*.cpp tests/cpp/*.h) CMakeLists.txt pyproject.toml
+
+.PHONY: setup apt demo test bench clean
+
+setup: apt $(PKG_STAMP)
+
+apt:
+	@missing=""; for p in $(APT_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing Debian packages:$$missing"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	  else \
+	    echo "langrrt needs these Debian packages; as root, run:"; \
+	    echo "  apt-get install -y$$missing"; \
+	    exit 1; \
+	  fi; \
+	fi
+
+$(DEPS_STAMP): Makefile
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install -q --upgrade pip
+	$(PIP) install -q $(PY_PACKAGES)
+	@touch $@
+
+$(PKG_STAMP): $(DEPS_STAMP) $(CORE_SOURCES)
+	$(PIP) install -q --no-build-isolation -e .
+	@$(PY) -c "import langrrt._core" && touch $@
+
+demo: setup
+	$(VENV)/bin/langrrt demo --out out/demo.png
+
+test: setup
+	$(PY) -m pytest -q
+	ctest --test-dir $(BUILD) --output-on-failure
+
+bench: setup
+	$(VENV)/bin/langrrt bench
+
+clean:
+	rm -rf build out $(VENV)

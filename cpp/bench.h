@@ -1,0 +1,25 @@
+// Timing loops for `langrrt bench`, in C++ so the figures are the core's, not the bindings'.
+#pragma once
+
+#include <vector>
+
+#include "render.h"
+#include "world.h"
+
+namespace langrrt {
+
+struct BenchCase {
+  WorldState state;  ///< the state to restore
+  Move move;         ///< the move to simulate from it
+};
+
+/// Extensions per second over `cases`, cycled for at least `min_seconds`.
+double extensionsPerSecond(const World& world, const std::vector<BenchCase>& cases, double min_seconds);
+/// Extension plus the observation at the new state, per second.
+double nodePipelinePerSecond(const World& world, const std::vector<BenchCase>& cases,
+                             const ObservationSpec& spec, double min_seconds);
+/// Observations per second of the given states.
+double observationsPerSecond(const World& world, const std::vector<WorldState>& states,
+                             const ObservationSpec& spec, double min_seconds);
+
+}  // namespace langrrt

@@ -1,0 +1,1 @@
+"""Independent Python implementations, for cross-checks and benchmark baselines."""

@@ -1,0 +1,136 @@
+"""`langrrt bench`: the core's speed, each figure beside its baseline measured in the same run.
+
+The workload: one test-split map with eight objects; 200 start states, half with the robot at a
+random free pose, half with the robot facing a movable object 0.3-0.45 m away, so that the move
+(0.1 m forward, a small random turn) pushes it and Box2D runs. Every loop runs on one core.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+
+import numpy as np
+
+from . import _core
+from .maps import generate_map
+
+N_CASES = 200
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def bench_workload(seed: int = 0):
+    """(map, world, states, moves) of the benchmark, a pure function of `seed`."""
+    m = None
+    for index in range(1000):
+        cand = generate_map("test", seed, index)
+        if len(cand["objects"]) == 8 and all(o["inside"] is None for o in cand["objects"]):
+            m = cand
+            break
+    assert m is not None
+    world = _core.World(m)
+    rng = np.random.default_rng(seed)
+    base = world.state_to_json(world.initial_state())
+    xmin, ymin, xmax, ymax = world.bounds
+    movable = [i for i, o in enumerate(m["objects"]) if o["shape"] not in ("house",)]
+    states, moves = [], []
+    while len(states) < N_CASES:
+        if len(states) % 2 == 0:
+            pose = [rng.uniform(xmin, xmax), rng.uniform(ymin, ymax), rng.uniform(-math.pi, math.pi)]
+        else:
+            o = m["objects"][int(rng.choice(movable))]
+            a = rng.uniform(-math.pi, math.pi)
+            d = rng.uniform(0.3, 0.45)
+            pose = [o["pose"][0] - d * math.cos(a), o["pose"][1] - d * math.sin(a), a]
+        st = dict(base, robot=dict(base["robot"], pose=[float(v) for v in pose]))
+        try:
+            s = world.state_from_json(st)
+        except _core.InputError:
+            continue  # overlaps something: draw again
+        states.append(s)
+        moves.append((0.1, 0.0, float(rng.uniform(-0.2, 0.2))))
+    return m, world, states, moves
+
+
+def _python_rate(fn, n: int, seconds: float) -> float:
+    done, t0 = 0, time.perf_counter()
+    while True:
+        for i in range(n):
+            fn(i)
+        done += n
+        elapsed = time.perf_counter() - t0
+        if elapsed >= seconds:
+            return done / elapsed
+
+
+def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
+    """Every figure of the benchmark, as a dict (what `langrrt bench --json` prints)."""
+    from .baselines.pybox2d_world import PyBox2DWorld
+
+    if quick:
+        seconds = min(seconds, 0.05)
+    m, world, states, moves = bench_workload()
+    pushed = 0
+    for s, mv in zip(states, moves):
+        n = world.extend(s, mv)
+        if n is not None and not np.array_equal(n.object_poses, s.object_poses):
+            pushed += 1
+
+    ext = _core.bench_extensions(world, states, moves, seconds)
+    pipe = _core.bench_node_pipeline(world, states, moves, seconds)
+    obs = _core.bench_observations(world, states, seconds)
+
+    py = PyBox2DWorld(m)
+    py_states = [(s.robot_pose, s.opening, s.object_poses) for s in states]
+
+    def py_ext(i):
+        py.extend(py_states[i], moves[i])
+
+    def py_pipe(i):
+        nxt = py.extend(py_states[i], moves[i])
+        py.observe(nxt if nxt is not None else py_states[i])
+
+    py_ext_rate = _python_rate(py_ext, len(states), seconds)
+    py_pipe_rate = _python_rate(py_pipe, len(states), seconds)
+    return {
+        "machine": _machine(),
+        "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
+                     "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
+                     "seconds_per_figure": seconds},
+        "extensions_per_s": round(ext, 1),
+        "python_box2d_extensions_per_s": round(py_ext_rate, 1),
+        "extensions_ratio": round(ext / py_ext_rate, 2),
+        "node_pipeline_per_s": round(pipe, 1),
+        "python_node_pipeline_per_s": round(py_pipe_rate, 1),
+        "node_pipeline_ratio": round(pipe / py_pipe_rate, 2),
+        "observations_per_s": round(obs, 1),
+    }
+
+
+def format_bench(r: dict) -> str:
+    w = r["workload"]
+    lines = [
+        f"machine: {r['machine']}",
+        f"workload: {w['cases']} states on a {w['map_objects']}-object test map, {w['cases_pushing']} of them pushing; "
+        f"move {w['move']}",
+        f"extensions/s       {r['extensions_per_s']:>12,.0f}   python box2d {r['python_box2d_extensions_per_s']:>10,.0f}"
+        f"   x{r['extensions_ratio']}",
+        f"node pipeline/s    {r['node_pipeline_per_s']:>12,.0f}   python+pillow {r['python_node_pipeline_per_s']:>9,.0f}"
+        f"   x{r['node_pipeline_ratio']}",
+        f"observations/s     {r['observations_per_s']:>12,.0f}   ({w['observation']})",
+    ]
+    return "\n".join(lines)

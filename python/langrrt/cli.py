@@ -1,0 +1,146 @@
+"""The `langrrt` command line (DESIGN §8). Bad input: one line on stderr, exit status 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from . import _core
+from ._version import __version__
+
+
+class UsageError(Exception):
+    """Bad input detected by the command line itself."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, like every other bad input
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _positive(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {value!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {n}")
+    return n
+
+
+def _seed(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {value!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a seed >= 0, got {n}")
+    return n
+
+
+def cmd_maps(args) -> int:
+    from .episodes import write_maps
+
+    written, kept = write_maps(args.split, args.count, args.seed, args.out, progress=not args.quiet)
+    print(f"{args.split}: wrote {written} episode(s), kept {kept} existing, in {args.out}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    from .io import load_world, read_json
+    from .render import render_state, save_png
+
+    ep, world = load_world(args.episode)
+    state, paths = None, []
+    if args.state:
+        raw = read_json(args.state, "state file")
+        try:
+            state = world.state_from_json(raw)
+        except _core.InputError as e:
+            raise _core.InputError(f"{args.state}: {e}") from None
+    if args.path:
+        raw = read_json(args.path, "path file")
+        if isinstance(raw, dict) and "path" in raw:
+            raw = raw["path"]
+        if not isinstance(raw, list) or not all(isinstance(p, list) and len(p) >= 2 for p in raw):
+            raise _core.InputError(f"{args.path}: path: expected a list of [x, y, ...] points")
+        paths.append(raw)
+    image = render_state(world, state, paths, px_per_m=args.px_per_m)
+    save_png(args.out, image)
+    print(f"wrote {args.out} ({image.shape[1]}x{image.shape[0]})")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+
+    results = run_bench(seconds=args.seconds, quick=args.quick)
+    if args.json:
+        print(json.dumps(results, indent=1))
+    else:
+        from .bench import format_bench
+
+        print(format_bench(results))
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from .demo import run_demo
+
+    return run_demo(args.out, seed=args.seed)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="langrrt", description="A robot planner that follows natural-language commands.")
+    p.add_argument("--version", action="version", version=f"langrrt {__version__}")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser, required=True)
+
+    from .maps import SPLITS
+
+    m = sub.add_parser("maps", help="generate episodes, one JSON file each")
+    m.add_argument("--split", required=True, choices=sorted(SPLITS))
+    m.add_argument("--count", required=True, type=_positive)
+    m.add_argument("--seed", required=True, type=_seed)
+    m.add_argument("--out", required=True)
+    m.add_argument("--quiet", action="store_true", help="no progress bar")
+    m.set_defaults(func=cmd_maps)
+
+    r = sub.add_parser("render", help="draw an episode's map (and a state, a path) as PNG")
+    r.add_argument("--episode", required=True)
+    r.add_argument("--out", required=True)
+    r.add_argument("--state", help="a state JSON file to draw instead of the initial state")
+    r.add_argument("--path", help="a JSON list of [x, y, theta] robot poses to draw")
+    r.add_argument("--px-per-m", type=float, default=80.0)
+    r.set_defaults(func=cmd_render)
+
+    b = sub.add_parser("bench", help="speed of the core against its Python baselines")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
+    b.add_argument("--quick", action="store_true", help="short measurements (for smoke tests)")
+    b.set_defaults(func=cmd_bench)
+
+    d = sub.add_parser("demo", help="the main job on bundled defaults")
+    d.add_argument("--out", default="out/demo.png")
+    d.add_argument("--seed", type=_seed, default=0)
+    d.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except (UsageError, _core.InputError) as e:
+        print(f"error: {e}".splitlines()[0], file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"error: {e}".splitlines()[0], file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

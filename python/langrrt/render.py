@@ -1,0 +1,43 @@
+"""Full-map renders for people: PNG files of an episode's map, state and paths."""
+
+from __future__ import annotations
+
+import os
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from . import _core
+from .io import write_atomic
+from .png import encode_png
+
+#: Colours of path overlays, in order.
+PATH_COLORS = [(20, 20, 160), (200, 0, 120), (0, 110, 60), (120, 70, 0)]
+
+
+def render_state(world: _core.World, state: _core.State | None = None,
+                 paths: Iterable[Sequence[Sequence[float]]] = (), px_per_m: float = 80.0) -> np.ndarray:
+    """(H, W, 3) uint8 of the map in `state` (the initial state by default) with `paths` drawn
+    over it (each a sequence of (x, y[, theta]) points)."""
+    state = world.initial_state() if state is None else state
+    overlays = []
+    for i, path in enumerate(paths):
+        pts = [(float(p[0]), float(p[1])) for p in path]
+        overlays.append((pts, PATH_COLORS[i % len(PATH_COLORS)], 0.03))
+    return world.render_map(state, px_per_m, overlays)
+
+
+def side_by_side(images: Sequence[np.ndarray], gap: int = 8) -> np.ndarray:
+    """Images next to each other on a white background."""
+    h = max(im.shape[0] for im in images)
+    w = sum(im.shape[1] for im in images) + gap * (len(images) - 1)
+    out = np.full((h, w, 3), 255, np.uint8)
+    x = 0
+    for im in images:
+        out[: im.shape[0], x: x + im.shape[1]] = im
+        x += im.shape[1] + gap
+    return out
+
+
+def save_png(path: str | os.PathLike, image: np.ndarray) -> None:
+    write_atomic(path, encode_png(image))
