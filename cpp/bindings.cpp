@@ -55,7 +55,7 @@ Json parseInput(const py::object& o, const std::string& path) {
     try {
       return Json::parse(o.cast<std::string>());
     } catch (const Json::parse_error& e) {
-      throw InputError(path + ": invalid JSON (" + std::string(e.what()) + ")");
+      throw InputError(path + ": invalid JSON at byte " + std::to_string(e.byte));
     }
   }
   return toJson(o, path);
@@ -134,7 +134,19 @@ std::vector<BenchCase> benchCases(const std::vector<WorldState>& states, const s
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "langrrt's C++ core: Box2D world, FCL collision, observation rendering";
-  py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  // Registered by hand so that a message with stray bytes from the input never fails to decode.
+  // Leaked on purpose, like `loads` above.
+  static auto* input_error = new py::exception<InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      py::str text = py::reinterpret_steal<py::str>(
+          PyUnicode_DecodeUTF8(msg.data(), static_cast<py::ssize_t>(msg.size()), "replace"));
+      PyErr_SetObject(input_error->ptr(), text.ptr());
+    }
+  });
 
   py::enum_<Gripper>(m, "Gripper")
       .value("KEEP", Gripper::Keep)
