@@ -122,11 +122,11 @@ ObservationSpec spec(int size, double extent) {
   return {size, extent};
 }
 
-std::vector<BenchCase> benchCases(const std::vector<WorldState>& states, const std::vector<Move>& moves) {
+std::vector<BenchCase> benchCases(const std::vector<WorldState>& states, const std::vector<py::object>& moves) {
   if (states.empty() || states.size() != moves.size())
     throw InputError("bench: need as many moves as states, at least one");
   std::vector<BenchCase> cases;
-  for (size_t i = 0; i < states.size(); ++i) cases.push_back({states[i], moves[i]});
+  for (size_t i = 0; i < states.size(); ++i) cases.push_back({states[i], parseMove(moves[i])});
   return cases;
 }
 
@@ -390,9 +390,7 @@ PYBIND11_MODULE(_core, m) {
   m.def(
       "bench_extensions",
       [](const World& w, const std::vector<WorldState>& states, const std::vector<py::object>& moves, double secs) {
-        std::vector<Move> mv;
-        for (const auto& o : moves) mv.push_back(parseMove(o));
-        const auto cases = benchCases(states, mv);
+        const auto cases = benchCases(states, moves);
         py::gil_scoped_release release;
         return extensionsPerSecond(w, cases, secs);
       },
@@ -401,9 +399,7 @@ PYBIND11_MODULE(_core, m) {
       "bench_node_pipeline",
       [](const World& w, const std::vector<WorldState>& states, const std::vector<py::object>& moves, double secs,
          int size, double extent) {
-        std::vector<Move> mv;
-        for (const auto& o : moves) mv.push_back(parseMove(o));
-        const auto cases = benchCases(states, mv);
+        const auto cases = benchCases(states, moves);
         const ObservationSpec sp = spec(size, extent);
         py::gil_scoped_release release;
         return nodePipelinePerSecond(w, cases, sp, secs);

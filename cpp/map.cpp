@@ -101,6 +101,15 @@ int holdingIndex(const Json& j, const Map& map, const std::string& path) {
   return idx;
 }
 
+RobotState robotState(const Json& r, const Map& map, const std::string& p) {
+  RobotState robot;
+  robot.pose = pose(field(r, "pose", p), p + ".pose");
+  robot.opening = number(field(r, "opening", p), p + ".opening");
+  robot.holding = holdingIndex(field(r, "holding", p), map, p + ".holding");
+  if (const Json* hl = optionalField(r, "holding_lid")) robot.holding_lid = boolean(*hl, p + ".holding_lid");
+  return robot;
+}
+
 // Checks the robot's and objects' dynamic fields for consistency with the map's objects.
 void checkConsistency(const WorldState& s, const Map& map, const std::string& path,
                       const std::string& robot_path) {
@@ -266,14 +275,7 @@ Map parseMap(const Json& j, const std::string& path) {
       m.objects[i].pose = m.objects[c].pose;  // contents sit at the cup's centre
     }
   }
-  {
-    const std::string p = path + ".robot";
-    const Json& r = field(j, "robot", path);
-    m.robot.pose = pose(field(r, "pose", p), p + ".pose");
-    m.robot.opening = number(field(r, "opening", p), p + ".opening");
-    m.robot.holding = holdingIndex(field(r, "holding", p), m, p + ".holding");
-    if (const Json* hl = optionalField(r, "holding_lid")) m.robot.holding_lid = boolean(*hl, p + ".holding_lid");
-  }
+  m.robot = robotState(field(j, "robot", path), m, path + ".robot");
   checkConsistency(initialState(m), m, path + ".objects", path + ".robot");
   return m;
 }
@@ -330,11 +332,7 @@ WorldState parseState(const Json& j, const Map& map, const std::string& path) {
   if (!j.is_object()) fail(path, "expected an object, got " + typeName(j));
   WorldState s;
   const std::string rp = path + ".robot";
-  const Json& r = field(j, "robot", path);
-  s.robot.pose = pose(field(r, "pose", rp), rp + ".pose");
-  s.robot.opening = number(field(r, "opening", rp), rp + ".opening");
-  s.robot.holding = holdingIndex(field(r, "holding", rp), map, rp + ".holding");
-  if (const Json* hl = optionalField(r, "holding_lid")) s.robot.holding_lid = boolean(*hl, rp + ".holding_lid");
+  s.robot = robotState(field(j, "robot", path), map, rp);
   const std::string op = path + ".objects";
   const Json& objs = array(field(j, "objects", path), op, map.objects.size(), map.objects.size());
   s.objects.resize(map.objects.size());

@@ -84,13 +84,16 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     if quick:
         seconds = min(seconds, 0.05)
     m, world, states, moves = bench_workload()
-    pushed = 0
+    push_states, push_moves = [], []
     for s, mv in zip(states, moves):
         n = world.extend(s, mv)
         if n is not None and not np.array_equal(n.object_poses, s.object_poses):
-            pushed += 1
+            push_states.append(s)
+            push_moves.append(mv)
+    pushed = len(push_states)
 
     ext = _core.bench_extensions(world, states, moves, seconds)
+    ext_push = _core.bench_extensions(world, push_states, push_moves, seconds)
     pipe = _core.bench_node_pipeline(world, states, moves, seconds)
     obs = _core.bench_observations(world, states, seconds)
 
@@ -114,6 +117,7 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
         "extensions_per_s": round(ext, 1),
         "python_box2d_extensions_per_s": round(py_ext_rate, 1),
         "extensions_ratio": round(ext / py_ext_rate, 2),
+        "pushing_extensions_per_s": round(ext_push, 1),
         "node_pipeline_per_s": round(pipe, 1),
         "python_node_pipeline_per_s": round(py_pipe_rate, 1),
         "node_pipeline_ratio": round(pipe / py_pipe_rate, 2),
@@ -129,6 +133,7 @@ def format_bench(r: dict) -> str:
         f"move {w['move']}",
         f"extensions/s       {r['extensions_per_s']:>12,.0f}   python box2d {r['python_box2d_extensions_per_s']:>10,.0f}"
         f"   x{r['extensions_ratio']}",
+        f"  of which pushing {r['pushing_extensions_per_s']:>12,.0f}   (only the moves where Box2D runs)",
         f"node pipeline/s    {r['node_pipeline_per_s']:>12,.0f}   python+pillow {r['python_node_pipeline_per_s']:>9,.0f}"
         f"   x{r['node_pipeline_ratio']}",
         f"observations/s     {r['observations_per_s']:>12,.0f}   ({w['observation']})",

@@ -47,7 +47,7 @@ def test_render_draws_a_path(episode, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["render", "--episode", "/nonexistent.json", "--out", "x.png"], "no such episode file"),
     (["maps", "--split", "nope", "--count", "1", "--seed", "0", "--out", "x"], "invalid choice: 'nope'"),
-    (["maps", "--split", "test", "--count", "0", "--seed", "0", "--out", "x"], "expected at least 1"),
+    (["maps", "--split", "test", "--count", "0", "--seed", "0", "--out", "x"], "expected a count >= 1"),
     (["maps", "--split", "test", "--count", "1", "--seed", "-1", "--out", "x"], "expected a seed >= 0"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
 ])
