@@ -26,6 +26,8 @@ add_library(langrrt_core STATIC
   cpp/canvas.cpp
   cpp/render.cpp
   cpp/bench.cpp
+  cpp/command.cpp
+  cpp/oracle.cpp
 )
 target_include_directories(langrrt_core PUBLIC cpp)
 target_link_libraries(langrrt_core PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json)
@@ -48,6 +50,7 @@ if(LANGRRT_BUILD_TESTS)
     tests/cpp/test_map.cpp
     tests/cpp/test_world.cpp
     tests/cpp/test_render.cpp
+    tests/cpp/test_oracle.cpp
   )
   target_link_libraries(langrrt_tests PRIVATE langrrt_core GTest::gtest_main)
   include(GoogleTest)

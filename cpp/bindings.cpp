@@ -10,6 +10,7 @@
 
 #include "bench.h"
 #include "errors.h"
+#include "oracle.h"
 #include "render.h"
 #include "world.h"
 
@@ -328,6 +329,49 @@ PYBIND11_MODULE(_core, m) {
         const AABB& b = w.map().bounds;
         return py::make_tuple(b.xmin, b.ymin, b.xmax, b.ymax);
       });
+
+  py::class_<OracleProgress>(m, "OracleProgress", "Where a branch stands: the clause worked on, whether done.")
+      .def_readonly("clause", &OracleProgress::clause)
+      .def_readonly("satisfied", &OracleProgress::satisfied);
+
+  py::class_<Oracle>(m, "Oracle", "Whether states carry out a command (DESIGN §3); incremental along a branch.")
+      .def(py::init([](const World& w, const std::string& tree, const WorldState* initial) {
+             return Oracle(w, tree, initial ? *initial : w.initialState());
+           }),
+           py::arg("world"), py::arg("tree"), py::arg("initial") = nullptr, py::keep_alive<1, 2>(),
+           "Noun phrases are resolved in `initial` (the world's initial state by default).")
+      .def("start", &Oracle::start, py::arg("state"))
+      .def("advance", &Oracle::advance, py::arg("progress"), py::arg("state"))
+      .def(
+          "judge",
+          [](const Oracle& o, const std::vector<WorldState>& states) {
+            const Verdict v = o.judge(states);
+            py::dict d;
+            d["satisfied"] = v.satisfied;
+            d["clause"] = v.clause;
+            d["clauses"] = v.clauses;
+            d["reason"] = v.reason;
+            return d;
+          },
+          py::arg("states"))
+      .def("resolve", &Oracle::resolve, py::arg("noun_phrase"),
+           "Object indices the noun phrase (an s-expression) denotes in the initial state.")
+      .def_property_readonly("clauses", &Oracle::clauseCount);
+
+  m.def(
+      "check_tree", [](const std::string& t) { return toSexpr(parseCommandTree(t)); }, py::arg("tree"),
+      "The tree in canonical form; InputError if it breaks the grammar.");
+
+  m.def("oracle_constants", []() {
+    py::dict d;
+    d["approach_distance"] = kApproachDistance;
+    d["touch_distance"] = kTouchDistance;
+    d["leave_distance"] = kLeaveDistance;
+    d["move_distance"] = kMoveDistance;
+    d["near_distance"] = kNearDistance;
+    d["relation_cone_deg"] = kRelationConeDeg;
+    return d;
+  });
 
   m.def("constants", []() {
     const PhysicsParams& p = physicsParams();

@@ -81,6 +81,55 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_parse(args) -> int:
+    from .language import ParseError, parse
+
+    try:
+        result = parse(args.text)
+    except ParseError as e:
+        raise UsageError(str(e)) from None
+    if args.json:
+        print(json.dumps(result.to_json(), ensure_ascii=False))
+    else:
+        print(result.tree)
+        print(f"concepts: {result.concepts}")
+        for sub in result.substitutions:
+            print(f"substitution: {sub}" + (f" (WordNet {sub.via}, {sub.score:.2f})" if sub.kind == "wordnet" else ""))
+    return 0
+
+
+def cmd_judge(args) -> int:
+    from .io import load_world, read_json
+
+    ep, world = load_world(args.episode)
+    if not ep.get("tree"):
+        raise UsageError(f"{args.episode}: tree: the episode has no command to judge")
+    raw = read_json(args.states, "states file")
+    if isinstance(raw, dict) and "states" in raw:
+        raw = raw["states"]
+    if not isinstance(raw, list) or not raw:
+        raise UsageError(f"{args.states}: expected a non-empty list of states (or {{\"states\": [...]}})")
+    states = []
+    for i, st in enumerate(raw):
+        try:
+            states.append(world.state_from_json(st))
+        except _core.InputError as e:
+            raise UsageError(f"{args.states}: states[{i}]: {str(e).removeprefix('state')}".replace(": .", ".")) from None
+    try:
+        oracle = _core.Oracle(world, ep["tree"])
+    except _core.InputError as e:
+        raise UsageError(f"{args.episode}: {e}") from None
+    verdict = oracle.judge(states)
+    if args.json:
+        print(json.dumps(verdict))
+    else:
+        print("satisfied" if verdict["satisfied"] else "not satisfied")
+        print(f"clauses satisfied: {verdict['clause']} of {verdict['clauses']}")
+        if verdict["reason"]:
+            print(f"why: {verdict['reason']}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -92,10 +141,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"langrrt {__version__}")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, required=True)
 
-    from .maps import SPLITS
+    from .scenario import EPISODE_SPLITS
 
     m = sub.add_parser("maps", help="generate episodes, one JSON file each")
-    m.add_argument("--split", required=True, choices=sorted(SPLITS))
+    m.add_argument("--split", required=True, choices=list(EPISODE_SPLITS))
     m.add_argument("--count", required=True, type=_positive)
     m.add_argument("--seed", required=True, type=_seed)
     m.add_argument("--out", required=True)
@@ -109,6 +158,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--path", help="a JSON list of [x, y, theta] robot poses to draw")
     r.add_argument("--px-per-m", type=float, default=80.0)
     r.set_defaults(func=cmd_render)
+
+    pa = sub.add_parser("parse", help="parse a command: tree, concepts, substitutions")
+    pa.add_argument("text")
+    pa.add_argument("--json", action="store_true")
+    pa.set_defaults(func=cmd_parse)
+
+    j = sub.add_parser("judge", help="the oracle's verdict on a state sequence")
+    j.add_argument("--episode", required=True)
+    j.add_argument("--states", required=True, help="a JSON list of states (or {\"states\": [...]})")
+    j.add_argument("--json", action="store_true")
+    j.set_defaults(func=cmd_judge)
 
     b = sub.add_parser("bench", help="speed of the core against its Python baselines")
     b.add_argument("--json", action="store_true")

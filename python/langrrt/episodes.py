@@ -1,5 +1,4 @@
-"""Episodes: a map plus a command (DESIGN §4). Issue 2 writes map-only episodes (command null);
-the command-conditioned generation builds on this file."""
+"""Writing episode files: one per (split, seed, index), atomically, resumable (DESIGN §4)."""
 
 from __future__ import annotations
 
@@ -7,8 +6,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .io import EPISODE_VERSION, dumps, write_atomic
-from .maps import generate_map
+from .io import dumps, write_atomic
+from .scenario import generate_episode
 
 
 def episode_name(split: str, seed: int, index: int) -> str:
@@ -16,10 +15,7 @@ def episode_name(split: str, seed: int, index: int) -> str:
 
 
 def make_episode(split: str, seed: int, index: int) -> dict:
-    """The map-only episode for (split, seed, index)."""
-    return {"version": EPISODE_VERSION, "split": split, "seed": seed, "index": index,
-            "command": None, "tree": None, "concepts": None,
-            "map": generate_map(split, seed, index)}
+    return generate_episode(split, seed, index)
 
 
 def write_maps(split: str, count: int, seed: int, out: str | Path, progress: bool = True) -> tuple[int, int]:

@@ -130,7 +130,8 @@ def generate_map(split: str, seed: int, index: int) -> dict:
     raise RuntimeError(f"could not place a {split} map for seed {seed}, index {index}")
 
 
-def _try_generate(dist: MapDistribution, rng: np.random.Generator) -> dict | None:
+def make_layout(dist: MapDistribution, rng: np.random.Generator) -> "Layout | None":
+    """The room, its gaps and door, the robot and the obstacles; objects are placed after."""
     t = dist.wall_thickness
     W = float(rng.uniform(*dist.room_size))
     H = float(rng.uniform(*dist.room_size))
@@ -242,6 +243,38 @@ def _try_generate(dist: MapDistribution, rng: np.random.Generator) -> dict | Non
             return None
         obstacles.append({"polygon": pts})
 
+    return Layout(bounds=bounds, walls=walls, door=door, obstacles=obstacles, robot=robot, placer=placer,
+                  room=inside_box, sample_inside=sample_inside, sample_outside=sample_outside)
+
+
+@dataclass
+class Layout:
+    """A map under construction: everything but the objects, and the means to place them."""
+
+    bounds: list
+    walls: list
+    door: dict | None
+    obstacles: list
+    robot: dict
+    placer: _Placer
+    room: tuple  #: inner faces of the walls: (x0, y0, x1, y1)
+    sample_inside: object  #: r -> (x, y) | None, a free spot inside the room
+    sample_outside: object  #: (r, east_only=False) -> (x, y) | None, a free spot outside
+
+    def to_map(self, objects: list[dict]) -> dict:
+        return {"bounds": self.bounds, "walls": self.walls, "door": self.door, "obstacles": self.obstacles,
+                "objects": objects, "robot": self.robot}
+
+
+def shape_radius(shape: str, size: str) -> float:
+    return _SHAPE_TABLE[shape]["radius_big" if size == "big" else "radius_small"]
+
+
+def _try_generate(dist: MapDistribution, rng: np.random.Generator) -> dict | None:
+    lay = make_layout(dist, rng)
+    if lay is None:
+        return None
+    placer, sample_inside, sample_outside = lay.placer, lay.sample_inside, lay.sample_outside
     n_objects = int(rng.integers(dist.objects[0], dist.objects[1] + 1))
     weights = np.asarray(dist.shape_weights, float)
     weights /= weights.sum()
@@ -280,8 +313,9 @@ def _try_generate(dist: MapDistribution, rng: np.random.Generator) -> dict | Non
         return None
     if door_outside_needed:
         return None
-    return {"bounds": bounds, "walls": walls, "door": door, "obstacles": obstacles,
-            "objects": objects, "robot": robot}
+    return lay.to_map(objects)
+
+
 
 
 def _convex_hull(pts: list[list[float]]) -> list[list[float]]:

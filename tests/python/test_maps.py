@@ -89,7 +89,7 @@ def test_cli_maps_writes_valid_identical_files(tmp_path):
         data = (a / name).read_bytes()
         assert data == (b / name).read_bytes()
         ep = json.loads(data)
-        assert ep["command"] is None and ep["split"] == "test" and ep["seed"] == 1
+        assert ep["command"] and ep["tree"] and ep["split"] == "test" and ep["seed"] == 1
         assert langrrt.World(ep["map"]).map_json() == ep["map"]
     # Rerunning into the same folder keeps what is there.
     r = run_cli("maps", "--split", "test", "--count", "22", "--seed", "1", "--out", str(a), "--quiet")
