@@ -269,9 +269,10 @@ def generate_episode(split: str, seed: int, index: int) -> dict:
         except _Retry:
             continue
         ids = sorted({r[k] for r in referents for k in ("patient", "destination") if r[k] is not None})
+        nps = sorted(set(builder.placed.values()))
         return {"version": 1, "split": split, "seed": seed, "index": index,
                 "command": command_text(tree, rng), "tree": str(tree), "concepts": tree.concepts,
-                "sentences": len(tree.clauses), "referents": {"clauses": referents, "ids": ids},
+                "sentences": len(tree.clauses), "referents": {"clauses": referents, "ids": ids, "noun_phrases": nps},
                 "distractors": sorted(builder.distractors), "map": m}
     raise RuntimeError(f"could not build a {split} episode for seed {seed}, index {index}")
 

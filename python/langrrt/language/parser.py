@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from nltk.parse.chart import ChartParser
 
 from .grammar import GRAMMAR_RULES, PRETERMINALS, class_preterminals
-from .lexicon import LEXICON, RELATIONS, TEXT, word_class
+from .lexicon import LEXICON, TEXT, VERBS, word_class
 from .tree import Node
 
 
@@ -134,15 +134,21 @@ def _phrasal(tokens: list[_Token]) -> list[_Token]:
                 out.append(_Token(f"{t.text}_{nxt.text}"))
                 i += 2
                 continue
+        if t.word is not None and nxt is not None and nxt.word is None and t.word in VERBS \
+                and is_phrasal_verb((t.text, nxt.text)):
+            # A lexicon verb with a particle ("open up"): the phrasal verb, mapped like any other.
+            out.append(_Token(f"{t.text}_{nxt.text}"))
+            i += 2
+            continue
         out.append(t)
         i += 1
     return out
 
 
 def _drop_from(tokens: list[_Token]) -> list[_Token]:
-    """'grab the ball from below the triangle' means the ball below the triangle."""
-    return [t for i, t in enumerate(tokens)
-            if not (t.text == "from" and i + 1 < len(tokens) and tokens[i + 1].word in RELATIONS)]
+    """A "from" left after "away from" is joined is filler: "grab the ball from below the
+    triangle" means the ball below the triangle, "depart from the house" departs the house."""
+    return [t for t in tokens if t.text != "from"]
 
 
 def _candidates(tok: _Token) -> list[tuple[str, str, Substitution | None, float]]:

@@ -37,7 +37,7 @@ GLOSS_SCORE = 0.6
 ANCHORS = {
     "verb": {
         "push": ["push.v.01", "press.v.01"],
-        "grab": ["seize.v.01", "catch.v.04", "grab.v.03", "grasp.v.01", "take.v.04"],
+        "grab": ["seize.v.01", "catch.v.04", "grab.v.03", "grasp.v.01", "take.v.04", "pick_up.v.01"],
         "approach": ["approach.v.01"],
         "touch": ["touch.v.01"],
         "open": ["open.v.01"],
