@@ -13,6 +13,7 @@ option(LANGRRT_BUILD_TESTS "Build the C++ unit tests (GoogleTest, run with ctest
 find_package(box2d REQUIRED)
 find_package(fcl REQUIRED)
 find_package(nlohmann_json REQUIRED)
+find_package(ompl REQUIRED)
 
 # The core: everything that runs once per tree node.
 add_library(langrrt_core STATIC
@@ -28,16 +29,17 @@ add_library(langrrt_core STATIC
   cpp/bench.cpp
   cpp/command.cpp
   cpp/oracle.cpp
+  cpp/planner.cpp
 )
-target_include_directories(langrrt_core PUBLIC cpp)
-target_link_libraries(langrrt_core PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json)
+target_include_directories(langrrt_core PUBLIC cpp ${OMPL_INCLUDE_DIRS})
+target_link_libraries(langrrt_core PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json ${OMPL_LIBRARIES})
 target_compile_options(langrrt_core PRIVATE -Wall -Wextra -O2)
 
 # The Python extension (never linked against torch).
 if(SKBUILD)
   set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core cpp/bindings.cpp)
+  pybind11_add_module(_core cpp/bindings.cpp cpp/bind_planner.cpp)
   target_link_libraries(_core PRIVATE langrrt_core)
   install(TARGETS _core DESTINATION langrrt)
 endif()
@@ -51,6 +53,7 @@ if(LANGRRT_BUILD_TESTS)
     tests/cpp/test_world.cpp
     tests/cpp/test_render.cpp
     tests/cpp/test_oracle.cpp
+    tests/cpp/test_planner.cpp
   )
   target_link_libraries(langrrt_tests PRIVATE langrrt_core GTest::gtest_main)
   include(GoogleTest)

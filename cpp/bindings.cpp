@@ -133,6 +133,8 @@ std::vector<BenchCase> benchCases(const std::vector<WorldState>& states, const s
 
 }  // namespace
 
+void bindPlanner(py::module_& m);  // bind_planner.cpp
+
 PYBIND11_MODULE(_core, m) {
   m.doc() = "langrrt's C++ core: Box2D world, FCL collision, observation rendering";
   // Registered by hand so that a message with stray bytes from the input never fails to decode.
@@ -357,6 +359,8 @@ PYBIND11_MODULE(_core, m) {
       .def("resolve", &Oracle::resolve, py::arg("noun_phrase"),
            "Object indices the noun phrase (an s-expression) denotes in the initial state.")
       .def_property_readonly("clauses", &Oracle::clauseCount);
+
+  bindPlanner(m);
 
   m.def(
       "check_tree", [](const std::string& t) { return toSexpr(parseCommandTree(t)); }, py::arg("tree"),

@@ -1,0 +1,276 @@
+#include "planner.h"
+
+#include <cmath>
+
+#include <ompl/base/Goal.h>
+#include <ompl/base/PlannerData.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/base/ScopedState.h>
+#include <ompl/base/spaces/SE2StateSpace.h>
+#include <ompl/datastructures/NearestNeighborsLinear.h>
+
+#include "errors.h"
+
+namespace ob = ompl::base;
+
+namespace langrrt {
+
+namespace {
+
+constexpr double kRadianWeight = 0.2;  // metres a radian of heading counts for in nearest-neighbour distance
+
+ob::SpaceInformationPtr makeSpace(const World& world) {
+  auto se2 = std::make_shared<ob::SE2StateSpace>();
+  ob::RealVectorBounds b(2);
+  const AABB& box = world.map().bounds;
+  b.setLow(0, box.xmin);
+  b.setHigh(0, box.xmax);
+  b.setLow(1, box.ymin);
+  b.setHigh(1, box.ymax);
+  se2->setBounds(b);
+  auto opening = std::make_shared<ob::RealVectorStateSpace>(1);
+  opening->setBounds(kMinOpening, kMaxOpening);
+  auto space = std::make_shared<ob::CompoundStateSpace>();
+  space->addSubspace(se2, 1.0);
+  space->addSubspace(opening, 0.1);
+  auto si = std::make_shared<ob::SpaceInformation>(space);
+  // Validity is the world's: a move that cannot be made is never added.
+  si->setStateValidityChecker([](const ob::State*) { return true; });
+  si->setup();
+  return si;
+}
+
+// The goal of a language plan is the command, judged by the guide: no configuration is a goal.
+class CommandGoal : public ob::Goal {
+ public:
+  explicit CommandGoal(const ob::SpaceInformationPtr& si) : ob::Goal(si) {}
+  bool isSatisfied(const ob::State*) const override { return false; }
+};
+
+}  // namespace
+
+double configurationDistance(const Pose2& a, const Pose2& b) {
+  return std::hypot(a.x - b.x, a.y - b.y) + kRadianWeight * std::abs(wrapAngle(a.theta - b.theta));
+}
+
+void NullGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {
+  out.assign(batch.size(), GuideOutput{});
+}
+
+void OracleGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {
+  out.resize(batch.size());
+  for (size_t i = 0; i < batch.size(); ++i) {
+    const GuideQuery& q = batch[i];
+    auto progress = std::make_shared<OracleProgress>(
+        q.parent && *q.parent ? oracle_.advance(*static_cast<const OracleProgress*>(q.parent->get()), *q.state)
+                              : oracle_.start(*q.state));
+    GuideOutput& o = out[i];
+    o = GuideOutput{};
+    o.stop = progress->satisfied || progress->clause > q.clause ? 1.0 : 0.0;
+    o.state = std::move(progress);
+  }
+}
+
+LangRRT::LangRRT(const World& world, Guide& guide, const WorldState& start, int clauses, std::uint64_t seed)
+    : ob::Planner(makeSpace(world), "LangRRT"),
+      world_(world),
+      guide_(guide),
+      start_(start),
+      clauses_(std::max(1, clauses)),
+      rng_(seed),
+      seed_(seed) {
+  specs_.approximateSolutions = true;
+  declareParam<double>("step_size", this, &LangRRT::setStepSize, &LangRRT::getStepSize, "0.01:0.01:0.15");
+  declareParam<int>("voronoi_samples", this, &LangRRT::setVoronoiSamples, &LangRRT::getVoronoiSamples, "1:1:64");
+  declareParam<double>("gripper_toggle_probability", this, &LangRRT::setGripperToggleProbability,
+                       &LangRRT::getGripperToggleProbability, "0.:0.01:1.");
+  declareParam<double>("stop_threshold", this, &LangRRT::setStopThreshold, &LangRRT::getStopThreshold, "0.:0.01:1.");
+  declareParam<double>("tempering", this, &LangRRT::setTempering, &LangRRT::getTempering, "0.:0.1:4.");
+  declareParam<int>("max_nodes", this, &LangRRT::setMaxNodes, &LangRRT::getMaxNodes, "1:1:1000000");
+  obs_.resize(static_cast<size_t>(obs_spec_.size) * obs_spec_.size * 3);
+  auto pdef = std::make_shared<ob::ProblemDefinition>(si_);
+  ob::ScopedState<> s(si_);
+  s[0] = start.robot.pose.x;
+  s[1] = start.robot.pose.y;
+  s[2] = start.robot.pose.theta;
+  s[3] = start.robot.opening;
+  pdef->addStartState(s);
+  pdef->setGoal(std::make_shared<CommandGoal>(si_));
+  setProblemDefinition(pdef);
+}
+
+LangRRT::~LangRRT() { clear(); }
+
+void LangRRT::setup() {
+  ob::Planner::setup();
+  if (!nn_) {
+    // A linear scan: deterministic (GNAT draws its pivots from OMPL's process-wide generator) and,
+    // at the few thousand nodes a plan has, cheaper than the physics of one extension.
+    nn_ = std::make_unique<ompl::NearestNeighborsLinear<int>>();
+    nn_->setDistanceFunction(
+        [this](const int& a, const int& b) { return configurationDistance(poseOf(a), poseOf(b)); });
+  }
+}
+
+void LangRRT::clear() {
+  ob::Planner::clear();
+  for (Node& n : nodes_)
+    if (n.state) si_->freeState(n.state);
+  nodes_.clear();
+  if (nn_) nn_->clear();
+  rng_.seed(seed_);
+  iterations_ = 0;
+}
+
+double LangRRT::weight(const Node& n) const {
+  return tempering_ == 1.0 ? n.guide.likelihood : std::pow(std::max(0.0, n.guide.likelihood), tempering_);
+}
+
+void LangRRT::evaluate(Node& node, const Node* parent) {
+  GuideQuery q;
+  q.parent = parent ? &parent->guide.state : nullptr;
+  q.state = &node.world;
+  q.move = node.move;
+  q.clause = node.clause;
+  if (guide_.needsObservation()) {
+    renderObservation(world_, node.world, obs_spec_, obs_.data());
+    q.observation = obs_.data();
+  }
+  std::vector<GuideOutput> out;
+  guide_.evaluate({q}, out);
+  if (out.size() != 1) throw InputError("guide: evaluate returned " + std::to_string(out.size()) + " results for 1 query");
+  node.guide = std::move(out[0]);
+  if (!std::isfinite(node.guide.likelihood) || node.guide.likelihood < 0)
+    throw InputError("guide: likelihood must be a finite number >= 0");
+}
+
+int LangRRT::addNode(Node node) {
+  node.state = si_->allocState();
+  auto* cs = node.state->as<ob::CompoundState>();
+  auto* se2 = cs->as<ob::SE2StateSpace::StateType>(0);
+  se2->setXY(node.world.robot.pose.x, node.world.robot.pose.y);
+  se2->setYaw(node.world.robot.pose.theta);
+  cs->as<ob::RealVectorStateSpace::StateType>(1)->values[0] = node.world.robot.opening;
+  nodes_.push_back(std::move(node));
+  const int idx = static_cast<int>(nodes_.size()) - 1;
+  nn_->add(idx);
+  return idx;
+}
+
+Move LangRRT::steer(const Node& from, double x, double y, double theta) {
+  const Pose2& p = from.world.robot.pose;
+  const Vec2 local = p.inverseApply({x, y});
+  double len = norm(local);
+  Move m;
+  const double scale = len > step_size_ ? step_size_ / len : 1.0;
+  m.forward = local.x * scale;
+  m.lateral = local.y * scale;
+  m.turn = std::clamp(wrapAngle(theta - p.theta), -kMaxTurn, kMaxTurn);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  if (u(rng_) < gripper_toggle_) m.gripper = from.world.robot.opening < kMaxOpening ? Gripper::Open : Gripper::Close;
+  return m;
+}
+
+Move LangRRT::sampleProposal(const Node& from) {
+  const MoveProposal& p = from.guide.proposal;
+  std::normal_distribution<double> n(0.0, 1.0);
+  Move m;
+  m.forward = p.mean[0] + p.stddev[0] * n(rng_);
+  m.lateral = p.mean[1] + p.stddev[1] * n(rng_);
+  m.turn = std::clamp(p.mean[2] + p.stddev[2] * n(rng_), -kMaxTurn, kMaxTurn);
+  const double len = std::hypot(m.forward, m.lateral);
+  if (len > kMaxStep) m.forward *= kMaxStep / len, m.lateral *= kMaxStep / len;
+  std::discrete_distribution<int> g({std::max(0.0, p.gripper[0]), std::max(0.0, p.gripper[1]), std::max(0.0, p.gripper[2])});
+  m.gripper = static_cast<Gripper>(g(rng_));
+  return m;
+}
+
+ob::PlannerStatus LangRRT::solve(const ob::PlannerTerminationCondition& ptc) {
+  checkValidity();
+  if (nodes_.empty()) {
+    Node root;
+    root.world = start_;
+    evaluate(root, nullptr);
+    addNode(std::move(root));
+  }
+  const AABB& b = world_.map().bounds;
+  std::uniform_real_distribution<double> ux(b.xmin, b.xmax), uy(b.ymin, b.ymax), ut(-kPi, kPi), u(0.0, 1.0);
+  const int k = std::max(1, voronoi_samples_);
+  std::vector<double> sx(k), sy(k), st(k), w(k);
+  std::vector<int> near(k);
+  // Iterations are capped too, so that a world where nearly every move is invalid still ends.
+  const long max_iterations = 50L * max_nodes_ + 1000;
+  while (!ptc && static_cast<int>(nodes_.size()) < max_nodes_ && iterations_ < max_iterations) {
+    ++iterations_;
+    // Selection: K uniform samples, importance-resampled by the q of their nearest nodes.
+    double total = 0.0;
+    for (int i = 0; i < k; ++i) {
+      sx[i] = ux(rng_), sy[i] = uy(rng_), st[i] = ut(rng_);
+      probe_ = {sx[i], sy[i], st[i]};
+      near[i] = nn_->nearest(kProbe);
+      w[i] = weight(nodes_[near[i]]);
+      total += w[i];
+    }
+    int pick = 0;
+    if (k > 1) {
+      if (total > 0) {
+        double r = u(rng_) * total;
+        for (pick = 0; pick < k - 1 && r >= w[pick]; ++pick) r -= w[pick];
+      } else {
+        pick = std::uniform_int_distribution<int>(0, k - 1)(rng_);
+      }
+    }
+    const int from = near[pick];
+    const Node& parent = nodes_[from];
+    const Move move = u(rng_) < parent.guide.confidence ? sampleProposal(parent) : steer(parent, sx[pick], sy[pick], st[pick]);
+    auto next = world_.extend(parent.world, move);
+    if (!next) continue;
+    Node child;
+    child.world = std::move(*next);
+    child.parent = from;
+    child.move = move;
+    child.clause = parent.clause + (parent.guide.stop >= stop_threshold_ && parent.clause + 1 < clauses_ ? 1 : 0);
+    evaluate(child, &nodes_[from]);
+    const bool done = child.clause == clauses_ - 1 && child.guide.stop >= stop_threshold_;
+    addNode(std::move(child));
+    if (done && stop_early_) break;
+  }
+  const int best = bestNode();
+  const Node& n = nodes_[best];
+  const bool exact = n.clause == clauses_ - 1 && n.guide.stop >= stop_threshold_;
+  return {exact ? ob::PlannerStatus::EXACT_SOLUTION : ob::PlannerStatus::APPROXIMATE_SOLUTION};
+}
+
+int LangRRT::bestNode() const {
+  // The deepest clause first, then the highest stop probability, then the earliest node.
+  int best = 0;
+  double best_score = -1.0;
+  for (size_t i = 0; i < nodes_.size(); ++i) {
+    const double score = nodes_[i].clause + std::clamp(nodes_[i].guide.stop, 0.0, 1.0);
+    if (score > best_score) best_score = score, best = static_cast<int>(i);
+  }
+  return best;
+}
+
+std::vector<int> LangRRT::pathTo(int node) const {
+  std::vector<int> path;
+  for (int i = node; i >= 0; i = nodes_[i].parent) path.push_back(i);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+void LangRRT::getPlannerData(ob::PlannerData& data) const {
+  ob::Planner::getPlannerData(data);
+  for (size_t i = 0; i < nodes_.size(); ++i) {
+    if (nodes_[i].parent < 0)
+      data.addStartVertex(ob::PlannerDataVertex(nodes_[i].state, static_cast<int>(i)));
+    else
+      data.addEdge(ob::PlannerDataVertex(nodes_[nodes_[i].parent].state, nodes_[i].parent),
+                   ob::PlannerDataVertex(nodes_[i].state, static_cast<int>(i)));
+  }
+  const int best = bestNode();
+  data.addGoalVertex(ob::PlannerDataVertex(nodes_[best].state, best));
+}
+
+}  // namespace langrrt
