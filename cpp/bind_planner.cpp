@@ -86,7 +86,7 @@ class PyGuideTrampoline : public PyGuideBase {
 py::tuple poseTuple(const Pose2& p) { return py::make_tuple(p.x, p.y, p.theta); }
 
 py::dict runPlan(const World& world, const std::string& tree, const py::object& guide_arg, int nodes,
-                 std::uint64_t seed, double time_limit, py::dict params) {
+                 std::uint64_t seed, double time_limit, py::dict params, int selection_draws) {
   if (nodes < 1 || nodes > 1000000) throw InputError("nodes: expected 1 to 1000000");
   const WorldState start = world.initialState();
   std::unique_ptr<Oracle> oracle;
@@ -164,6 +164,12 @@ py::dict runPlan(const World& world, const std::string& tree, const py::object& 
   r["states"] = states;
   r["tree"] = tree_edges;
   r["replay_identical"] = replay_ok;
+  if (selection_draws > 0) {  // diagnostics: every node's pose and how often selection picks it
+    py::list all;
+    for (const auto& n : ns) all.append(py::make_tuple(n.world.robot.pose.x, n.world.robot.pose.y, n.world.robot.pose.theta));
+    r["node_poses"] = all;
+    r["selection_counts"] = planner.selectionCounts(selection_draws);
+  }
   if (oracle) {
     const Verdict v = oracle->judge(replayed);
     r["success"] = v.satisfied && replay_ok;
@@ -187,7 +193,7 @@ void bindPlanner(py::module_& m) {
       .def_readwrite("needs_observation", &PyGuideBase::needs_observation);
 
   m.def("plan", &runPlan, py::arg("world"), py::arg("tree"), py::arg("guide") = "oracle", py::arg("nodes") = 500,
-        py::arg("seed") = 0, py::arg("time_limit") = 0.0, py::arg("params") = py::dict(),
+        py::arg("seed") = 0, py::arg("time_limit") = 0.0, py::arg("params") = py::dict(), py::arg("selection_draws") = 0,
         "Runs LangRRT; tree may be '' for plain RRT. Returns a dict (see langrrt.plan).");
   m.def("planner_defaults", []() {
     py::dict d;
@@ -196,6 +202,7 @@ void bindPlanner(py::module_& m) {
     d["gripper_toggle_probability"] = 0.1;
     d["stop_threshold"] = 0.5;
     d["tempering"] = 1.0;
+    d["stop_early"] = false;
     return d;
   });
 }

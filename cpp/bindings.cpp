@@ -11,6 +11,7 @@
 #include "bench.h"
 #include "errors.h"
 #include "oracle.h"
+#include <ompl/util/Console.h>
 #include "render.h"
 #include "world.h"
 
@@ -136,6 +137,7 @@ std::vector<BenchCase> benchCases(const std::vector<WorldState>& states, const s
 void bindPlanner(py::module_& m);  // bind_planner.cpp
 
 PYBIND11_MODULE(_core, m) {
+  ompl::msg::setLogLevel(ompl::msg::LOG_WARN);  // OMPL reports every parameter set at debug level
   m.doc() = "langrrt's C++ core: Box2D world, FCL collision, observation rendering";
   // Registered by hand so that a message with stray bytes from the input never fails to decode.
   // Leaked on purpose, like `loads` above.

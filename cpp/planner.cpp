@@ -8,7 +8,7 @@
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/base/ScopedState.h>
 #include <ompl/base/spaces/SE2StateSpace.h>
-#include <ompl/datastructures/NearestNeighborsLinear.h>
+#include <ompl/datastructures/NearestNeighborsGNATNoThreadSafety.h>
 
 #include "errors.h"
 
@@ -18,7 +18,8 @@ namespace langrrt {
 
 namespace {
 
-constexpr double kRadianWeight = 0.2;  // metres a radian of heading counts for in nearest-neighbour distance
+constexpr double kRadianWeight = 0.2;    // metres a radian of heading counts for in nearest-neighbour distance
+constexpr double kOpeningWeight = 0.01;  // and a metre of finger opening (only to tell nodes apart)
 
 ob::SpaceInformationPtr makeSpace(const World& world) {
   auto se2 = std::make_shared<ob::SE2StateSpace>();
@@ -50,8 +51,9 @@ class CommandGoal : public ob::Goal {
 
 }  // namespace
 
-double configurationDistance(const Pose2& a, const Pose2& b) {
-  return std::hypot(a.x - b.x, a.y - b.y) + kRadianWeight * std::abs(wrapAngle(a.theta - b.theta));
+double configurationDistance(const Configuration& a, const Configuration& b) {
+  return std::hypot(a.x - b.x, a.y - b.y) + kRadianWeight * std::abs(wrapAngle(a.theta - b.theta)) +
+         kOpeningWeight * std::abs(a.opening - b.opening);
 }
 
 void NullGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {
@@ -88,6 +90,7 @@ LangRRT::LangRRT(const World& world, Guide& guide, const WorldState& start, int 
   declareParam<double>("stop_threshold", this, &LangRRT::setStopThreshold, &LangRRT::getStopThreshold, "0.:0.01:1.");
   declareParam<double>("tempering", this, &LangRRT::setTempering, &LangRRT::getTempering, "0.:0.1:4.");
   declareParam<int>("max_nodes", this, &LangRRT::setMaxNodes, &LangRRT::getMaxNodes, "1:1:1000000");
+  declareParam<bool>("stop_early", this, &LangRRT::setStopEarly, &LangRRT::getStopEarly, "0,1");
   obs_.resize(static_cast<size_t>(obs_spec_.size) * obs_spec_.size * 3);
   auto pdef = std::make_shared<ob::ProblemDefinition>(si_);
   ob::ScopedState<> s(si_);
@@ -105,11 +108,12 @@ LangRRT::~LangRRT() { clear(); }
 void LangRRT::setup() {
   ob::Planner::setup();
   if (!nn_) {
-    // A linear scan: deterministic (GNAT draws its pivots from OMPL's process-wide generator) and,
-    // at the few thousand nodes a plan has, cheaper than the physics of one extension.
-    nn_ = std::make_unique<ompl::NearestNeighborsLinear<int>>();
-    nn_->setDistanceFunction(
-        [this](const int& a, const int& b) { return configurationDistance(poseOf(a), poseOf(b)); });
+    // GNAT: exact nearest neighbours in about logarithmic time, which keeps the K queries of the
+    // Voronoi estimate cheap as the tree grows. Its pivots come from OMPL's process-wide generator,
+    // but an exact search returns the same node whatever the pivots, barring exact ties; the
+    // metric includes the opening and no node repeats its parent's state, so ties do not occur.
+    nn_ = std::make_unique<ompl::NearestNeighborsGNATNoThreadSafety<int>>();
+    nn_->setDistanceFunction([this](const int& a, const int& b) { return configurationDistance(sampleOf(a), sampleOf(b)); });
   }
 }
 
@@ -194,38 +198,17 @@ ob::PlannerStatus LangRRT::solve(const ob::PlannerTerminationCondition& ptc) {
     evaluate(root, nullptr);
     addNode(std::move(root));
   }
-  const AABB& b = world_.map().bounds;
-  std::uniform_real_distribution<double> ux(b.xmin, b.xmax), uy(b.ymin, b.ymax), ut(-kPi, kPi), u(0.0, 1.0);
-  const int k = std::max(1, voronoi_samples_);
-  std::vector<double> sx(k), sy(k), st(k), w(k);
-  std::vector<int> near(k);
   // Iterations are capped too, so that a world where nearly every move is invalid still ends.
   const long max_iterations = 50L * max_nodes_ + 1000;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
   while (!ptc && static_cast<int>(nodes_.size()) < max_nodes_ && iterations_ < max_iterations) {
     ++iterations_;
-    // Selection: K uniform samples, importance-resampled by the q of their nearest nodes.
-    double total = 0.0;
-    for (int i = 0; i < k; ++i) {
-      sx[i] = ux(rng_), sy[i] = uy(rng_), st[i] = ut(rng_);
-      probe_ = {sx[i], sy[i], st[i]};
-      near[i] = nn_->nearest(kProbe);
-      w[i] = weight(nodes_[near[i]]);
-      total += w[i];
-    }
-    int pick = 0;
-    if (k > 1) {
-      if (total > 0) {
-        double r = u(rng_) * total;
-        for (pick = 0; pick < k - 1 && r >= w[pick]; ++pick) r -= w[pick];
-      } else {
-        pick = std::uniform_int_distribution<int>(0, k - 1)(rng_);
-      }
-    }
-    const int from = near[pick];
+    double tx, ty, tt;
+    const int from = select(&tx, &ty, &tt);
     const Node& parent = nodes_[from];
-    const Move move = u(rng_) < parent.guide.confidence ? sampleProposal(parent) : steer(parent, sx[pick], sy[pick], st[pick]);
+    const Move move = u(rng_) < parent.guide.confidence ? sampleProposal(parent) : steer(parent, tx, ty, tt);
     auto next = world_.extend(parent.world, move);
-    if (!next) continue;
+    if (!next || *next == parent.world) continue;  // invalid, or a move that changed nothing
     Node child;
     child.world = std::move(*next);
     child.parent = from;
@@ -240,6 +223,42 @@ ob::PlannerStatus LangRRT::solve(const ob::PlannerTerminationCondition& ptc) {
   const Node& n = nodes_[best];
   const bool exact = n.clause == clauses_ - 1 && n.guide.stop >= stop_threshold_;
   return {exact ? ob::PlannerStatus::EXACT_SOLUTION : ob::PlannerStatus::APPROXIMATE_SOLUTION};
+}
+
+int LangRRT::select(double* x, double* y, double* theta) {
+  // K uniform samples, importance-resampled by the q of their nearest nodes.
+  const AABB& b = world_.map().bounds;
+  std::uniform_real_distribution<double> ux(b.xmin, b.xmax), uy(b.ymin, b.ymax), ut(-kPi, kPi), u(0.0, 1.0);
+  const int k = std::max(1, voronoi_samples_);
+  Configuration samples[64];
+  int near[64];
+  double w[64];
+  double total = 0.0;
+  for (int i = 0; i < std::min(k, 64); ++i) {
+    samples[i] = {ux(rng_), uy(rng_), ut(rng_), kMaxOpening};
+    probe_ = samples[i];
+    near[i] = nn_->nearest(kProbe);
+    w[i] = weight(nodes_[near[i]]);
+    total += w[i];
+  }
+  int pick = 0;
+  if (k > 1) {
+    if (total > 0) {
+      double r = u(rng_) * total;
+      for (pick = 0; pick < k - 1 && r >= w[pick]; ++pick) r -= w[pick];
+    } else {
+      pick = std::uniform_int_distribution<int>(0, k - 1)(rng_);
+    }
+  }
+  *x = samples[pick].x, *y = samples[pick].y, *theta = samples[pick].theta;
+  return near[pick];
+}
+
+std::vector<int> LangRRT::selectionCounts(int draws) {
+  std::vector<int> counts(nodes_.size(), 0);
+  double x, y, t;
+  for (int i = 0; i < draws && !nodes_.empty(); ++i) ++counts[select(&x, &y, &t)];
+  return counts;
 }
 
 int LangRRT::bestNode() const {

@@ -27,6 +27,11 @@
 
 namespace langrrt {
 
+/// A configuration: pose and finger opening.
+struct Configuration {
+  double x = 0, y = 0, theta = 0, opening = kMaxOpening;
+};
+
 class LangRRT : public ompl::base::Planner {
  public:
   /// A tree node: configuration, world state, guide state, and what the guide said of it.
@@ -71,6 +76,9 @@ class LangRRT : public ompl::base::Planner {
   /// Stop as soon as a node's stop probability passes the threshold at the last clause.
   void setStopEarly(bool b) { stop_early_ = b; }
   bool getStopEarly() const { return stop_early_; }
+  /// How often each node would be selected in `draws` selections from the current tree (the
+  /// selection step alone, no extension): for testing that selection follows v(n) q(n).
+  std::vector<int> selectionCounts(int draws);
   /// Iterations of the last solve (attempted extensions, valid or not).
   long iterations() const { return iterations_; }
 
@@ -78,10 +86,16 @@ class LangRRT : public ompl::base::Planner {
   int addNode(Node node);
   void evaluate(Node& node, const Node* parent);
   Move steer(const Node& from, double x, double y, double theta);
+  /// One selection: the node to extend and the uniform sample (x, y, theta) that chose it.
+  int select(double* x, double* y, double* theta);
   Move sampleProposal(const Node& from);
   double weight(const Node& n) const;
   static constexpr int kProbe = -1;  ///< the nearest-neighbour key of the sample being queried
-  const Pose2& poseOf(int i) const { return i == kProbe ? probe_ : nodes_[i].world.robot.pose; }
+  Configuration sampleOf(int i) const {
+    if (i == kProbe) return probe_;
+    const RobotState& r = nodes_[i].world.robot;
+    return {r.pose.x, r.pose.y, r.pose.theta, r.opening};
+  }
 
   const World& world_;                          ///< the world extended through (not owned)
   Guide& guide_;                                ///< the guide (not owned)
@@ -93,7 +107,7 @@ class LangRRT : public ompl::base::Planner {
   std::unique_ptr<ompl::NearestNeighbors<int>> nn_;  ///< nearest node by SE(2) distance
   ObservationSpec obs_spec_;                    ///< observation size for guides that want images
   std::vector<uint8_t> obs_;                    ///< observation buffer
-  Pose2 probe_;                                 ///< the sample being queried
+  Configuration probe_;                         ///< the sample being queried
   double step_size_ = kMaxStep;                 ///< longest translation of an RRT steer (m)
   int voronoi_samples_ = 8;                     ///< K: uniform samples per selection
   double gripper_toggle_ = 0.1;                 ///< chance an RRT move also toggles the gripper
@@ -104,7 +118,8 @@ class LangRRT : public ompl::base::Planner {
   long iterations_ = 0;                         ///< attempted extensions of the last solve
 };
 
-/// Distance between configurations for nearest neighbours: metres, with 0.2 m per radian.
-double configurationDistance(const Pose2& a, const Pose2& b);
+/// Distance between configurations for nearest neighbours: metres, with 0.2 m per radian of
+/// heading and 0.01 m per metre of opening.
+double configurationDistance(const Configuration& a, const Configuration& b);
 
 }  // namespace langrrt

@@ -1,6 +1,7 @@
 """langrrt: a robot planner that follows natural-language commands (Kuo, Katz, Barbu, ICRA 2020)."""
 
 from ._version import __version__
-from ._core import Gripper, InputError, Move, State, World
+from ._core import Gripper, Guide, InputError, Move, Oracle, State, World
+from .planning import PlanResult, plan
 
-__all__ = ["__version__", "Gripper", "InputError", "Move", "State", "World"]
+__all__ = ["__version__", "Gripper", "Guide", "InputError", "Move", "Oracle", "PlanResult", "State", "World", "plan"]

@@ -130,6 +130,36 @@ def cmd_judge(args) -> int:
     return 0
 
 
+def cmd_plan(args) -> int:
+    from .io import load_world, write_atomic
+    from .planning import plan
+
+    ep, world = load_world(args.episode)
+    if args.planner == "oracle" and not ep.get("tree"):
+        raise UsageError(f"{args.episode}: tree: the oracle planner needs an episode with a command")
+    try:
+        result = plan(ep, args.planner, nodes=args.nodes, seed=args.seed, world=world)
+    except _core.InputError as e:
+        raise UsageError(f"{args.episode}: {e}") from None
+    out = result.to_json(world)
+    out.update({"episode": str(args.episode), "planner": args.planner, "seed": args.seed, "command": ep.get("command")})
+    if args.out:
+        write_atomic(args.out, (json.dumps(out, indent=1) + "\n").encode())
+    if args.render:
+        from .render import render_state, save_png
+
+        save_png(args.render, render_state(world, tree=result.tree, paths=[result.path]))
+    if args.json:
+        print(json.dumps(out))
+    else:
+        verdict = {True: "satisfied", False: "not satisfied", None: "no command"}[result.success]
+        print(f"{args.planner}: {verdict}; {result.nodes} nodes in {result.seconds:.3f} s; "
+              f"path of {len(result.moves)} moves; stop probability {result.stop_prob:.2f}")
+        if result.reason:
+            print(f"why: {result.reason}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -169,6 +199,16 @@ def build_parser() -> argparse.ArgumentParser:
     j.add_argument("--states", required=True, help="a JSON list of states (or {\"states\": [...]})")
     j.add_argument("--json", action="store_true")
     j.set_defaults(func=cmd_judge)
+
+    pl = sub.add_parser("plan", help="plan an episode with the language RRT")
+    pl.add_argument("--episode", required=True)
+    pl.add_argument("--planner", choices=["rrt", "oracle"], default="oracle")
+    pl.add_argument("--nodes", type=_positive, default=500)
+    pl.add_argument("--seed", type=_seed, default=0)
+    pl.add_argument("--json", action="store_true")
+    pl.add_argument("--out", help="write the result JSON here")
+    pl.add_argument("--render", help="write a PNG of the map, the search tree and the path")
+    pl.set_defaults(func=cmd_plan)
 
     b = sub.add_parser("bench", help="speed of the core against its Python baselines")
     b.add_argument("--json", action="store_true")

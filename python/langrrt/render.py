@@ -15,12 +15,17 @@ from .png import encode_png
 PATH_COLORS = [(20, 20, 160), (200, 0, 120), (0, 110, 60), (120, 70, 0)]
 
 
+#: Colour of search-tree edges.
+TREE_COLOR = (120, 160, 200)
+
+
 def render_state(world: _core.World, state: _core.State | None = None,
-                 paths: Iterable[Sequence[Sequence[float]]] = (), px_per_m: float = 80.0) -> np.ndarray:
-    """(H, W, 3) uint8 of the map in `state` (the initial state by default) with `paths` drawn
-    over it (each a sequence of (x, y[, theta]) points)."""
+                 paths: Iterable[Sequence[Sequence[float]]] = (), px_per_m: float = 80.0,
+                 tree: Iterable[Sequence[float]] = ()) -> np.ndarray:
+    """(H, W, 3) uint8 of the map in `state` (the initial state by default) with a search tree
+    (edges x0, y0, x1, y1) and `paths` (each a sequence of (x, y[, ...]) points) drawn over it."""
     state = world.initial_state() if state is None else state
-    overlays = []
+    overlays = [([(e[0], e[1]), (e[2], e[3])], TREE_COLOR, 0.012) for e in tree]
     for i, path in enumerate(paths):
         pts = [(float(p[0]), float(p[1])) for p in path]
         overlays.append((pts, PATH_COLORS[i % len(PATH_COLORS)], 0.03))

@@ -85,11 +85,11 @@ def test_bench_json_prints_every_figure():
     assert res["workload"]["cases_pushing"] > 0
 
 
-def test_demo_runs_the_scripted_sequence(tmp_path):
+def test_demo_plans_a_bundled_episode(tmp_path):
     out = tmp_path / "demo.png"
     r = run("demo", "--out", str(out))
     assert r.returncode == 0, r.stderr
-    assert "grasp: fingers closed" in r.stdout and "release:" in r.stdout
+    assert "RRT+Oracle: satisfied" in r.stdout and "command:" in r.stdout
     img = decode_png(out.read_bytes())
     assert img.ndim == 3 and img.shape[1] > img.shape[0]  # before | after
 

@@ -1,0 +1,193 @@
+"""LangRRT: determinism, termination, RRT's selection, RRT+Oracle, Python guides, seq, errors."""
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import langrrt
+from langrrt import _core
+from conftest import obj, room
+
+OPEN = room(bounds=[0, 0, 6, 6], walls=[], robot={"pose": [3.0, 3.0, 0.0], "opening": 0.34, "holding": None})
+
+
+def episode(*objects, tree, **fields):
+    return {"command": None, "tree": tree, "map": room(*objects, **fields)}
+
+
+EASY = episode(obj(0, "ball", 2.2, 2.0, color="red"), obj(1, "block", 3.0, 3.0, color="blue"), tree="(approach (red ball))")
+
+
+def test_same_seed_same_tree_and_path_other_seed_other_tree():
+    a = langrrt.plan(EASY, "oracle", nodes=300, seed=4)
+    b = langrrt.plan(EASY, "oracle", nodes=300, seed=4)
+    c = langrrt.plan(EASY, "oracle", nodes=300, seed=5)
+    assert a.tree == b.tree and a.path == b.path and a.moves == b.moves
+    assert a.tree != c.tree
+
+
+def test_node_budget_and_time_limit_are_honoured():
+    r = langrrt.plan(EASY, "rrt", nodes=250, seed=0)
+    assert r.nodes == 250 and r.success is False
+    t0 = time.perf_counter()
+    r = langrrt.plan(EASY, "rrt", nodes=1_000_000, seed=0, time_limit=0.2)
+    assert time.perf_counter() - t0 < 2.0 and r.nodes < 1_000_000
+
+
+def test_rrt_oracle_solves_an_easy_episode_and_the_verdict_agrees_with_judge():
+    r = langrrt.plan(EASY, "oracle", nodes=500, seed=0)
+    assert r.success and r.stop_prob == 1.0 and r.reason == ""
+    world = langrrt.World(EASY["map"])
+    assert _core.Oracle(world, EASY["tree"]).judge(r.states)["satisfied"]
+    # The path replays move by move from the start to the same states.
+    s = world.initial_state()
+    for move, expected in zip(r.moves, r.states[1:]):
+        s = world.extend(s, tuple(move))
+        assert s == expected
+
+
+def test_rrt_oracle_is_honest_on_an_impossible_episode():
+    # A house cannot be grabbed: no plan satisfies the command.
+    ep = episode(obj(0, "house", 2.0, 2.0, color="red"), tree="(grab (red house))")
+    r = langrrt.plan(ep, "oracle", nodes=300, seed=0)
+    assert r.success is False and r.stop_prob == 0.0 and "not held" in r.reason
+
+
+def test_with_q_one_selection_follows_the_voronoi_shares():
+    ep = {"tree": "", "map": OPEN}
+    r = _core.plan(langrrt.World(OPEN), "", "rrt", 12, 3, 0.0, {}, 20_000)
+    poses = np.array(r["node_poses"])
+    counts = np.array(r["selection_counts"])
+    # Voronoi shares by Monte Carlo under the planner's metric (0.2 m per radian of heading).
+    rng = np.random.default_rng(0)
+    n = 200_000
+    xs, ys, ts = rng.uniform(0, 6, n), rng.uniform(0, 6, n), rng.uniform(-math.pi, math.pi, n)
+    d = (np.hypot(xs[:, None] - poses[None, :, 0], ys[:, None] - poses[None, :, 1])
+         + 0.2 * np.abs(np.angle(np.exp(1j * (ts[:, None] - poses[None, :, 2])))))
+    shares = np.bincount(d.argmin(1), minlength=len(poses)) / n
+    freq = counts / counts.sum()
+    assert np.abs(freq - shares).max() < 0.02, (freq, shares)
+    del ep
+
+
+class Eastward(langrrt.Guide):
+    """Proposes 0.15 m east in the robot frame with full confidence; counts its calls."""
+
+    def __init__(self, confidence=1.0):
+        super().__init__()
+        self.calls = 0
+        self.confidence = confidence
+
+    def evaluate(self, queries):
+        self.calls += len(queries)
+        out = []
+        for parent, obs, move, clause, state in queries:
+            th = state.robot_pose[2]
+            mean = (0.15 * math.cos(th), -0.15 * math.sin(th), -max(-0.6, min(0.6, th)))
+            out.append((None, 0.0, 1.0, self.confidence, (mean, (0.01, 0.01, 0.01), (1, 0, 0))))
+        return out
+
+
+def test_a_python_guide_visibly_biases_the_tree():
+    ep = {"tree": "", "map": OPEN}
+    guided = langrrt.plan(ep, guide=Eastward(), nodes=200, seed=1)
+    plain = langrrt.plan(ep, "rrt", nodes=200, seed=1)
+    mean_dx = lambda r: np.mean([e[2] - e[0] for e in r.tree])
+    assert mean_dx(guided) > 0.1 and abs(mean_dx(plain)) < 0.05
+
+
+def test_python_guide_states_are_passed_down_the_branch():
+    class Depth(langrrt.Guide):
+        def evaluate(self, queries):
+            return [((0 if parent is None else parent + 1), 0.0, 1.0, 0.0, None) for parent, *_ in queries]
+
+    class Recorder(langrrt.Guide):
+        def __init__(self):
+            super().__init__()
+            self.depths = []
+
+        def evaluate(self, queries):
+            out = []
+            for parent, *_ in queries:
+                depth = 0 if parent is None else parent + 1
+                self.depths.append(depth)
+                out.append((depth, 1.0 if depth == 5 else 0.0, 1.0, 0.0, None))
+            return out
+
+    rec = Recorder()
+    r = langrrt.plan({"tree": "", "map": OPEN}, guide=rec, nodes=100, seed=0)
+    assert max(rec.depths) >= 5 and r.stop_prob == 1.0 and len(r.moves) == 5  # the path to a depth-5 node
+    assert Depth  # a guide may also be defined without __init__
+
+
+def test_observations_reach_a_guide_that_asks_for_them():
+    class Looks(langrrt.Guide):
+        def __init__(self):
+            super().__init__()
+            self.needs_observation = True
+            self.shapes = set()
+
+        def evaluate(self, queries):
+            for _, obs, *_ in queries:
+                self.shapes.add(None if obs is None else (obs.shape, str(obs.dtype)))
+            return [(None, 0.0, 1.0, 0.0, None)] * len(queries)
+
+    g = Looks()
+    langrrt.plan({"tree": "", "map": OPEN}, guide=g, nodes=20, seed=0)
+    assert g.shapes == {((64, 64, 3), "uint8")}
+
+
+def test_seq_clauses_advance_along_the_branch():
+    ep = episode(obj(0, "ball", 2.0, 2.0, color="red"), obj(1, "cup", 3.2, 3.2, color="blue"),
+                 tree="(seq (approach (red ball)) (approach (blue cup)))")
+    r = _core.plan(langrrt.World(ep["map"]), ep["tree"], "oracle", 800, 0)
+    assert r["success"] and r["clause"] == 1
+    world = langrrt.World(ep["map"])
+    v = _core.Oracle(world, ep["tree"]).judge(list(r["states"]))
+    assert v["satisfied"] and v["clause"] == 2
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"planner": "astar"}, "unknown planner 'astar'"),
+    ({"nodes": 0}, "nodes: expected 1 to 1000000"),
+    ({"wobble": 3}, "unknown parameter 'wobble'"),
+])
+def test_bad_planner_arguments_are_input_errors(kwargs, message):
+    with pytest.raises(langrrt.InputError) as err:
+        langrrt.plan(EASY, **kwargs)
+    assert message in str(err.value)
+
+
+def test_a_guide_that_answers_badly_is_an_input_error():
+    class Bad(langrrt.Guide):
+        def evaluate(self, queries):
+            return [("state only",)] * len(queries)
+
+    with pytest.raises(langrrt.InputError, match="each answer must be"):
+        langrrt.plan({"tree": "", "map": OPEN}, guide=Bad(), nodes=10)
+
+
+def test_cli_plan_json_agrees_with_judge(tmp_path):
+    ep_path = tmp_path / "ep.json"
+    ep_path.write_text(json.dumps(EASY))
+    out, png = tmp_path / "r.json", tmp_path / "r.png"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "plan", "--episode", str(ep_path), "--planner", "oracle",
+                        "--nodes", "500", "--seed", "0", "--json", "--out", str(out), "--render", str(png)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res == json.loads(out.read_text()) and png.exists()
+    world = langrrt.World(EASY["map"])
+    states = [world.initial_state()]
+    for m in res["moves"]:
+        states.append(world.extend(states[-1], tuple(m)))
+    assert _core.Oracle(world, EASY["tree"]).judge(states)["satisfied"] == res["success"] is True
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"map": EASY["map"]}))
+    r = subprocess.run([sys.executable, "-m", "langrrt", "plan", "--episode", str(bad)], capture_output=True, text=True)
+    assert r.returncode == 2 and "needs an episode with a command" in r.stderr
