@@ -22,4 +22,13 @@ double nodePipelinePerSecond(const World& world, const std::vector<BenchCase>& c
 double observationsPerSecond(const World& world, const std::vector<WorldState>& states,
                              const ObservationSpec& spec, double min_seconds);
 
+/// Planner overhead: nodes per second of LangRRT (null guide, geometric extension, no physics)
+/// and of OMPL's stock ompl::geometric::RRT on the same SE(2) space with an always-valid checker,
+/// both building `nodes` nodes from the centre of an empty `side` x `side` m world.
+struct PlannerOverhead {
+  double langrrt_nodes_per_s = 0;
+  double ompl_rrt_nodes_per_s = 0;
+};
+PlannerOverhead plannerOverhead(int nodes, double side = 10.0);
+
 }  // namespace langrrt

@@ -6,6 +6,7 @@
 
 #include <chrono>
 
+#include "bench.h"
 #include "errors.h"
 #include "planner.h"
 
@@ -195,6 +196,14 @@ void bindPlanner(py::module_& m) {
   m.def("plan", &runPlan, py::arg("world"), py::arg("tree"), py::arg("guide") = "oracle", py::arg("nodes") = 500,
         py::arg("seed") = 0, py::arg("time_limit") = 0.0, py::arg("params") = py::dict(), py::arg("selection_draws") = 0,
         "Runs LangRRT; tree may be '' for plain RRT. Returns a dict (see langrrt.plan).");
+  m.def(
+      "bench_planner_overhead",
+      [](int nodes) {
+        py::gil_scoped_release release;
+        const PlannerOverhead o = plannerOverhead(nodes);
+        return std::make_pair(o.langrrt_nodes_per_s, o.ompl_rrt_nodes_per_s);
+      },
+      py::arg("nodes") = 5000, "(LangRRT nodes/s, ompl::geometric::RRT nodes/s) on the same SE(2) world.");
   m.def("planner_defaults", []() {
     py::dict d;
     d["step_size"] = kMaxStep;

@@ -52,8 +52,12 @@ class CommandGoal : public ob::Goal {
 }  // namespace
 
 double configurationDistance(const Configuration& a, const Configuration& b) {
-  return std::hypot(a.x - b.x, a.y - b.y) + kRadianWeight * std::abs(wrapAngle(a.theta - b.theta)) +
-         kOpeningWeight * std::abs(a.opening - b.opening);
+  // Called thousands of times per query: sqrt rather than hypot, and the heading difference of
+  // two angles in (-pi, pi] folded without fmod.
+  const double dx = a.x - b.x, dy = a.y - b.y;
+  double dt = std::abs(a.theta - b.theta);
+  if (dt > kPi) dt = 2.0 * kPi - dt;
+  return std::sqrt(dx * dx + dy * dy) + kRadianWeight * dt + kOpeningWeight * std::abs(a.opening - b.opening);
 }
 
 void NullGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {
@@ -122,6 +126,7 @@ void LangRRT::clear() {
   for (Node& n : nodes_)
     if (n.state) si_->freeState(n.state);
   nodes_.clear();
+  uniform_q_ = true;
   if (nn_) nn_->clear();
   rng_.seed(seed_);
   iterations_ = 0;
@@ -141,10 +146,11 @@ void LangRRT::evaluate(Node& node, const Node* parent) {
     renderObservation(world_, node.world, obs_spec_, obs_.data());
     q.observation = obs_.data();
   }
-  std::vector<GuideOutput> out;
-  guide_.evaluate({q}, out);
-  if (out.size() != 1) throw InputError("guide: evaluate returned " + std::to_string(out.size()) + " results for 1 query");
-  node.guide = std::move(out[0]);
+  queries_.assign(1, q);
+  guide_.evaluate(queries_, answers_);
+  if (answers_.size() != 1)
+    throw InputError("guide: evaluate returned " + std::to_string(answers_.size()) + " results for 1 query");
+  node.guide = std::move(answers_[0]);
   if (!std::isfinite(node.guide.likelihood) || node.guide.likelihood < 0)
     throw InputError("guide: likelihood must be a finite number >= 0");
 }
@@ -156,6 +162,10 @@ int LangRRT::addNode(Node node) {
   se2->setXY(node.world.robot.pose.x, node.world.robot.pose.y);
   se2->setYaw(node.world.robot.pose.theta);
   cs->as<ob::RealVectorStateSpace::StateType>(1)->values[0] = node.world.robot.opening;
+  const RobotState& r = node.world.robot;
+  node.config = {r.pose.x, r.pose.y, r.pose.theta, r.opening};
+  if (nodes_.empty()) first_q_ = node.guide.likelihood;
+  uniform_q_ = uniform_q_ && node.guide.likelihood == first_q_;
   nodes_.push_back(std::move(node));
   const int idx = static_cast<int>(nodes_.size()) - 1;
   nn_->add(idx);
@@ -207,7 +217,7 @@ ob::PlannerStatus LangRRT::solve(const ob::PlannerTerminationCondition& ptc) {
     const int from = select(&tx, &ty, &tt);
     const Node& parent = nodes_[from];
     const Move move = u(rng_) < parent.guide.confidence ? sampleProposal(parent) : steer(parent, tx, ty, tt);
-    auto next = world_.extend(parent.world, move);
+    auto next = extender_ ? extender_(parent.world, move) : world_.extend(parent.world, move);
     if (!next || *next == parent.world) continue;  // invalid, or a move that changed nothing
     Node child;
     child.world = std::move(*next);
@@ -229,12 +239,14 @@ int LangRRT::select(double* x, double* y, double* theta) {
   // K uniform samples, importance-resampled by the q of their nearest nodes.
   const AABB& b = world_.map().bounds;
   std::uniform_real_distribution<double> ux(b.xmin, b.xmax), uy(b.ymin, b.ymax), ut(-kPi, kPi), u(0.0, 1.0);
-  const int k = std::max(1, voronoi_samples_);
+  // While every node has the same q, resampling is uniform over the K samples: one sample has
+  // the same distribution and saves K - 1 nearest-neighbour queries (plain RRT, RRT+Oracle).
+  const int k = uniform_q_ ? 1 : std::clamp(voronoi_samples_, 1, 64);
   Configuration samples[64];
   int near[64];
   double w[64];
   double total = 0.0;
-  for (int i = 0; i < std::min(k, 64); ++i) {
+  for (int i = 0; i < k; ++i) {
     samples[i] = {ux(rng_), uy(rng_), ut(rng_), kMaxOpening};
     probe_ = samples[i];
     near[i] = nn_->nearest(kProbe);

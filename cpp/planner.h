@@ -14,7 +14,9 @@
 #pragma once
 
 #include <chrono>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -42,6 +44,7 @@ class LangRRT : public ompl::base::Planner {
     Move move;                           ///< the move from the parent
     int clause = 0;                      ///< the clause this node works on
     GuideOutput guide;                   ///< the guide's evaluation of this node
+    Configuration config;                ///< the robot's configuration, for nearest neighbours
   };
 
   /// `world` and `guide` are not owned and must outlive the planner.
@@ -79,6 +82,9 @@ class LangRRT : public ompl::base::Planner {
   /// How often each node would be selected in `draws` selections from the current tree (the
   /// selection step alone, no extension): for testing that selection follows v(n) q(n).
   std::vector<int> selectionCounts(int draws);
+  /// Replaces the world's extension (for benchmarks: a geometric one without physics).
+  using Extender = std::function<std::optional<WorldState>(const WorldState&, const Move&)>;
+  void setExtender(Extender e) { extender_ = std::move(e); }
   /// Iterations of the last solve (attempted extensions, valid or not).
   long iterations() const { return iterations_; }
 
@@ -91,11 +97,7 @@ class LangRRT : public ompl::base::Planner {
   Move sampleProposal(const Node& from);
   double weight(const Node& n) const;
   static constexpr int kProbe = -1;  ///< the nearest-neighbour key of the sample being queried
-  Configuration sampleOf(int i) const {
-    if (i == kProbe) return probe_;
-    const RobotState& r = nodes_[i].world.robot;
-    return {r.pose.x, r.pose.y, r.pose.theta, r.opening};
-  }
+  const Configuration& sampleOf(int i) const { return i == kProbe ? probe_ : nodes_[i].config; }
 
   const World& world_;                          ///< the world extended through (not owned)
   Guide& guide_;                                ///< the guide (not owned)
@@ -116,6 +118,11 @@ class LangRRT : public ompl::base::Planner {
   int max_nodes_ = 500;                         ///< node budget
   bool stop_early_ = false;                     ///< finish when the last clause completes
   long iterations_ = 0;                         ///< attempted extensions of the last solve
+  Extender extender_;                           ///< how a move is extended (default: the world's)
+  bool uniform_q_ = true;                       ///< every node so far has the root's q
+  double first_q_ = 1.0;                        ///< the root's q
+  std::vector<GuideQuery> queries_;             ///< reused batch buffers
+  std::vector<GuideOutput> answers_;
 };
 
 /// Distance between configurations for nearest neighbours: metres, with 0.2 m per radian of

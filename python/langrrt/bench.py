@@ -109,7 +109,8 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
 
     py_ext_rate = _python_rate(py_ext, len(states), seconds)
     py_pipe_rate = _python_rate(py_pipe, len(states), seconds)
-    return {
+    planner = bench_planner(quick)
+    return {**planner,
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -125,6 +126,45 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     }
 
 
+class _TrivialGuide(_core.Guide):
+    """The cheapest Python guide: a constant answer, to measure the trampoline's own cost."""
+
+    ANSWER = (None, 0.0, 1.0, 0.0, None)
+
+    def evaluate(self, queries):
+        return [self.ANSWER] * len(queries)
+
+
+def bench_planner(quick: bool = False) -> dict:
+    """Planner figures: overhead against OMPL's RRT, RRT+Oracle nodes/s on test episodes, and the
+    per-node cost of a Python guide."""
+    from .planning import plan
+    from .scenario import generate_episode
+
+    overhead_nodes = 1000 if quick else 5000
+    lang, ompl = _core.bench_planner_overhead(overhead_nodes)
+    eps = [generate_episode("test", 9, i) for i in range(3 if quick else 20)]
+    nodes = total = 0.0
+    for ep in eps:
+        r = plan(ep, "oracle", nodes=500, seed=0)
+        nodes += r.nodes
+        total += r.seconds
+    ep = eps[0]
+    world = _core.World(ep["map"])
+    n = 300 if quick else 2000
+    # The same tree both ways (q = 1, confidence 0): the difference is the trampoline's cost.
+    # Best of three each, since a shared machine adds noise of the same order.
+    null_s = min(plan(ep, "rrt", nodes=n, seed=0, world=world).seconds for _ in range(3))
+    guided_s = min(plan(ep, guide=_TrivialGuide(), nodes=n, seed=0, world=world).seconds for _ in range(3))
+    return {
+        "planner_overhead_vs_ompl_rrt": round(ompl / lang, 3),
+        "planner_overhead_detail": {"nodes": overhead_nodes, "langrrt_nodes_per_s": round(lang),
+                                    "ompl_rrt_nodes_per_s": round(ompl)},
+        "oracle_nodes_per_s": round(nodes / total, 1),
+        "python_guide_us_per_node": round(1e6 * (guided_s - null_s) / n, 2),
+    }
+
+
 def format_bench(r: dict) -> str:
     w = r["workload"]
     lines = [
@@ -137,5 +177,9 @@ def format_bench(r: dict) -> str:
         f"node pipeline/s    {r['node_pipeline_per_s']:>12,.0f}   python+pillow {r['python_node_pipeline_per_s']:>9,.0f}"
         f"   x{r['node_pipeline_ratio']}",
         f"observations/s     {r['observations_per_s']:>12,.0f}   ({w['observation']})",
+        f"planner overhead   {r['planner_overhead_vs_ompl_rrt']:>12.2f}x  LangRRT's time per node over ompl::geometric::RRT's "
+        f"({r['planner_overhead_detail']['nodes']} nodes, no physics)",
+        f"RRT+Oracle nodes/s {r['oracle_nodes_per_s']:>12,.0f}   (test episodes, 500 nodes, physics and oracle included)",
+        f"Python guide       {r['python_guide_us_per_node']:>12.2f} us per node over the null guide",
     ]
     return "\n".join(lines)

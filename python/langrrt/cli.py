@@ -38,8 +38,23 @@ _seed = _int_at_least(0, "a seed")
 def cmd_maps(args) -> int:
     from .episodes import write_maps
 
-    written, kept = write_maps(args.split, args.count, args.seed, args.out, progress=not args.quiet)
-    print(f"{args.split}: wrote {written} episode(s), kept {kept} existing, in {args.out}")
+    written, kept = write_maps(args.split, args.count, args.seed, args.out, progress=not args.quiet,
+                               workers=args.workers, verify_nodes=args.verify_nodes)
+    check = f"verified by RRT+Oracle with {args.verify_nodes} nodes" if args.verify_nodes else "not verified"
+    print(f"{args.split}: wrote {written} episode(s) ({check}), kept {kept} existing, in {args.out}")
+    return 0
+
+
+def cmd_demos(args) -> int:
+    import time
+
+    from .episodes import write_demos
+
+    t0 = time.perf_counter()
+    written, kept = write_demos(args.split, args.count, args.seed, args.out, progress=not args.quiet,
+                                workers=args.workers, verify_nodes=args.verify_nodes)
+    print(f"{args.split}: wrote {written} demonstration(s), kept {kept} existing, in {args.out} "
+          f"({time.perf_counter() - t0:.1f} s, {args.workers} worker(s))")
     return 0
 
 
@@ -172,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", parser_class=_Parser, required=True)
 
     from .scenario import EPISODE_SPLITS
+    from .verify import VERIFY_NODES
 
     m = sub.add_parser("maps", help="generate episodes, one JSON file each")
     m.add_argument("--split", required=True, choices=list(EPISODE_SPLITS))
@@ -179,7 +195,20 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--seed", required=True, type=_seed)
     m.add_argument("--out", required=True)
     m.add_argument("--quiet", action="store_true", help="no progress bar")
+    m.add_argument("--workers", type=_positive, default=1, help="processes")
+    m.add_argument("--verify-nodes", type=_seed, default=VERIFY_NODES,
+                   help=f"keep only episodes RRT+Oracle solves in this many nodes (default {VERIFY_NODES}; 0: no check)")
     m.set_defaults(func=cmd_maps)
+
+    de = sub.add_parser("demos", help="demonstrations: verified, shortened RRT+Oracle paths")
+    de.add_argument("--split", default="train", choices=list(EPISODE_SPLITS))
+    de.add_argument("--count", required=True, type=_positive)
+    de.add_argument("--seed", required=True, type=_seed)
+    de.add_argument("--out", required=True)
+    de.add_argument("--quiet", action="store_true", help="no progress bar")
+    de.add_argument("--workers", type=_positive, default=1, help="processes")
+    de.add_argument("--verify-nodes", type=_positive, default=VERIFY_NODES)
+    de.set_defaults(func=cmd_demos)
 
     r = sub.add_parser("render", help="draw an episode's map (and a state, a path) as PNG")
     r.add_argument("--episode", required=True)

@@ -254,13 +254,14 @@ class _Builder:
         return True
 
 
-def generate_episode(split: str, seed: int, index: int) -> dict:
+def generate_episode(split: str, seed: int, index: int, attempt: int = 0) -> dict:
     """The episode (command and map) for (split, seed, index); its generator is
-    numpy.random.default_rng([seed, index, crc32(split)]), so splits of one seed differ."""
+    numpy.random.default_rng([seed, index, crc32(split), attempt]), so splits of one seed differ
+    and a rejected episode (see verify.py) is redrawn reproducibly with the next attempt."""
     if split not in EPISODE_SPLITS:
         raise ValueError(f"split: unknown split {split!r} (expected one of {', '.join(EPISODE_SPLITS)})")
     spec = EPISODE_SPLITS[split]
-    rng = np.random.default_rng([seed, index, zlib.crc32(split.encode())])
+    rng = np.random.default_rng([seed, index, zlib.crc32(split.encode()), attempt])
     for _attempt in range(200):
         tree = sample_command(rng, spec.concepts, spec.sentences)
         try:

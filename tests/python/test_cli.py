@@ -80,9 +80,10 @@ def test_bench_json_prints_every_figure():
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout)
     for key in ("extensions_per_s", "python_box2d_extensions_per_s", "node_pipeline_per_s",
-                "python_node_pipeline_per_s", "observations_per_s"):
+                "python_node_pipeline_per_s", "observations_per_s", "oracle_nodes_per_s"):
         assert res[key] > 0
     assert res["workload"]["cases_pushing"] > 0
+    assert res["planner_overhead_vs_ompl_rrt"] > 0 and "python_guide_us_per_node" in res
 
 
 def test_demo_plans_a_bundled_episode(tmp_path):

@@ -191,3 +191,28 @@ def test_cli_plan_json_agrees_with_judge(tmp_path):
     bad.write_text(json.dumps({"map": EASY["map"]}))
     r = subprocess.run([sys.executable, "-m", "langrrt", "plan", "--episode", str(bad)], capture_output=True, text=True)
     assert r.returncode == 2 and "needs an episode with a command" in r.stderr
+
+
+def test_selection_weights_nodes_by_their_likelihood():
+    """With q = 3 east of x = 3 and 1 west of it, the east nodes are picked about three times as
+    often as their Voronoi share says (importance resampling of K = 8 samples: approximately)."""
+
+    class EastHeavy(langrrt.Guide):
+        def evaluate(self, queries):
+            return [(None, 0.0, 3.0 if state.robot_pose[0] > 3.0 else 1.0, 0.0, None) for *_, state in queries]
+
+    world = langrrt.World(OPEN)
+    r = _core.plan(world, "", EastHeavy(), 40, 2, 0.0, {"voronoi_samples": 32}, 40_000)
+    poses = np.array(r["node_poses"])
+    counts = np.array(r["selection_counts"], float)
+    rng = np.random.default_rng(1)
+    n = 100_000
+    xs, ys, ts = rng.uniform(0, 6, n), rng.uniform(0, 6, n), rng.uniform(-math.pi, math.pi, n)
+    d = (np.hypot(xs[:, None] - poses[None, :, 0], ys[:, None] - poses[None, :, 1])
+         + 0.2 * np.abs(np.angle(np.exp(1j * (ts[:, None] - poses[None, :, 2])))))
+    v = np.bincount(d.argmin(1), minlength=len(poses)) / n
+    q = np.where(poses[:, 0] > 3.0, 3.0, 1.0)
+    expected = v * q / (v * q).sum()
+    east = poses[:, 0] > 3.0
+    assert 0.05 < expected[east].sum() < 0.95  # both groups matter
+    assert abs(counts[east].sum() / counts.sum() - expected[east].sum()) < 0.05
