@@ -86,7 +86,7 @@ def test_same_seed_same_episode_and_splits_differ():
 def test_cli_test_56_episodes(tmp_path):
     out = tmp_path / "eps"
     r = subprocess.run([sys.executable, "-m", "langrrt", "maps", "--split", "test-56", "--count", "20", "--seed", "1",
-                        "--out", str(out), "--quiet"], capture_output=True, text=True)
+                        "--out", str(out), "--quiet", "--verify-nodes", "0"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     files = sorted(out.iterdir())
     assert len(files) == 20
@@ -133,3 +133,37 @@ def test_env_rewards_the_oracle():
             break
     assert terminated and rewards[-1] == 1.0 and sum(rewards) == 1.0
     assert 5 <= len(rewards) <= 7
+
+
+def test_verified_episodes_record_their_check_and_replay(tmp_path):
+    """maps keeps an episode only if RRT+Oracle solves it; the check is in the file; in parallel."""
+    out = tmp_path / "v"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "maps", "--split", "test-2", "--count", "4", "--seed", "3",
+                        "--out", str(out), "--quiet", "--workers", "2"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    for f in sorted(out.iterdir()):
+        ep = json.loads(f.read_text())
+        v = ep["verified"]
+        assert v["planner"] == "oracle" and v["nodes"] == 5000 and 1 <= v["nodes_used"] <= 5000
+        result = langrrt.plan(ep, "oracle", nodes=v["nodes"], seed=v["seed"], stop_early=True)
+        assert result.success and result.nodes == v["nodes_used"]
+
+
+def test_demonstrations_are_shortened_and_reverified(tmp_path):
+    out = tmp_path / "d"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--split", "train", "--count", "3", "--seed", "4",
+                        "--out", str(out), "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    files = sorted(out.iterdir())
+    assert len(files) == 3
+    for f in files:
+        demo = json.loads(f.read_text())
+        ep = demo["episode"]
+        world = langrrt.World(ep["map"])
+        assert len(demo["moves"]) <= demo["planned_moves"] and len(demo["states"]) == len(demo["moves"]) + 1
+        states = [world.initial_state()]
+        for m in demo["moves"]:  # every move valid, and the states are what the physics gives
+            states.append(world.extend(states[-1], tuple(m)))
+            assert states[-1] is not None
+        assert [world.state_to_json(s) for s in states] == demo["states"]
+        assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"]

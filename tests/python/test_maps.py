@@ -80,9 +80,9 @@ def run_cli(*args):
 
 def test_cli_maps_writes_valid_identical_files(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    r = run_cli("maps", "--split", "test", "--count", "20", "--seed", "1", "--out", str(a), "--quiet")
+    r = run_cli("maps", "--split", "test", "--count", "20", "--seed", "1", "--out", str(a), "--quiet", "--verify-nodes", "0")
     assert r.returncode == 0, r.stderr
-    run_cli("maps", "--split", "test", "--count", "20", "--seed", "1", "--out", str(b), "--quiet")
+    run_cli("maps", "--split", "test", "--count", "20", "--seed", "1", "--out", str(b), "--quiet", "--verify-nodes", "0")
     files = sorted(p.name for p in a.iterdir())
     assert len(files) == 20
     for name in files:
@@ -92,6 +92,6 @@ def test_cli_maps_writes_valid_identical_files(tmp_path):
         assert ep["command"] and ep["tree"] and ep["split"] == "test" and ep["seed"] == 1
         assert langrrt.World(ep["map"]).map_json() == ep["map"]
     # Rerunning into the same folder keeps what is there.
-    r = run_cli("maps", "--split", "test", "--count", "22", "--seed", "1", "--out", str(a), "--quiet")
-    assert "wrote 2 episode(s), kept 20 existing" in r.stdout
+    r = run_cli("maps", "--split", "test", "--count", "22", "--seed", "1", "--out", str(a), "--quiet", "--verify-nodes", "0")
+    assert "wrote 2 episode(s) (not verified), kept 20 existing" in r.stdout
     assert not any(p.name.startswith(".") for p in a.iterdir())  # no temporary files left
