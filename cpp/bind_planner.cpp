@@ -205,13 +205,20 @@ void bindPlanner(py::module_& m) {
       },
       py::arg("nodes") = 5000, "(LangRRT nodes/s, ompl::geometric::RRT nodes/s) on the same SE(2) world.");
   m.def("planner_defaults", []() {
+    // Read off a planner, so the documented defaults cannot drift from the code.
+    Map empty;
+    empty.bounds = {0, 0, 1, 1};
+    empty.robot.pose = {0.5, 0.5, 0.0};
+    const World world(empty);
+    NullGuide guide;
+    LangRRT planner(world, guide, world.initialState(), 1, 0);
     py::dict d;
-    d["step_size"] = kMaxStep;
-    d["voronoi_samples"] = 8;
-    d["gripper_toggle_probability"] = 0.1;
-    d["stop_threshold"] = 0.5;
-    d["tempering"] = 1.0;
-    d["stop_early"] = false;
+    d["step_size"] = planner.getStepSize();
+    d["voronoi_samples"] = planner.getVoronoiSamples();
+    d["gripper_toggle_probability"] = planner.getGripperToggleProbability();
+    d["stop_threshold"] = planner.getStopThreshold();
+    d["tempering"] = planner.getTempering();
+    d["stop_early"] = planner.getStopEarly();
     return d;
   });
 }

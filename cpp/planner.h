@@ -110,7 +110,7 @@ class LangRRT : public ompl::base::Planner {
   ObservationSpec obs_spec_;                    ///< observation size for guides that want images
   std::vector<uint8_t> obs_;                    ///< observation buffer
   Configuration probe_;                         ///< the sample being queried
-  double step_size_ = kMaxStep;                 ///< longest translation of an RRT steer (m)
+  double step_size_ = 0.1;                      ///< longest translation of an RRT steer (m); calibrated, see README
   int voronoi_samples_ = 8;                     ///< K: uniform samples per selection
   double gripper_toggle_ = 0.1;                 ///< chance an RRT move also toggles the gripper
   double stop_threshold_ = 0.5;                 ///< stop probability that completes a clause

@@ -216,3 +216,17 @@ def test_selection_weights_nodes_by_their_likelihood():
     east = poses[:, 0] > 3.0
     assert 0.05 < expected[east].sum() < 0.95  # both groups matter
     assert abs(counts[east].sum() / counts.sum() - expected[east].sum()) < 0.05
+
+
+@pytest.mark.parametrize("split", ["train", "test-2", "test-56", "obstacles", "cuplid", "door", "seq-1", "seq-2", "seq-3"])
+def test_plan_works_on_every_split_and_agrees_with_judge(split):
+    from langrrt.scenario import generate_episode
+
+    ep = generate_episode(split, 8, 0)
+    world = langrrt.World(ep["map"])
+    r = langrrt.plan(ep, "oracle", nodes=500, seed=0, world=world)
+    states = [world.initial_state()]
+    for m in r.moves:
+        states.append(world.extend(states[-1], tuple(m)))
+    assert states == list(r.states)
+    assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"] == r.success
