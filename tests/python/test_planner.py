@@ -20,6 +20,15 @@ def episode(*objects, tree, **fields):
     return {"command": None, "tree": tree, "map": room(*objects, **fields)}
 
 
+def voronoi_shares(poses, n=200_000, seed=0):
+    """Each node's Voronoi share, by Monte Carlo under the planner's metric (0.2 m per radian)."""
+    rng = np.random.default_rng(seed)
+    xs, ys, ts = rng.uniform(0, 6, n), rng.uniform(0, 6, n), rng.uniform(-math.pi, math.pi, n)
+    d = (np.hypot(xs[:, None] - poses[None, :, 0], ys[:, None] - poses[None, :, 1])
+         + 0.2 * np.abs(np.angle(np.exp(1j * (ts[:, None] - poses[None, :, 2])))))
+    return np.bincount(d.argmin(1), minlength=len(poses)) / n
+
+
 EASY = episode(obj(0, "ball", 2.2, 2.0, color="red"), obj(1, "block", 3.0, 3.0, color="blue"), tree="(approach (red ball))")
 
 
@@ -63,13 +72,7 @@ def test_with_q_one_selection_follows_the_voronoi_shares():
     r = _core.plan(langrrt.World(OPEN), "", "rrt", 12, 3, 0.0, {}, 20_000)
     poses = np.array(r["node_poses"])
     counts = np.array(r["selection_counts"])
-    # Voronoi shares by Monte Carlo under the planner's metric (0.2 m per radian of heading).
-    rng = np.random.default_rng(0)
-    n = 200_000
-    xs, ys, ts = rng.uniform(0, 6, n), rng.uniform(0, 6, n), rng.uniform(-math.pi, math.pi, n)
-    d = (np.hypot(xs[:, None] - poses[None, :, 0], ys[:, None] - poses[None, :, 1])
-         + 0.2 * np.abs(np.angle(np.exp(1j * (ts[:, None] - poses[None, :, 2])))))
-    shares = np.bincount(d.argmin(1), minlength=len(poses)) / n
+    shares = voronoi_shares(poses)
     freq = counts / counts.sum()
     assert np.abs(freq - shares).max() < 0.02, (freq, shares)
     del ep
@@ -205,12 +208,7 @@ def test_selection_weights_nodes_by_their_likelihood():
     r = _core.plan(world, "", EastHeavy(), 40, 2, 0.0, {"voronoi_samples": 32}, 40_000)
     poses = np.array(r["node_poses"])
     counts = np.array(r["selection_counts"], float)
-    rng = np.random.default_rng(1)
-    n = 100_000
-    xs, ys, ts = rng.uniform(0, 6, n), rng.uniform(0, 6, n), rng.uniform(-math.pi, math.pi, n)
-    d = (np.hypot(xs[:, None] - poses[None, :, 0], ys[:, None] - poses[None, :, 1])
-         + 0.2 * np.abs(np.angle(np.exp(1j * (ts[:, None] - poses[None, :, 2])))))
-    v = np.bincount(d.argmin(1), minlength=len(poses)) / n
+    v = voronoi_shares(poses, 100_000, 1)
     q = np.where(poses[:, 0] > 3.0, 3.0, 1.0)
     expected = v * q / (v * q).sum()
     east = poses[:, 0] > 3.0
