@@ -13,6 +13,10 @@ namespace {
 constexpr double kObjectOverlapTolerance = 0.005;
 // An object may touch static geometry but not overlap it deeper than this (m).
 constexpr double kStaticOverlapTolerance = 1e-4;
+// The same for states, which may come from the physics (Box2D's contact slop, a pushed object
+// squeezed against another): a penetration the physics can produce is no malformed input.
+constexpr double kStateObjectTolerance = 0.05;
+constexpr double kStateStaticTolerance = 0.01;
 
 std::string at(const std::string& path, size_t i) { return path + "[" + std::to_string(i) + "]"; }
 
@@ -30,6 +34,7 @@ const PhysicsParams& physicsParams() {
 }
 
 World::World(Map map) : map_(std::move(map)), scene_(map_) {
+  // (validated at the end, with the map tolerances)
   palm_ = CollisionShape::box(kPalmDepth, kPalmWidth);
   finger_ = CollisionShape::box(kFingerLength, kFingerThickness);
   const double tol = physicsParams().penetration_tolerance;
@@ -37,14 +42,16 @@ World::World(Map map) : map_(std::move(map)), scene_(map_) {
     shape_.push_back(shapeFor(o.shape, o.size, 0.0));
     core_.push_back(shapeFor(o.shape, o.size, tol));
   }
-  validateGeometry(initialState(), "map.objects", "map.robot");
+  validateGeometry(initialState(), "map.objects", "map.robot", kObjectOverlapTolerance, kStaticOverlapTolerance);
 }
 
 World World::fromJson(const Json& j, const std::string& path) { return World(parseMap(j, path)); }
 
 WorldState World::parseState(const Json& j, const std::string& path) const {
   WorldState s = langrrt::parseState(j, map_, path);
-  validateGeometry(s, path + ".objects", path + ".robot");
+  // A state may come from the physics: Box2D lets pushed bodies sink into each other and into
+  // walls by a few millimetres, so states get those tolerances where maps get none.
+  validateGeometry(s, path + ".objects", path + ".robot", kStateObjectTolerance, kStateStaticTolerance);
   return s;
 }
 
@@ -80,7 +87,8 @@ const CollisionShape& World::heldShape(const WorldState& s, bool core) const {
   return core ? *core_[s.robot.holding] : *shape_[s.robot.holding];
 }
 
-void World::validateGeometry(const WorldState& s, const std::string& op, const std::string& rp) const {
+void World::validateGeometry(const WorldState& s, const std::string& op, const std::string& rp, double object_tol,
+                             double static_tol) const {
   // Every free body (an object not inside a cup, a lid that is off) against bounds and statics.
   struct Body {
     int index;
@@ -101,7 +109,7 @@ void World::validateGeometry(const WorldState& s, const std::string& op, const s
       if (it.kind == StaticScene::Kind::Landmark && it.index == b.index && !b.lid) continue;
       if (it.kind == StaticScene::Kind::Door && s.door_open) continue;
       if (!it.box.overlaps(boundsOf(fp))) continue;
-      if (overlapDepth(fp, it.polygon) > kStaticOverlapTolerance)
+      if (overlapDepth(fp, it.polygon) > static_tol)
         throw InputError(name + ": object overlaps map." + scene_.describe(static_cast<int>(k)));
     }
   }
@@ -114,7 +122,7 @@ void World::validateGeometry(const WorldState& s, const std::string& op, const s
         continue;  // what is held may still overlap the cup it was just taken from
       const Polygon fx = footprint(s, x.index, x.lid), fy = footprint(s, y.index, y.lid);
       if (!boundsOf(fx).overlaps(boundsOf(fy))) continue;
-      if (overlapDepth(fx, fy) > kObjectOverlapTolerance)
+      if (overlapDepth(fx, fy) > object_tol)
         throw InputError(at(op, y.index) + (y.lid ? ".lid_pose" : "") + ": object overlaps " +
                          at(op, x.index) + (x.lid ? " (its lid)" : ""));
     }

@@ -70,8 +70,8 @@ class World {
   Pose2 heldPose(const WorldState& s) const;
 
  private:
-  void validateGeometry(const WorldState& s, const std::string& objects_path,
-                        const std::string& robot_path) const;
+  void validateGeometry(const WorldState& s, const std::string& objects_path, const std::string& robot_path,
+                        double object_tolerance, double static_tolerance) const;
   bool openGripper(WorldState& s) const;
   bool closeGripper(WorldState& s) const;
   bool outOfBounds(const Polygon& p) const;

@@ -110,7 +110,10 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     py_ext_rate = _python_rate(py_ext, len(states), seconds)
     py_pipe_rate = _python_rate(py_pipe, len(states), seconds)
     planner = bench_planner(quick)
-    return {**planner,
+    from .models.train import steps_per_second
+
+    training = round(steps_per_second(seconds=0.5 if quick else 5.0), 1)
+    return {**planner, "training_steps_per_s": training,
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -181,5 +184,6 @@ def format_bench(r: dict) -> str:
         f"({r['planner_overhead_detail']['nodes']} nodes, no physics)",
         f"RRT+Oracle nodes/s {r['oracle_nodes_per_s']:>12,.0f}   (test episodes, 500 nodes, physics and oracle included)",
         f"Python guide       {r['python_guide_us_per_node']:>12.2f} us per node over the null guide",
+        f"training           {r['training_steps_per_s']:>12,.0f}   demonstration steps/s, phase 1, batch 16 (torch threads: 2)",
     ]
     return "\n".join(lines)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from . import _core
 from ._version import __version__
@@ -150,10 +151,10 @@ def cmd_plan(args) -> int:
     from .planning import plan
 
     ep, world = load_world(args.episode)
-    if args.planner == "oracle" and not ep.get("tree"):
-        raise UsageError(f"{args.episode}: tree: the oracle planner needs an episode with a command")
+    if args.planner != "rrt" and not ep.get("tree"):
+        raise UsageError(f"{args.episode}: tree: the {args.planner} planner needs an episode with a command")
     try:
-        result = plan(ep, args.planner, nodes=args.nodes, seed=args.seed, world=world)
+        result = plan(ep, args.planner, nodes=args.nodes, seed=args.seed, world=world, model=args.model)
     except _core.InputError as e:
         raise UsageError(f"{args.episode}: {e}") from None
     out = result.to_json(world)
@@ -172,6 +173,32 @@ def cmd_plan(args) -> int:
               f"path of {len(result.moves)} moves; stop probability {result.stop_prob:.2f}")
         if result.reason:
             print(f"why: {result.reason}")
+    return 0
+
+
+def cmd_train(args) -> int:
+    import shlex
+    import sys as _sys
+
+    from .models.train import TrainConfig, train
+
+    if not Path(args.data).is_dir():
+        raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
+    cfg = TrainConfig(arch=args.arch, epochs_phase1=args.epochs1, epochs_phase2=args.epochs2, batch=args.batch,
+                      lr=args.lr, seed=args.seed, limit=args.limit, val_episodes=args.val_episodes)
+    command = "langrrt " + " ".join(shlex.quote(a) for a in _sys.argv[1:])
+    try:
+        record = train(args.data, args.out, cfg, resume=args.resume, progress=not args.quiet, command=command)
+    except FileNotFoundError as e:
+        raise UsageError(str(e)) from None
+    for phase, epochs in record["phases"].items():
+        if epochs:
+            last = epochs[-1]
+            print(f"phase {phase}: {len(epochs)} epoch(s), loss {last['loss']}, {last['steps_per_s']} steps/s")
+    for phase, v in record["validation"].items():
+        if v.get("episodes"):
+            print(f"validation after phase {phase}: {v['success_rate']:.2f} on {v['episodes']} episodes")
+    print(f"wrote {args.out}/model.pt and {args.out}/training.json")
     return 0
 
 
@@ -231,13 +258,29 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plan", help="plan an episode with the language RRT")
     pl.add_argument("--episode", required=True)
-    pl.add_argument("--planner", choices=["rrt", "oracle"], default="oracle")
+    pl.add_argument("--planner", choices=["rrt", "oracle", "ours", "bow", "rnn"], default="oracle")
+    pl.add_argument("--model", help="a folder written by langrrt train (default: the shipped model)")
     pl.add_argument("--nodes", type=_positive, default=500)
     pl.add_argument("--seed", type=_seed, default=0)
     pl.add_argument("--json", action="store_true")
     pl.add_argument("--out", help="write the result JSON here")
     pl.add_argument("--render", help="write a PNG of the map, the search tree and the path")
     pl.set_defaults(func=cmd_plan)
+
+    t = sub.add_parser("train", help="train a network from demonstrations (two phases)")
+    t.add_argument("--data", required=True, help="a folder written by langrrt demos")
+    t.add_argument("--arch", choices=["compositional", "bow"], default="compositional")
+    t.add_argument("--out", required=True)
+    t.add_argument("--epochs1", type=_positive, default=4, help="phase 1 epochs (moves)")
+    t.add_argument("--epochs2", type=_positive, default=1, help="phase 2 epochs (stop probability)")
+    t.add_argument("--batch", type=_positive, default=16)
+    t.add_argument("--lr", type=float, default=1e-3)
+    t.add_argument("--seed", type=_seed, default=0)
+    t.add_argument("--limit", type=_positive, help="use only the first N demonstrations")
+    t.add_argument("--val-episodes", type=_seed, default=20)
+    t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    t.add_argument("--quiet", action="store_true")
+    t.set_defaults(func=cmd_train)
 
     b = sub.add_parser("bench", help="speed of the core against its Python baselines")
     b.add_argument("--json", action="store_true")

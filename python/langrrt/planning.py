@@ -1,8 +1,10 @@
 """`langrrt.plan`: run the language RRT (C++, `cpp/planner.cpp`) on an episode.
 
 Planners: ``rrt`` (plain RRT: no guide), ``oracle`` (RRT+Oracle: the oracle's verdict as stop
-probability), or any :class:`langrrt.Guide` passed as ``guide`` (a Python object whose batch
-``evaluate`` steers the C++ planner). Success is the oracle's verdict on the returned path
+probability), ``ours`` (the compositional network as guide), ``bow`` (the BoW baseline as guide),
+``rnn`` (RNN-Only: the compositional network driving greedily, no planner), or any
+:class:`langrrt.Guide` passed as ``guide`` (a Python object whose batch ``evaluate`` steers the
+C++ planner). ``model`` is a folder written by ``langrrt train`` (default: the shipped model). Success is the oracle's verdict on the returned path
 replayed from the start.
 """
 
@@ -12,7 +14,9 @@ from dataclasses import dataclass, field
 
 from . import _core
 
-PLANNERS = ("rrt", "oracle")
+PLANNERS = ("rrt", "oracle", "ours", "bow", "rnn")
+#: Where the shipped default models live (export/default: compositional; export/default-bow: BoW).
+DEFAULT_MODELS = {"ours": "default", "rnn": "default", "bow": "default-bow"}
 #: Defaults of the planner's tunables (declared as OMPL parameters on LangRRT).
 DEFAULTS = _core.planner_defaults()
 
@@ -41,20 +45,59 @@ class PlanResult:
                 "final_state": world.state_to_json(self.final_state), "reason": self.reason}
 
 
+def default_model(planner: str) -> str:
+    """The shipped default model's folder (under export/ in the source tree), or
+    $LANGRRT_MODEL_DIR/<name>."""
+    import os
+    from pathlib import Path
+
+    name = DEFAULT_MODELS[planner]
+    root = Path(os.environ.get("LANGRRT_MODEL_DIR", Path(__file__).resolve().parents[2] / "export"))
+    path = root / name
+    if not (path / "model.pt").exists():
+        raise _core.InputError(f"model: no default model at {path} (train one with langrrt train, or pass --model)")
+    return str(path)
+
+
+_MODELS: dict = {}
+
+
+def load_cached(folder: str):
+    """A trained network, loaded once per process."""
+    from .models.train import load_model
+
+    if folder not in _MODELS:
+        try:
+            _MODELS[folder] = load_model(folder)
+        except FileNotFoundError as e:
+            raise _core.InputError(f"model: {e}") from None
+    return _MODELS[folder]
+
+
 def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0, guide: _core.Guide | None = None,
-         world: _core.World | None = None, time_limit: float = 0.0, **params) -> PlanResult:
+         world: _core.World | None = None, time_limit: float = 0.0, model: str | None = None, **params) -> PlanResult:
     """Plans for `episode` (a dict with "map" and "tree"). `params` set the planner's tunables
     (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early)."""
     world = world or _core.World(episode["map"])
     tree = episode.get("tree") or ""
-    if guide is not None:
-        how = guide
-    elif planner in PLANNERS:
-        how = planner
-    else:
+    if guide is None and planner not in PLANNERS:
         raise _core.InputError(f"planner: unknown planner {planner!r} (expected {', '.join(PLANNERS)}, or a guide)")
-    if planner == "oracle" and not tree and guide is None:
-        raise _core.InputError("planner: the oracle planner needs an episode with a command (tree)")
+    if guide is None and planner != "rrt" and not tree:
+        raise _core.InputError(f"planner: the {planner} planner needs an episode with a command (tree)")
+    if guide is None and planner in ("ours", "bow", "rnn"):
+        net = load_cached(model or default_model(planner))
+        if planner == "rnn":
+            from .models.rollout import greedy_rollout
+
+            r = greedy_rollout(net, episode, world)
+            path = [s.robot_pose + (s.opening,) for s in r["states"]]
+            return PlanResult(success=r["success"], nodes=len(r["states"]), iterations=len(r["moves"]),
+                              seconds=r["seconds"], stop_prob=r["stop_prob"], path=path, moves=r["moves"],
+                              states=r["states"], tree=[], reason=r["reason"])
+        from .models.guide import ModelGuide
+
+        guide = ModelGuide(net, tree)
+    how = guide if guide is not None else planner
     r = _core.plan(world, tree, how, int(nodes), int(seed), float(time_limit),
                    {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in params.items()})
     return PlanResult(success=r["success"], nodes=r["nodes"], iterations=r["iterations"], seconds=r["seconds"],

@@ -84,6 +84,7 @@ def test_bench_json_prints_every_figure():
         assert res[key] > 0
     assert res["workload"]["cases_pushing"] > 0
     assert res["planner_overhead_vs_ompl_rrt"] > 0 and "python_guide_us_per_node" in res
+    assert res["training_steps_per_s"] > 0
 
 
 def test_demo_plans_a_bundled_episode(tmp_path):

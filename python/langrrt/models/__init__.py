@@ -1,0 +1,1 @@
+"""PyTorch models: modules, networks, training, the planner guide adapter."""

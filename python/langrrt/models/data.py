@@ -1,0 +1,73 @@
+"""Demonstrations as training tensors: observations re-rendered from the stored states by the C++
+core (so training sees exactly what the planner will), moves normalised by the step bounds,
+gripper classes, the clause each state works on, and the stop targets."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .. import _core
+from ..language.tree import parse_sexpr
+from .networks import Plan
+
+_C = _core.constants()
+MOVE_SCALE = np.array([_C["max_step"], _C["max_step"], _C["max_turn"]])
+GRIPPER = {"keep": 0, "open": 1, "close": 2}
+
+
+@dataclass
+class Demo:
+    tree: str
+    plans: tuple  #: Plan per clause
+    images: torch.Tensor  #: (T+1, 64, 64, 3) uint8
+    proprio: torch.Tensor  #: (T+1, 2)
+    moves: torch.Tensor  #: (T, 3) normalised to [-1, 1]
+    grips: torch.Tensor  #: (T,) 0 keep, 1 open, 2 close
+    clause: torch.Tensor  #: (T+1,) the clause each state works on
+    stop: torch.Tensor  #: (T+1,) 1 where the state completes its clause
+
+    @property
+    def steps(self) -> int:
+        return int(self.moves.shape[0])
+
+
+def load_demo(path: str | Path) -> Demo:
+    d = json.loads(Path(path).read_text())
+    ep = d["episode"]
+    world = _core.World(ep["map"])
+    states = [world.state_from_json(s) for s in d["states"]]
+    oracle = _core.Oracle(world, ep["tree"])
+    clause, stop = [], []
+    p = oracle.start(states[0])
+    for i, s in enumerate(states):
+        if i > 0:
+            before = p.clause
+            p = oracle.advance(p, s)
+            clause.append(before)
+            stop.append(1.0 if p.clause > before else 0.0)
+        else:
+            clause.append(0)
+            stop.append(1.0 if p.clause > 0 else 0.0)
+    tree = parse_sexpr(ep["tree"])
+    moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
+    return Demo(
+        tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses),
+        images=torch.from_numpy(world.observe_batch(states)),
+        proprio=torch.from_numpy(np.stack([world.proprio(s) for s in states])),
+        moves=torch.from_numpy(moves.astype(np.float32)),
+        grips=torch.tensor([GRIPPER[m[3]] for m in d["moves"]], dtype=torch.long),
+        clause=torch.tensor(clause, dtype=torch.long), stop=torch.tensor(stop, dtype=torch.float32))
+
+
+def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False) -> list[Demo]:
+    from tqdm import tqdm
+
+    files = sorted(Path(folder).glob("*.json"))[:limit]
+    if not files:
+        raise FileNotFoundError(f"{folder}: no demonstration files (*.json)")
+    return [load_demo(f) for f in tqdm(files, desc="demos", disable=not progress, leave=False)]

@@ -1,0 +1,82 @@
+"""The guide adapter: a trained network steering the C++ planner (DESIGN §5, §6).
+
+Per tree node the guide state is (clause, hidden states of that clause's words, the node's own
+proposal); the child of a node whose stop probability passed the threshold starts the next clause
+from fresh hidden states. q(child) is the likelihood of the move taken under the parent's
+proposal, the confidence comes from the spread of the child's own proposal, and the stop
+probability from the head.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from .. import _core
+from ..language.tree import parse_sexpr
+from .data import MOVE_SCALE
+from .modules import confidence_from_spread, move_log_likelihood
+from .networks import Plan
+
+_GRIP = {"keep": 0, "open": 1, "close": 2}
+#: q is exp(log-likelihood) clipped to this range, so no node is ever unreachable or all-dominant.
+LOG_Q_RANGE = (-8.0, 4.0)
+
+
+class ModelGuide(_core.Guide):
+    def __init__(self, net: torch.nn.Module, tree: str):
+        super().__init__()
+        self.net = net.eval()
+        self.plans = [Plan.of(c) for c in parse_sexpr(tree).clauses]
+        self.needs_observation = True
+        self._scale = torch.tensor(MOVE_SCALE, dtype=torch.float32)
+
+    @torch.no_grad()
+    def outputs(self, queries):
+        """The network's raw outputs for a batch of queries, grouped by clause: a list of
+        (clause, indices, Output) — what `evaluate` turns into answers."""
+        groups: dict[int, list[int]] = {}
+        for i, (parent, obs, move, clause, state) in enumerate(queries):
+            groups.setdefault(min(clause, len(self.plans) - 1), []).append(i)
+        result = []
+        for clause, idx in groups.items():
+            plan = self.plans[clause]
+            hidden = []
+            for i in idx:
+                parent = queries[i][0]
+                if parent is not None and parent[0] == clause:
+                    hidden.append(parent[1])
+                else:
+                    hidden.append(torch.zeros(plan.words, 64))
+            image = torch.from_numpy(np.stack([queries[i][1] for i in idx]))
+            proprio = torch.from_numpy(np.stack([_proprio(queries[i][4]) for i in idx]))
+            out = self.net.step(plan, image, proprio, torch.stack(hidden, 1))
+            result.append((clause, idx, out))
+        return result
+
+    def evaluate(self, queries):
+        answers = [None] * len(queries)
+        for clause, idx, out in self.outputs(queries):
+            stop = torch.sigmoid(out.stop_logit)
+            conf = confidence_from_spread(out.log_std)
+            std = out.log_std.exp()
+            grip = torch.softmax(out.grip_logits, 1)
+            for k, i in enumerate(idx):
+                parent, _, move, _, _ = queries[i]
+                q = 1.0
+                if parent is not None:
+                    pm, pls, pg = parent[2]
+                    m = torch.tensor([move[:3]], dtype=torch.float32) / self._scale
+                    ll = move_log_likelihood(pm[None], pls[None], pg[None], m, torch.tensor([_GRIP[move[3]]]))
+                    q = math.exp(min(max(float(ll), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
+                state = (clause, out.hidden[:, k].clone(), (out.mean[k], out.log_std[k], out.grip_logits[k]))
+                proposal = ((out.mean[k] * self._scale).tolist(), (std[k] * self._scale).tolist(), grip[k].tolist())
+                answers[i] = (state, float(stop[k]), q, float(conf[k]), proposal)
+        return answers
+
+
+def _proprio(state) -> np.ndarray:
+    return np.array([state.opening / _core.constants()["max_opening"], 0.0 if state.holding_index is None else 1.0],
+                    dtype=np.float32)

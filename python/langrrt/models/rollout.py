@@ -1,0 +1,57 @@
+"""The RNN-Only baseline: the compositional network driving the robot greedily from the start,
+no planner — the mean of its move proposal and its likeliest gripper command at every step,
+until its stop probability passes the threshold on the last clause, a move is invalid, or the
+step limit."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+
+from .. import _core
+from ..language.tree import parse_sexpr
+from .data import MOVE_SCALE
+from .networks import Plan
+
+MAX_STEPS = 100  #: step limit of a greedy rollout
+_GRIPPER = ("keep", "open", "close")
+
+
+@torch.no_grad()
+def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_STEPS, threshold: float = 0.5):
+    plans = [Plan.of(c) for c in parse_sexpr(episode["tree"]).clauses]
+    state = world.initial_state()
+    states, moves = [state], []
+    clause, hidden = 0, net.initial_hidden(plans[0], 1)
+    stop_prob = 0.0
+    t0 = time.perf_counter()
+    c = _core.constants()
+    for _ in range(max_steps):
+        image = torch.from_numpy(world.observe(state)[None])
+        proprio = torch.from_numpy(world.proprio(state)[None])
+        out = net.step(plans[clause], image, proprio, hidden)
+        hidden = out.hidden
+        stop_prob = float(torch.sigmoid(out.stop_logit)[0])
+        if stop_prob >= threshold:
+            if clause == len(plans) - 1:
+                break
+            clause += 1
+            hidden = net.initial_hidden(plans[clause], 1)
+            continue
+        m = out.mean[0].numpy() * MOVE_SCALE
+        norm = float(np.hypot(m[0], m[1]))
+        if norm > c["max_step"]:
+            m[:2] *= c["max_step"] / norm
+        m[2] = float(np.clip(m[2], -c["max_turn"], c["max_turn"]))
+        move = (float(m[0]), float(m[1]), float(m[2]), _GRIPPER[int(out.grip_logits[0].argmax())])
+        nxt = world.extend(state, move)
+        if nxt is None:  # greedy: no other way round
+            break
+        state = nxt
+        states.append(state)
+        moves.append(move)
+    verdict = _core.Oracle(world, episode["tree"]).judge(states)
+    return {"success": verdict["satisfied"], "states": states, "moves": moves, "stop_prob": stop_prob,
+            "seconds": time.perf_counter() - t0, "reason": verdict["reason"]}
