@@ -1,7 +1,9 @@
-"""`make demo`: RRT+Oracle on a bundled episode, with the render of its search.
+"""`make demo`: the bundled episode planned by RRT+Oracle and, when the default model is there,
+by the compositional network (ours), with renders of their searches.
 
-The episode is the first test-2 episode of seed 0 whose command the oracle planner carries out
-within 500 nodes (a deterministic choice: the same episode, tree and path on every machine).
+The episode is the first test-2 episode of seed 0 that moves something (push, carry, grab, open)
+and that RRT+Oracle carries out within 500 nodes (a deterministic choice: the same episode, trees
+and paths on every machine).
 """
 
 from __future__ import annotations
@@ -9,27 +11,41 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import _core
-from .planning import plan
+from .planning import default_model, plan
 from .render import render_state, save_png, side_by_side
 from .scenario import generate_episode
+
+
+def _summary(name: str, r) -> str:
+    verdict = "satisfied" if r.success else f"not satisfied ({r.reason})"
+    return f"{name}: {verdict}; {r.nodes} nodes in {r.seconds * 1000:.0f} ms; the path has {len(r.moves)} moves"
 
 
 def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) -> int:
     for index in range(200):
         ep = generate_episode("test-2", seed, index)
+        if ep["tree"].split()[0].strip("(") not in ("push", "carry", "grab", "open"):
+            continue
         world = _core.World(ep["map"])
-        result = plan(ep, "oracle", nodes=nodes, seed=0, world=world)
-        if not result.success:
+        oracle = plan(ep, "oracle", nodes=nodes, seed=0, world=world)
+        if not oracle.success:
             continue
         print(f"episode: test-2, seed {seed}, index {index}: {len(ep['map']['objects'])} objects")
         print(f"command: {ep['command']}")
         print(f"tree:    {ep['tree']}")
-        print(f"RRT+Oracle: satisfied after {result.nodes} nodes in {result.seconds * 1000:.0f} ms; "
-              f"the path has {len(result.moves)} moves")
-        before = render_state(world, tree=result.tree, paths=[result.path])
-        after = render_state(world, result.final_state, paths=[result.path])
-        save_png(out, side_by_side([before, after]))
-        print(f"wrote {out} (left: the search tree and the path; right: the world at the end)")
+        print(_summary("RRT+Oracle", oracle))
+        panels = [render_state(world, tree=oracle.tree, paths=[oracle.path])]
+        try:
+            model = default_model("ours")
+        except _core.InputError:
+            model = None
+            print("ours: no default model under export/default (train one: see the README)")
+        if model:
+            ours = plan(ep, "ours", nodes=nodes, seed=0, world=world, model=model)
+            print(_summary("ours (the compositional network as guide)", ours))
+            panels.append(render_state(world, tree=ours.tree, paths=[ours.path]))
+        save_png(out, side_by_side(panels))
+        print(f"wrote {out} (the search trees and chosen paths: RRT+Oracle" + (", then ours)" if model else ")"))
         return 0
     print(f"error: no test-2 episode of seed {seed} was solved in {nodes} nodes")
     return 1

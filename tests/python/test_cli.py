@@ -91,7 +91,7 @@ def test_demo_plans_a_bundled_episode(tmp_path):
     out = tmp_path / "demo.png"
     r = run("demo", "--out", str(out))
     assert r.returncode == 0, r.stderr
-    assert "RRT+Oracle: satisfied" in r.stdout and "command:" in r.stdout
+    assert "RRT+Oracle: satisfied" in r.stdout and "command:" in r.stdout and "ours" in r.stdout
     img = decode_png(out.read_bytes())
     assert img.ndim == 3 and img.shape[1] > img.shape[0]  # before | after
 
