@@ -202,6 +202,22 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_eval(args) -> int:
+    from .evaluate import bar_plot, format_table, run_eval
+
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
+    try:
+        res = run_eval(args.experiment, planners, args.nodes, args.count, args.seed, args.workers, models,
+                       progress=not args.json)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if args.plot:
+        bar_plot(res, args.plot)
+    print(json.dumps(res) if args.json else format_table(res))
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -281,6 +297,19 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("eval", help="the paper's experiments: every planner on the same fresh episodes")
+    ev.add_argument("--experiment", required=True, choices=["concepts", "generalisation", "sentences"])
+    ev.add_argument("--planners", default="rnn,bow,ours,oracle")
+    ev.add_argument("--nodes", type=_positive, help="planner budget (default: the experiment's, 500 or 600)")
+    ev.add_argument("--count", type=_positive, default=200, help="episodes per column")
+    ev.add_argument("--seed", type=_seed, default=3000)
+    ev.add_argument("--workers", type=_positive, default=1)
+    ev.add_argument("--model", help="model folder for ours and rnn (default: export/default)")
+    ev.add_argument("--bow-model", help="model folder for bow (default: export/default-bow)")
+    ev.add_argument("--plot", help="write a bar plot PNG here")
+    ev.add_argument("--json", action="store_true")
+    ev.set_defaults(func=cmd_eval)
 
     b = sub.add_parser("bench", help="speed of the core against its Python baselines")
     b.add_argument("--json", action="store_true")

@@ -85,19 +85,35 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0
     if guide is None and planner != "rrt" and not tree:
         raise _core.InputError(f"planner: the {planner} planner needs an episode with a command (tree)")
     if guide is None and planner in ("ours", "bow", "rnn"):
-        net = load_cached(model or default_model(planner))
-        if planner == "rnn":
-            from .models.rollout import greedy_rollout
+        import torch
 
-            r = greedy_rollout(net, episode, world)
-            path = [s.robot_pose + (s.opening,) for s in r["states"]]
-            return PlanResult(success=r["success"], nodes=len(r["states"]), iterations=len(r["moves"]),
-                              seconds=r["seconds"], stop_prob=r["stop_prob"], path=path, moves=r["moves"],
-                              states=r["states"], tree=[], reason=r["reason"])
-        from .models.guide import ModelGuide
-
-        guide = ModelGuide(net, tree)
+        # Batch-1 inference gains nothing from more threads and loses much on a loaded machine.
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            return _plan_with_model(episode, planner, nodes, seed, world, time_limit,
+                                    load_cached(model or default_model(planner)), params)
+        finally:
+            torch.set_num_threads(threads)
     how = guide if guide is not None else planner
+    return _run(world, tree, how, nodes, seed, time_limit, params)
+
+
+def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params) -> PlanResult:
+    if planner == "rnn":
+        from .models.rollout import greedy_rollout
+
+        r = greedy_rollout(net, episode, world)
+        path = [s.robot_pose + (s.opening,) for s in r["states"]]
+        return PlanResult(success=r["success"], nodes=len(r["states"]), iterations=len(r["moves"]),
+                          seconds=r["seconds"], stop_prob=r["stop_prob"], path=path, moves=r["moves"],
+                          states=r["states"], tree=[], reason=r["reason"])
+    from .models.guide import ModelGuide
+
+    return _run(world, episode["tree"], ModelGuide(net, episode["tree"]), nodes, seed, time_limit, params)
+
+
+def _run(world, tree, how, nodes, seed, time_limit, params) -> PlanResult:
     r = _core.plan(world, tree, how, int(nodes), int(seed), float(time_limit),
                    {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in params.items()})
     return PlanResult(success=r["success"], nodes=r["nodes"], iterations=r["iterations"], seconds=r["seconds"],

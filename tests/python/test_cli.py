@@ -105,3 +105,17 @@ def test_png_round_trip_and_pillow_reads_it(tmp_path):
     p = tmp_path / "x.png"
     p.write_bytes(data)
     assert np.array_equal(np.asarray(Image.open(p)), img)
+
+
+def test_eval_prints_the_table_and_json(tmp_path):
+    plot = tmp_path / "bars.png"
+    r = run("eval", "--experiment", "concepts", "--planners", "oracle", "--count", "2",
+            "--seed", "5", "--json", "--plot", str(plot))
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res["experiment"] == "concepts" and res["nodes"] == 500 and res["seed"] == 5
+    assert set(res["results"]["oracle"]) == {"two", "five_six"}
+    assert all(v["n"] == 2 and 0 <= v["success_rate"] <= 1 for v in res["results"]["oracle"].values())
+    assert decode_png(plot.read_bytes()).ndim == 3
+    r = run("eval", "--experiment", "concepts", "--planners", "astar", "--count", "1")
+    assert r.returncode == 2 and "unknown planner 'astar'" in r.stderr
