@@ -11,16 +11,11 @@ import numpy as np
 from tqdm import tqdm
 
 from .io import dumps, write_atomic
-from .scenario import generate_episode
 from .verify import VERIFY_NODES, shortcut, verified_episode
 
 
 def episode_name(split: str, seed: int, index: int) -> str:
     return f"{split}-s{seed}-{index:05d}.json"
-
-
-def make_episode(split: str, seed: int, index: int) -> dict:
-    return generate_episode(split, seed, index)
 
 
 def _write_episode(args) -> int:

@@ -77,6 +77,9 @@ class ModelGuide(_core.Guide):
         return answers
 
 
+_MAX_OPENING = _core.constants()["max_opening"]
+
+
 def _proprio(state) -> np.ndarray:
-    return np.array([state.opening / _core.constants()["max_opening"], 0.0 if state.holding_index is None else 1.0],
-                    dtype=np.float32)
+    """World.proprio without the World: the query carries the state, not its world."""
+    return np.array([state.opening / _MAX_OPENING, 0.0 if state.holding_index is None else 1.0], dtype=np.float32)

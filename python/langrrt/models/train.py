@@ -134,9 +134,15 @@ def validate(net: nn.Module, cfg: TrainConfig) -> dict:
     if cfg.val_episodes <= 0:
         return {"episodes": 0}
     wins = 0
-    for i in range(cfg.val_episodes):
-        ep = generate_episode("train", cfg.val_seed, i)
-        wins += bool(plan(ep, guide=ModelGuide(net, ep["tree"]), nodes=cfg.val_nodes, seed=0).success)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # batch-1 inference, as langrrt.plan does with a model
+    try:
+        for i in range(cfg.val_episodes):
+            ep = generate_episode("train", cfg.val_seed, i)
+            wins += bool(plan(ep, guide=ModelGuide(net, ep["tree"]), nodes=cfg.val_nodes, seed=0).success)
+    finally:
+        torch.set_num_threads(threads)
+    net.train()
     return {"episodes": cfg.val_episodes, "seed": cfg.val_seed, "nodes": cfg.val_nodes,
             "success_rate": round(wins / cfg.val_episodes, 3)}
 
