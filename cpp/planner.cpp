@@ -274,10 +274,14 @@ std::vector<int> LangRRT::selectionCounts(int draws) {
 }
 
 int LangRRT::bestNode() const {
-  // The deepest clause first, then the highest stop probability, then the earliest node.
-  int best = 0;
+  // The deepest clause first, then the highest stop probability, then the earliest node. The
+  // start is the answer only when it completes the command: an empty path is never a guess (a
+  // learned guide may rate the start highest when it rates everything low).
+  const Node& root = nodes_[0];
+  if (nodes_.size() == 1 || (root.clause == clauses_ - 1 && root.guide.stop >= stop_threshold_)) return 0;
+  int best = 1;
   double best_score = -1.0;
-  for (size_t i = 0; i < nodes_.size(); ++i) {
+  for (size_t i = 1; i < nodes_.size(); ++i) {
     const double score = nodes_[i].clause + std::clamp(nodes_[i].guide.stop, 0.0, 1.0);
     if (score > best_score) best_score = score, best = static_cast<int>(i);
   }

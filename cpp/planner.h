@@ -58,7 +58,7 @@ class LangRRT : public ompl::base::Planner {
 
   /// Nodes in the order they were added (the root first).
   const std::vector<Node>& nodes() const { return nodes_; }
-  /// Index of the node returned: the one most likely to complete the command.
+  /// Index of the node returned: the one most likely to complete the command (the start only if it does).
   int bestNode() const;
   /// Indices from the root to `node`.
   std::vector<int> pathTo(int node) const;

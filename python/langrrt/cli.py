@@ -185,7 +185,8 @@ def cmd_train(args) -> int:
     if not Path(args.data).is_dir():
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
     cfg = TrainConfig(arch=args.arch, epochs_phase1=args.epochs1, epochs_phase2=args.epochs2, batch=args.batch,
-                      lr=args.lr, seed=args.seed, limit=args.limit, val_episodes=args.val_episodes)
+                      lr=args.lr, seed=args.seed, limit=args.limit, val_episodes=args.val_episodes,
+                      threads=args.threads)
     command = "langrrt " + " ".join(shlex.quote(a) for a in _sys.argv[1:])
     try:
         record = train(args.data, args.out, cfg, resume=args.resume, progress=not args.quiet, command=command)
@@ -289,11 +290,13 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True)
     t.add_argument("--epochs1", type=_positive, default=4, help="phase 1 epochs (moves)")
     t.add_argument("--epochs2", type=_positive, default=1, help="phase 2 epochs (stop probability)")
-    t.add_argument("--batch", type=_positive, default=16)
+    t.add_argument("--batch", type=_positive, default=8, help="demonstrations per batch")
     t.add_argument("--lr", type=float, default=1e-3)
     t.add_argument("--seed", type=_seed, default=0)
     t.add_argument("--limit", type=_positive, help="use only the first N demonstrations")
     t.add_argument("--val-episodes", type=_seed, default=20)
+    t.add_argument("--threads", type=_positive, default=2,
+                   help="torch threads (training is bound by many small operations: 1 thread does nearly as well)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=cmd_train)

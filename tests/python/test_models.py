@@ -2,6 +2,7 @@
 the guide adapter and the RNN-Only rollout."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -11,7 +12,7 @@ import torch
 
 import langrrt
 from langrrt.language import parse
-from langrrt.models.modules import ProposalHead, SharedCNN, WordModule
+from langrrt.models.modules import C_FEATURES, ProposalHead, SharedCNN, WordModule
 from langrrt.models.networks import BowNet, BowWord, CompositionalNet, Plan
 
 torch.set_num_threads(1)
@@ -25,11 +26,11 @@ def batch(b=3, seed=0):
 @pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated:DeprecationWarning")
 @pytest.mark.parametrize("module, args", [
     (SharedCNN(), lambda: batch()),
-    (WordModule(0), lambda: (torch.rand(3, 32, 16, 16), [], torch.rand(3, 64))),
-    (WordModule(1), lambda: (torch.rand(3, 32, 16, 16), [torch.softmax(torch.rand(3, 256), 1)], torch.rand(3, 64))),
-    (WordModule(2), lambda: (torch.rand(3, 32, 16, 16), [torch.softmax(torch.rand(3, 256), 1)] * 2, torch.rand(3, 64))),
-    (ProposalHead(), lambda: (torch.rand(3, 64),)),
-    (BowWord(), lambda: (torch.rand(3, 32), torch.rand(3, 64))),
+    (WordModule(0), lambda: (torch.rand(3, C_FEATURES, 16, 16), [], torch.rand(3, 64))),
+    (WordModule(1), lambda: (torch.rand(3, C_FEATURES, 16, 16), [torch.rand(3, 256)], torch.rand(3, 64))),
+    (WordModule(2), lambda: (torch.rand(3, C_FEATURES, 16, 16), [torch.rand(3, 256)] * 2, torch.rand(3, 64))),
+    (ProposalHead(), lambda: (torch.rand(3, 64), torch.rand(3, 256))),
+    (BowWord(), lambda: (torch.rand(3, C_FEATURES, 16, 16), torch.rand(3, 64))),
 ])
 def test_modules_have_shapes_gradients_and_script(module, args):
     out = module(*args())
@@ -43,9 +44,31 @@ def test_modules_have_shapes_gradients_and_script(module, args):
     assert [a.shape for a in again] == [o.shape for o in outs]
 
 
-def test_word_attention_is_a_distribution_over_the_grid():
-    a, h = WordModule(1)(torch.rand(2, 32, 16, 16), [torch.softmax(torch.rand(2, 256), 1)], torch.zeros(2, 64))
-    assert a.shape == (2, 256) and torch.allclose(a.sum(1), torch.ones(2)) and h.shape == (2, 64)
+def test_word_attention_is_a_grayscale_map_over_the_grid():
+    a, h = WordModule(1)(torch.rand(2, C_FEATURES, 16, 16), [torch.rand(2, 256)], torch.zeros(2, 64))
+    assert a.shape == (2, 256) and ((a > 0) & (a < 1)).all() and h.shape == (2, 64)
+
+
+def test_a_modifier_starts_from_the_map_of_what_it_modifies():
+    torch.manual_seed(0)
+    word = WordModule(1)
+    with torch.no_grad():
+        word.out.weight.zero_()
+        word.out.bias.zero_()  # the word adds nothing yet: its map is its child's
+    child = torch.rand(2, 256) * 0.98 + 0.01
+    a, _ = word(torch.rand(2, C_FEATURES, 16, 16), [child], torch.zeros(2, 64))
+    assert torch.allclose(a, child, atol=1e-5)
+
+
+def test_the_proposal_starts_towards_the_attended_point():
+    head = ProposalHead()
+    ahead_left = torch.full((1, 16, 16), 1e-3)
+    ahead_left[0, 2, 3] = 1.0  # near the top (ahead) and the left of the view (the robot's left)
+    mean, _, _, _ = head(torch.zeros(1, 64), ahead_left.view(1, 256))
+    behind_right = torch.flip(ahead_left, (1, 2))
+    mean2, _, _, _ = head(torch.zeros(1, 64), behind_right.view(1, 256))
+    forward, lateral = (mean - mean2)[0, :2]
+    assert forward > 1.0 and lateral > 1.0
 
 
 def test_the_network_follows_the_tree():
@@ -56,15 +79,13 @@ def test_the_network_follows_the_tree():
     assert a.children != b.children  # "black" feeds the object in one, the landmark in the other
     torch.manual_seed(0)
     net = CompositionalNet()
-    with torch.no_grad():  # sharpen the attention, as training does, so maps carry information
-        for m in net.words.values():
-            m.out.weight.mul_(200.0)
-            for conv in m.children_in:
-                conv.weight.mul_(50.0)
     image, proprio = batch(1)
     oa = net.step(a, image, proprio, net.initial_hidden(a, 1))
     ob = net.step(b, image, proprio, net.initial_hidden(b, 1))
-    assert (oa.hidden[-1] - ob.hidden[-1]).abs().max() > 1e-3
+    # The same leaf, but "black" weighs the ball's map in one and the triangle's in the other.
+    assert torch.equal(oa.attention[0], ob.attention[0])
+    assert (oa.attention[1] - ob.attention[2]).abs().mean() > 0.02
+    assert (oa.hidden[-1] - ob.hidden[-1]).abs().max() > 1e-4  # and the difference reaches the root
     assert len(oa.attention) == 5 and oa.hidden.shape == (5, 1, 64)
 
 
@@ -75,9 +96,8 @@ def test_bow_combines_independent_experts():
     image, proprio = batch(2)
     out = net.step(plan, image, proprio, net.initial_hidden(plan, 2))
     # The product of Gaussian experts is sharper than any one expert.
-    pooled = net.cnn(image, proprio).mean(dim=(2, 3))
-    _, _, log_std, _, _ = net.words["red"](pooled, torch.zeros(2, 64))
-    assert (out.log_std <= log_std + 1e-6).all() and out.attention == []
+    _, _, _, log_std, _, _ = net.words["red"](net.cnn(image, proprio), torch.zeros(2, 64))
+    assert (out.log_std <= log_std + 1e-6).all() and len(out.attention) == 3
 
 
 @pytest.fixture(scope="module")
@@ -145,6 +165,17 @@ def test_guide_adapter_matches_a_direct_forward_pass():
     assert answer[1] == pytest.approx(float(torch.sigmoid(out.stop_logit[0])), abs=1e-6)
     assert answer[2] == 1.0  # the root's q
     assert torch.allclose(answer[0][1], out.hidden[:, 0])
+    # A child's q is the likelihood of its move under the parent's proposal.
+    from langrrt.models.data import MOVE_SCALE
+    from langrrt.models.modules import move_log_likelihood
+
+    move = (0.05, -0.1, 0.3, "close")
+    child = world.extend(s, move)
+    (kid,) = guide.evaluate([(answer[0], world.observe(child), move, 0, child)])
+    ll = move_log_likelihood(out.mean, out.log_std, out.grip_logits,
+                             torch.tensor([move[:3]], dtype=torch.float32) / torch.tensor(MOVE_SCALE, dtype=torch.float32),
+                             torch.tensor([2]))
+    assert kid[2] == pytest.approx(math.exp(min(max(float(ll), -8.0), 4.0)), rel=1e-4)
     # And it steers the C++ planner.
     r = langrrt.plan(ep, guide=guide, nodes=30, seed=0)
     assert r.nodes == 30

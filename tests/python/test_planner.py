@@ -128,6 +128,27 @@ def test_python_guide_states_are_passed_down_the_branch():
     assert Depth  # a guide may also be defined without __init__
 
 
+def test_the_start_is_returned_only_when_it_completes_the_command():
+    class RatesTheStart(langrrt.Guide):
+        """Stop probability `root` at the start, 0.2 at depth 3, 0.1 elsewhere."""
+
+        def __init__(self, root):
+            super().__init__()
+            self.root = root
+
+        def evaluate(self, queries):
+            out = []
+            for parent, *_ in queries:
+                depth = 0 if parent is None else parent + 1
+                out.append((depth, self.root if depth == 0 else (0.2 if depth == 3 else 0.1), 1.0, 0.0, None))
+            return out
+
+    low = langrrt.plan({"tree": "", "map": OPEN}, guide=RatesTheStart(0.4), nodes=60, seed=0)
+    assert low.stop_prob == 0.2 and len(low.moves) == 3  # not the empty path to the start
+    done = langrrt.plan({"tree": "", "map": OPEN}, guide=RatesTheStart(0.9), nodes=60, seed=0)
+    assert done.stop_prob == 0.9 and done.moves == []  # the start already completes it
+
+
 def test_observations_reach_a_guide_that_asks_for_them():
     class Looks(langrrt.Guide):
         def __init__(self):

@@ -17,7 +17,7 @@ import torch
 from .. import _core
 from ..language.tree import parse_sexpr
 from .data import MOVE_SCALE
-from .modules import confidence_from_spread, move_log_likelihood
+from .modules import confidence_from_spread
 from .networks import Plan
 
 _GRIP = {"keep": 0, "open": 1, "close": 2}
@@ -59,24 +59,36 @@ class ModelGuide(_core.Guide):
     def evaluate(self, queries):
         answers = [None] * len(queries)
         for clause, idx, out in self.outputs(queries):
-            stop = torch.sigmoid(out.stop_logit)
-            conf = confidence_from_spread(out.log_std)
-            std = out.log_std.exp()
-            grip = torch.softmax(out.grip_logits, 1)
+            stop = torch.sigmoid(out.stop_logit).tolist()
+            conf = confidence_from_spread(out.log_std).tolist()
+            mean, log_std = out.mean.tolist(), out.log_std.tolist()
+            log_grip = torch.log_softmax(out.grip_logits, 1).tolist()
+            std = (out.log_std.exp() * self._scale).tolist()
+            grip = torch.softmax(out.grip_logits, 1).tolist()
             for k, i in enumerate(idx):
                 parent, _, move, _, _ = queries[i]
                 q = 1.0
                 if parent is not None:
-                    pm, pls, pg = parent[2]
-                    m = torch.tensor([move[:3]], dtype=torch.float32) / self._scale
-                    ll = move_log_likelihood(pm[None], pls[None], pg[None], m, torch.tensor([_GRIP[move[3]]]))
-                    q = math.exp(min(max(float(ll), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
-                state = (clause, out.hidden[:, k].clone(), (out.mean[k], out.log_std[k], out.grip_logits[k]))
-                proposal = ((out.mean[k] * self._scale).tolist(), (std[k] * self._scale).tolist(), grip[k].tolist())
-                answers[i] = (state, float(stop[k]), q, float(conf[k]), proposal)
+                    q = math.exp(min(max(_log_likelihood(parent[2], move), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
+                # The proposal kept in plain floats: a child's q is then a few float operations.
+                state = (clause, out.hidden[:, k].clone(), (mean[k], log_std[k], log_grip[k]))
+                proposal = ([m * b for m, b in zip(mean[k], MOVE_SCALE)], std[k], grip[k])
+                answers[i] = (state, stop[k], q, conf[k], proposal)
         return answers
 
 
+def _log_likelihood(proposal, move) -> float:
+    """modules.move_log_likelihood for one move, on a proposal kept as floats (mean, log std,
+    log gripper probabilities)."""
+    mean, log_std, log_grip = proposal
+    ll = log_grip[_GRIP[move[3]]] - 1.5 * _LOG_2PI
+    for j in range(3):
+        z = (move[j] / MOVE_SCALE[j] - mean[j]) / math.exp(log_std[j])
+        ll -= 0.5 * z * z + log_std[j]
+    return ll
+
+
+_LOG_2PI = math.log(2.0 * math.pi)
 _MAX_OPENING = _core.constants()["max_opening"]
 
 

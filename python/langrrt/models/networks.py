@@ -5,16 +5,18 @@ says so) on a batch of tree nodes sharing the clause, and keep their recurrent s
 tensor per tree node: (words of the clause, B, H) hidden states.
 
 - `CompositionalNet`: word modules arranged like the clause's parse, children before parents;
-  each word gets its children's attention maps; the proposal head reads the root word's state.
-- `BowNet`: one independent word network per word of the clause (its own GRU on the pooled
-  features and its own head, no links between words); the predictions are combined as a product
-  of experts (precision-weighted Gaussian means, summed gripper and stop logits).
+  each word gets its children's attention maps; the proposal head reads the root word's map and
+  state.
+- `BowNet`: one independent word network per word of the clause (a leaf word module of its own:
+  attention over F and a GRU, and its own proposal head; no links between words); the
+  predictions are combined as a product of experts (precision-weighted Gaussian means, summed
+  gripper and stop logits).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List
+from typing import List, Tuple
 
 import torch
 from torch import Tensor, nn
@@ -66,7 +68,7 @@ class Output:
     grip_logits: Tensor  #: (B, 3)
     stop_logit: Tensor  #: (B,)
     hidden: Tensor  #: (words, B, H)
-    attention: List[Tensor]  #: per word (B, G*G); empty for BoW
+    attention: List[Tensor]  #: per word (B, G*G), in post-order
 
 
 class CompositionalNet(nn.Module):
@@ -94,20 +96,23 @@ class CompositionalNet(nn.Module):
             maps.append(a)
             new_h.append(h)
         h = torch.stack(new_h)
-        mean, log_std, grip, stop = self.head(h[-1])  # the root is last in post-order
+        mean, log_std, grip, stop = self.head(h[-1], maps[-1])  # the root is last in post-order
         return Output(mean, log_std, grip, stop, h, maps)
 
 
 class BowWord(nn.Module):
+    """One word of the BoW baseline: a word module that sees F alone, with its own proposal head."""
+
     def __init__(self, channels: int = C_FEATURES, hidden: int = HIDDEN):
         super().__init__()
-        self.cell = nn.GRUCell(channels, hidden)
+        self.module = WordModule(0, channels, hidden)
         self.head = ProposalHead(hidden)
 
-    def forward(self, pooled: Tensor, h: Tensor):
-        h = self.cell(pooled, h)
-        mean, log_std, grip, stop = self.head(h)
-        return h, mean, log_std, grip, stop
+    def forward(self, features: Tensor, h: Tensor) -> Tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor]:
+        """-> (attention (B, G*G), hidden, mean, log std, gripper logits, stop logit)"""
+        attention, h = self.module(features, [], h)
+        mean, log_std, grip, stop = self.head(h, attention)
+        return attention, h, mean, log_std, grip, stop
 
 
 class BowNet(nn.Module):
@@ -126,11 +131,11 @@ class BowNet(nn.Module):
         return self.words_step(plan, self.cnn(image, proprio), hidden)
 
     def words_step(self, plan: Plan, features: Tensor, hidden: Tensor) -> Output:
-        pooled = features.mean(dim=(2, 3))
-        hs, precision, weighted, grip, stop = [], 0.0, 0.0, 0.0, 0.0
+        hs, maps, precision, weighted, grip, stop = [], [], 0.0, 0.0, 0.0, 0.0
         for i, key in enumerate(plan.keys):
-            h, mean, log_std, g, s = self.words[key.split("/")[0]](pooled, hidden[i])
+            a, h, mean, log_std, g, s = self.words[key.split("/")[0]](features, hidden[i])
             hs.append(h)
+            maps.append(a)
             p = torch.exp(-2.0 * log_std)
             precision = precision + p
             weighted = weighted + p * mean
@@ -138,7 +143,7 @@ class BowNet(nn.Module):
             stop = stop + s
         mean = weighted / precision
         log_std = -0.5 * torch.log(precision)
-        return Output(mean, log_std, grip, stop, torch.stack(hs), [])
+        return Output(mean, log_std, grip, stop, torch.stack(hs), maps)
 
 
 ARCHS = {"compositional": CompositionalNet, "bow": BowNet}

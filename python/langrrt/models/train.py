@@ -39,7 +39,7 @@ class TrainConfig:
     arch: str = "compositional"
     epochs_phase1: int = 4  #: passes over the demonstrations, phase 1
     epochs_phase2: int = 1  #: passes, phase 2
-    batch: int = 16  #: demonstrations per batch (same tree)
+    batch: int = 8  #: demonstrations per batch (any trees, similar lengths)
     lr: float = 1e-3  #: Adam, both phases
     seed: int = 0  #: initialisation and batch order
     limit: int | None = None  #: use only the first N demonstrations
