@@ -31,7 +31,6 @@ class ModelGuide(_core.Guide):
         self.net = net.eval()
         self.plans = [Plan.of(c) for c in parse_sexpr(tree).clauses]
         self.needs_observation = True
-        self._scale = torch.tensor(MOVE_SCALE, dtype=torch.float32)
 
     @torch.no_grad()
     def outputs(self, queries):
@@ -63,7 +62,7 @@ class ModelGuide(_core.Guide):
             conf = confidence_from_spread(out.log_std).tolist()
             mean, log_std = out.mean.tolist(), out.log_std.tolist()
             log_grip = torch.log_softmax(out.grip_logits, 1).tolist()
-            std = (out.log_std.exp() * self._scale).tolist()
+            std = out.log_std.exp().tolist()
             grip = torch.softmax(out.grip_logits, 1).tolist()
             for k, i in enumerate(idx):
                 parent, _, move, _, _ = queries[i]
@@ -72,7 +71,7 @@ class ModelGuide(_core.Guide):
                     q = math.exp(min(max(_log_likelihood(parent[2], move), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
                 # The proposal kept in plain floats: a child's q is then a few float operations.
                 state = (clause, out.hidden[:, k].clone(), (mean[k], log_std[k], log_grip[k]))
-                proposal = ([m * b for m, b in zip(mean[k], MOVE_SCALE)], std[k], grip[k])
+                proposal = ([m * b for m, b in zip(mean[k], MOVE_SCALE)], [v * b for v, b in zip(std[k], MOVE_SCALE)], grip[k])
                 answers[i] = (state, stop[k], q, conf[k], proposal)
         return answers
 

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
-import os
 import random
 import time
 from dataclasses import asdict, dataclass
@@ -246,4 +244,4 @@ def steps_per_second(arch: str = "compositional", demos: int = 16, steps: int = 
 
 
 __all__ = ["TrainConfig", "batch_loss", "batches", "load_checkpoint", "load_model", "steps_per_second", "train",
-           "validate", "math", "os"]
+           "validate"]
