@@ -30,6 +30,7 @@ add_library(langrrt_core STATIC
   cpp/command.cpp
   cpp/oracle.cpp
   cpp/planner.cpp
+  cpp/navigate.cpp
 )
 target_include_directories(langrrt_core PUBLIC cpp ${OMPL_INCLUDE_DIRS})
 target_link_libraries(langrrt_core PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json ${OMPL_LIBRARIES})

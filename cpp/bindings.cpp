@@ -12,6 +12,7 @@
 #include "errors.h"
 #include "oracle.h"
 #include <ompl/util/Console.h>
+#include "navigate.h"
 #include "render.h"
 #include "world.h"
 
@@ -116,6 +117,13 @@ const char* outcomeName(Outcome o) {
       return "out of bounds";
   }
   return "?";
+}
+
+Pose2 toPose(const std::tuple<double, double, double>& p) {
+  const Pose2 out{std::get<0>(p), std::get<1>(p), std::get<2>(p)};
+  if (!std::isfinite(out.x) || !std::isfinite(out.y) || !std::isfinite(out.theta))
+    throw InputError("pose: not a finite number");
+  return out;
 }
 
 ObservationSpec spec(int size, double extent) {
@@ -328,6 +336,65 @@ PYBIND11_MODULE(_core, m) {
             return w.robotBlocked({std::get<0>(pose), std::get<1>(pose), std::get<2>(pose)}, opening, door_open);
           },
           py::arg("pose"), py::arg("opening"), py::arg("door_open") = false)
+      .def(
+          "robot_distance",
+          [](const World& w, const WorldState& s, int i, bool lid) {
+            if (i < 0 || i >= static_cast<int>(w.map().objects.size())) throw py::index_error("object index");
+            const Polygon fp = w.footprint(s, i, lid);
+            double d = 1e300;
+            for (const Polygon& part : robotParts(s.robot.pose, s.robot.opening)) d = std::min(d, convexDistance(part, fp));
+            return d;
+          },
+          py::arg("state"), py::arg("index"), py::arg("lid") = false,
+          "Gap (m) between the robot's parts and object `index` (its lid when `lid`), 0 when touching.")
+      .def(
+          "pose_blocked",
+          [](const World& w, const WorldState& s, std::tuple<double, double, double> pose) {
+            return w.poseBlocked(s, toPose(pose));
+          },
+          py::arg("state"), py::arg("pose"),
+          "Whether the robot at `pose` (with the opening, held thing and door of `state`) would hit static "
+          "geometry or leave the bounds.")
+      .def(
+          "navigation_valid",
+          [](const World& w, const WorldState& s, std::tuple<double, double, double> pose, const std::vector<int>& ignore,
+             double clearance) { return navigationValid(w, s, toPose(pose), ignore, clearance); },
+          py::arg("state"), py::arg("pose"), py::arg("ignore") = std::vector<int>{}, py::arg("clearance") = 0.03,
+          "Whether the robot at `pose` is clear of static geometry and, by `clearance`, of movable objects not in "
+          "`ignore` (object indices).")
+      .def(
+          "navigation_segment_valid",
+          [](const World& w, const WorldState& s, std::tuple<double, double, double> a,
+             std::tuple<double, double, double> b, const std::vector<int>& ignore, double clearance) {
+            return navigationSegmentValid(w, s, toPose(a), toPose(b), ignore, clearance);
+          },
+          py::arg("state"), py::arg("a"), py::arg("b"), py::arg("ignore") = std::vector<int>{},
+          py::arg("clearance") = 0.03)
+      .def(
+          "navigate",
+          [](const World& w, const WorldState& s, const std::vector<std::tuple<double, double, double>>& goals,
+             const std::vector<int>& ignore, double clearance, int max_iterations, std::uint64_t seed) {
+            if (!(clearance >= 0 && clearance < 1)) throw InputError("clearance: expected 0 to 1 m");
+            if (max_iterations < 1) throw InputError("max_iterations: expected at least 1");
+            NavigationRequest r;
+            for (const auto& g : goals) r.goals.push_back(toPose(g));
+            r.ignore = ignore;
+            r.clearance = clearance;
+            r.max_iterations = max_iterations;
+            r.seed = seed;
+            std::vector<Pose2> path;
+            {
+              py::gil_scoped_release release;
+              path = navigate(w, s, r);
+            }
+            py::list out;
+            for (const Pose2& p : path) out.append(py::make_tuple(p.x, p.y, p.theta));
+            return out;
+          },
+          py::arg("state"), py::arg("goals"), py::arg("ignore") = std::vector<int>{}, py::arg("clearance") = 0.03,
+          py::arg("max_iterations") = 5000, py::arg("seed") = 0,
+          "A collision-free path (poses, straight segments) from the robot's pose to one of `goals` with OMPL's "
+          "RRTConnect, clear of static geometry and of movable objects not in `ignore`; [] if none found.")
       .def("index_of", [](const World& w, int id) { return w.map().indexOf(id); })
       .def_property_readonly("bounds", [](const World& w) {
         const AABB& b = w.map().bounds;

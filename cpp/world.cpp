@@ -78,6 +78,27 @@ bool World::robotBlocked(const Pose2& pose, double opening, bool door_open) cons
   return false;
 }
 
+bool World::blockedAt(const WorldState& s, const Pose2& pose, const Pose2& held_rel, Outcome* why) const {
+  auto blocked = [why](Outcome o) {
+    if (why) *why = o;
+    return true;
+  };
+  if (robotBlocked(pose, s.robot.opening, s.door_open)) return blocked(Outcome::RobotBlocked);
+  if (s.robot.holding >= 0) {
+    const Pose2 hp = pose.compose(held_rel);
+    if (scene_.firstCollision(heldShape(s, false), hp, s.door_open) >= 0) return blocked(Outcome::HeldBlocked);
+    const int hi = s.robot.holding;
+    if (outOfBounds(transformed(localFootprint(map_.objects[hi].shape, map_.objects[hi].size), hp)))
+      return blocked(Outcome::OutOfBounds);
+  }
+  return false;
+}
+
+bool World::poseBlocked(const WorldState& s, const Pose2& pose, Outcome* why) const {
+  const Pose2 held_rel = s.robot.holding >= 0 ? s.robot.pose.inverse().compose(heldPose(s)) : Pose2{};
+  return blockedAt(s, pose, held_rel, why);
+}
+
 Pose2 World::heldPose(const WorldState& s) const {
   const ObjectState& o = s.objects[s.robot.holding];
   return s.robot.holding_lid ? o.lid_pose : o.pose;
@@ -252,15 +273,8 @@ std::optional<WorldState> World::extend(const WorldState& state, const Move& mov
   const Polygon button =
       door ? orientedBox(door->button, kButtonSize, kButtonSize, 0.0) : Polygon{};
   for (int k = moves ? 1 : n; k <= n; ++k) {
-    if (robotBlocked(path[k], s.robot.opening, s.door_open)) return invalid(Outcome::RobotBlocked);
-    if (holding) {
-      const Pose2 hp = path[k].compose(held_rel);
-      if (scene_.firstCollision(heldShape(s, false), hp, s.door_open) >= 0)
-        return invalid(Outcome::HeldBlocked);
-      const int hi = s.robot.holding;
-      if (outOfBounds(transformed(localFootprint(map_.objects[hi].shape, map_.objects[hi].size), hp)))
-        return invalid(Outcome::OutOfBounds);
-    }
+    Outcome blocked = Outcome::Ok;
+    if (blockedAt(s, path[k], held_rel, &blocked)) return invalid(blocked);
     if (door && !s.door_open && !pressed) {
       // Pressed by a finger or the palm coming within reach of it, or by closing around it.
       for (const Polygon& part : robotParts(path[k], s.robot.opening))
