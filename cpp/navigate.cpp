@@ -67,28 +67,31 @@ Polygon robotHull(const Pose2& pose) {
 
 struct Body {
   int index;        // the object (or the cup whose lid this is)
+  bool lid;         // the lid of cup `index`
   Polygon polygon;  // world-frame footprint in the state
   AABB box;
 };
 
 // The free movable bodies of `state` not in `ignore`: objects not inside a cup and not held, and
 // lids lying off their cups. Fixed landmarks are static geometry already.
-std::vector<Body> movableBodies(const World& world, const WorldState& s, const std::vector<int>& ignore) {
+std::vector<Body> movableBodies(const World& world, const WorldState& s, const std::vector<int>& ignore,
+                                const std::vector<int>& ignore_lids) {
   std::vector<Body> out;
   const Map& map = world.map();
   for (size_t i = 0; i < map.objects.size(); ++i) {
     const int idx = static_cast<int>(i);
-    if (std::find(ignore.begin(), ignore.end(), idx) != ignore.end()) continue;
+    const bool ignored = std::find(ignore.begin(), ignore.end(), idx) != ignore.end();
     const ObjectState& o = s.objects[i];
     const bool held_obj = s.robot.holding == idx && !s.robot.holding_lid;
     const bool held_lid = s.robot.holding == idx && s.robot.holding_lid;
-    if (o.inside < 0 && !held_obj && !shapeInfo(map.objects[i].shape).fixed) {
+    if (!ignored && o.inside < 0 && !held_obj && !shapeInfo(map.objects[i].shape).fixed) {
       Polygon p = world.footprint(s, idx);
-      out.push_back({idx, p, boundsOf(p)});
+      out.push_back({idx, false, p, boundsOf(p)});
     }
-    if (o.lid == Lid::Off && !held_lid) {
+    const bool lid_ignored = std::find(ignore_lids.begin(), ignore_lids.end(), idx) != ignore_lids.end();
+    if (o.lid == Lid::Off && !held_lid && !lid_ignored) {
       Polygon p = world.footprint(s, idx, true);
-      out.push_back({idx, p, boundsOf(p)});
+      out.push_back({idx, true, p, boundsOf(p)});
     }
   }
   return out;
@@ -112,8 +115,9 @@ struct Checker {
   Pose2 held_rel;  // pose of the held thing in the robot's frame
   Polygon held_local;
 
-  Checker(const World& w, const WorldState& s, const std::vector<int>& ignore, double c)
-      : world(w), state(s), bodies(movableBodies(w, s, ignore)), clearance(c) {
+  Checker(const World& w, const WorldState& s, const std::vector<int>& ignore, double c,
+          const std::vector<int>& ignore_lids = {})
+      : world(w), state(s), bodies(movableBodies(w, s, ignore, ignore_lids)), clearance(c) {
     if (s.robot.holding >= 0) {
       held_rel = s.robot.pose.inverse().compose(w.heldPose(s));
       const ObjectSpec& o = w.map().objects[s.robot.holding];
@@ -174,7 +178,7 @@ bool navigationSegmentValid(const World& world, const WorldState& state, const P
 }
 
 std::vector<Pose2> navigate(const World& world, const WorldState& state, const NavigationRequest& request) {
-  std::vector<int> ignore = request.ignore;
+  std::vector<int> ignore = request.ignore, ignore_lids;
   {
     // What the robot is already against at the start may be touched: it could not leave otherwise.
     const Checker all(world, state, ignore, request.clearance);
@@ -184,10 +188,10 @@ std::vector<Pose2> navigate(const World& world, const WorldState& state, const N
       bool against = !clearOf(one, robotHull(p), request.clearance);
       if (state.robot.holding >= 0)
         against = against || !clearOf(one, transformed(all.held_local, p.compose(all.held_rel)), request.clearance);
-      if (against) ignore.push_back(b.index);
+      if (against) (b.lid ? ignore_lids : ignore).push_back(b.index);
     }
   }
-  const Checker checker(world, state, ignore, request.clearance);
+  const Checker checker(world, state, ignore, request.clearance, ignore_lids);
   const Pose2 start = state.robot.pose;
   if (!checker.valid(start)) return {};
   std::vector<Pose2> goals;

@@ -15,7 +15,7 @@ namespace langrrt {
 /// What to plan: where to, what may be touched, and the budget.
 struct NavigationRequest {
   std::vector<Pose2> goals;      ///< acceptable end poses (any one); invalid ones are dropped
-  std::vector<int> ignore;       ///< object indices the robot and what it holds may come near
+  std::vector<int> ignore;       ///< object indices the robot and what it holds may come near (a cup's lid lying off is always avoided)
   double clearance = 0.03;       ///< gap (m) kept from movable objects not ignored
   int max_iterations = 5000;     ///< RRTConnect iterations before giving up
   std::uint64_t seed = 0;        ///< seed of the sampler: the same request gives the same path

@@ -238,15 +238,19 @@ class Expert:
 
     # -- skills ------------------------------------------------------------------------------
     def press_button(self) -> None:
-        bx, by = self.ep["map"]["door"]["button"]
-        half = _C["button_size"] / 2
-        x, y, _ = self.state.robot_pose
-        a0 = math.atan2(y - by, x - bx)
-        goals = []
-        for k in range(16):
-            a = a0 + (k + 1) // 2 * (math.pi / 8) * (1 if k % 2 else -1)
-            d = half * 1.5 + _C["finger_length"] + 0.06
-            goals.append((bx + d * math.cos(a), by + d * math.sin(a), _wrap(a + math.pi)))
+        """Presses a closed door's button: straight at it, square to the wall it sits by, so
+        that it comes between the fingers (which presses it) before the finger tips reach the wall."""
+        door = self.ep["map"]["door"]
+        bx, by = door["button"]
+        (ax, ay), (qx, qy) = door["a"], door["b"]
+        wx, wy = qx - ax, qy - ay
+        length = math.hypot(wx, wy)
+        nx, ny = -wy / length, wx / length  # normal of the door's wall, towards the button's side
+        if (bx - ax) * nx + (by - ay) * ny < 0:
+            nx, ny = -nx, -ny
+        heading = math.atan2(-ny, -nx)  # facing the wall
+        d = _C["finger_length"] + 0.12
+        goals = [(bx + d * nx - off * ny, by + d * ny + off * nx, heading) for off in (0.0, 0.04, -0.04, 0.08, -0.08)]
         self.nav_calls += 1
         path = self.world.navigate(self.state, goals, [], 0.01, NAV_ITERATIONS, self.seed * 1000003 + self.nav_calls)
         if not path:
@@ -263,18 +267,25 @@ class Expert:
             raise ExpertFailed("the door's button did not give")
 
     def release(self) -> None:
-        """Opens the fingers fully (letting go of what they hold)."""
-        if self.state.holding_index is not None or self.state.opening < _C["max_opening"] - 1e-9:
+        """Opens the fingers fully; what they held is let go of and backed away from."""
+        held = self.state.holding_index is not None
+        if held or self.state.opening < _C["max_opening"] - 1e-9:
             if not self.gripper("open"):
                 # Against something: back off a little first.
                 if not (self.do((-0.05, 0.0, 0.0, "keep")) and self.gripper("open")):
                     raise ExpertFailed("the fingers cannot open here")
+        if held:
+            self.back_off()
 
     def _approach(self, x: int, dest, prep) -> None:
         self.release_if_holding_other(None)
         self.goto(self.facing(x, 0.1), ignore=[x])
 
     def _touch(self, x: int, dest, prep) -> None:
+        if self.state.inside_index(x) is not None:
+            # Inside a cup, it is out of the fingers' reach until taken out; held, it touches them.
+            self.take(x)
+            return
         self.release_if_holding_other(None)
         self.goto(self.facing(x, 0.06), ignore=[])
         if self._clause_done():
@@ -309,7 +320,13 @@ class Expert:
         h = self.state.holding_index
         if h is not None and (keep is None or h != keep or self.state.holding_lid):
             self.release()
-            self.do((-0.1, 0.0, 0.0, "keep"))
+
+    def back_off(self) -> None:
+        """Straight back until what was let go of is clear of the fingers (so navigation, which
+        may touch what it starts against, does not drag it along)."""
+        for _ in range(2):
+            if not self.do((-0.15, 0.0, 0.0, "keep")):
+                break
 
     # -- grasping ----------------------------------------------------------------------------
     def grasp(self, aim: int, expect: int, expect_lid: bool) -> None:
@@ -324,7 +341,9 @@ class Expert:
             rx, ry, _ = self.state.robot_pose
             a_robot = math.atan2(cy - ry, cx - rx)
             candidates = []
-            for k in range(72):
+            for lane, k in ((lane, k) for lane in (LANE, 0.25, 0.12) for k in range(72)):
+                if candidates and lane != candidates[-1][2]:
+                    break  # the longest run-in that has any clear heading
                 a = a_robot + (k + 1) // 2 * (math.pi / 36) * (1 if k % 2 else -1)
                 _, width, mid = self.extent_along(fit, a)
                 if width + GRASP_SLACK > _C["max_opening"]:
@@ -337,16 +356,16 @@ class Expert:
                 mid = max(-0.03, min(0.03, mid))
                 fx, fy = cx - mid * uy, cy + mid * ux
                 final = (fx - depth * ux, fy - depth * uy, _wrap(a))
-                pre = (final[0] - LANE * ux, final[1] - LANE * uy, final[2])
-                if self.world.navigation_segment_valid(self.state, pre, final, [aim, expect], 0.02):
-                    candidates.append((pre, final))
+                pre = (final[0] - lane * ux, final[1] - lane * uy, final[2])
+                if self.world.navigation_segment_valid(self.state, pre, final, [aim, expect], 0.015):
+                    candidates.append((pre, final, lane))
             if not candidates:
                 raise ExpertFailed("no clear heading at which the object fits between the fingers")
-            self.goto([p for p, _ in candidates[:16]], ignore=[])
+            self.goto([c[0] for c in candidates[:16]], ignore=[])
             if self._clause_done():
                 return
             pose = self.state.robot_pose
-            final = next((f for p, f in candidates if math.dist(p[:2], pose[:2]) < 1e-6), None)
+            final = next((c[1] for c in candidates if math.dist(c[0][:2], pose[:2]) < 1e-6), None)
             if final is None:
                 raise ExpertFailed("navigation ended away from every pre-grasp pose")
             self.straight(final, step=0.05)
@@ -371,7 +390,6 @@ class Expert:
                 goals.append((rx + d * math.cos(a), ry + d * math.sin(a), _wrap(a + math.pi)))
         self.goto(goals, ignore=[])
         self.release()
-        self.do((-0.1, 0.0, 0.0, "keep"))
 
     def take(self, x: int) -> None:
         """Ends holding object x itself: a lid in the way is taken off and put down first."""
@@ -420,9 +438,12 @@ class Expert:
             else:
                 rx, ry, _ = self.state.robot_pose
                 a0 = math.atan2(cy - ry, cx - rx)
-            for k in range(12):
-                a = a0 + (k + 1) // 2 * (math.pi / 8) * (1 if k % 2 else -1)
-                out.append((cx + reach * math.cos(a), cy + reach * math.sin(a)))
+            for r in (reach, 0.7 * reach):
+                for k in range(16):
+                    a = a0 + (k + 1) // 2 * (math.pi / 8) * (1 if k % 2 else -1)
+                    if dest is not None and abs(_wrap(a - a0)) > 0.4 * math.pi:
+                        continue  # away from Y: not back past it
+                    out.append((cx + r * math.cos(a), cy + r * math.sin(a)))
         return out
 
     def _carry(self, x: int, dest, prep) -> None:
