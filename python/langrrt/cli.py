@@ -41,7 +41,7 @@ def cmd_maps(args) -> int:
 
     written, kept = write_maps(args.split, args.count, args.seed, args.out, progress=not args.quiet,
                                workers=args.workers, verify_nodes=args.verify_nodes)
-    check = f"verified by RRT+Oracle with {args.verify_nodes} nodes" if args.verify_nodes else "not verified"
+    check = f"verified by the expert within {args.verify_nodes} moves" if args.verify_nodes else "not verified"
     print(f"{args.split}: wrote {written} episode(s) ({check}), kept {kept} existing, in {args.out}")
     return 0
 
@@ -241,10 +241,10 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--quiet", action="store_true", help="no progress bar")
     m.add_argument("--workers", type=_positive, default=1, help="processes")
     m.add_argument("--verify-nodes", type=_seed, default=VERIFY_NODES,
-                   help=f"keep only episodes RRT+Oracle solves in this many nodes (default {VERIFY_NODES}; 0: no check)")
+                   help=f"keep only episodes the expert carries out in this many moves (default {VERIFY_NODES}; 0: no check)")
     m.set_defaults(func=cmd_maps)
 
-    de = sub.add_parser("demos", help="demonstrations: verified, shortened RRT+Oracle paths")
+    de = sub.add_parser("demos", help="demonstrations: verified, shortened expert paths")
     de.add_argument("--split", default="train", choices=list(EPISODE_SPLITS))
     de.add_argument("--count", required=True, type=_positive)
     de.add_argument("--seed", required=True, type=_seed)

@@ -62,17 +62,17 @@ def _run(task, split, count, seed, out, workers, verify_nodes, progress, what) -
 def write_maps(split: str, count: int, seed: int, out: str | Path, progress: bool = True, workers: int = 1,
                verify_nodes: int = VERIFY_NODES) -> tuple[int, int]:
     """Writes episodes 0..count-1 of (split, seed) into `out`, one file each, atomically, each
-    verified feasible by RRT+Oracle with `verify_nodes` nodes (0: not verified). Files already
+    verified feasible by the expert within `verify_nodes` moves (0: not verified). Files already
     there are kept (they are the same bytes), so an interrupted run resumes. Returns (written, kept)."""
     return _run(_write_episode, split, count, seed, out, workers, verify_nodes, progress, "maps")
 
 
 def write_demos(split: str, count: int, seed: int, out: str | Path, progress: bool = True, workers: int = 1,
                 verify_nodes: int = VERIFY_NODES) -> tuple[int, int]:
-    """Writes demonstrations: the verified episode, RRT+Oracle's path shortened and re-verified,
+    """Writes demonstrations: the verified episode, the expert's path shortened and re-verified,
     its moves and states. Observations are not stored: they are rendered from states on load."""
     if verify_nodes <= 0:
-        raise ValueError("verify_nodes: demonstrations need a planner budget > 0")
+        raise ValueError("verify_nodes: demonstrations need an expert move budget > 0")
     return _run(_write_demo, split, count, seed, out, workers, verify_nodes, progress, "demos")
 
 

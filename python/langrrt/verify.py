@@ -1,10 +1,14 @@
-"""Verified episodes and shortened demonstrations (issue: planner).
+"""Verified episodes and shortened demonstrations (issue: expert).
 
-An episode is kept only if RRT+Oracle with a large budget (`VERIFY_NODES`, stopping at the first
-node that satisfies the command) carries its command out; the check is recorded in the episode.
-A demonstration is that plan, shortened by shortcutting — replace a stretch of moves by straight
-steps to its end configuration, or drop a move — keeping every move valid, and re-verified by the
-oracle after every change.
+An episode is kept only if the expert (`expert.py`: a goal-directed solver that knows the
+episode's referents) carries its command out within a move budget; the path is replayed through
+the physics and judged by the oracle, and the check is recorded in the episode. Otherwise the
+next attempt of the same index is drawn. RRT+Oracle is not the filter: it almost never grasps,
+and would shape the splits to what it can do.
+
+A demonstration is the expert's path, shortened by shortcutting — replace a stretch of moves by
+straight steps to its end configuration, or drop a move — keeping every move valid, and
+re-verified by the oracle after every change.
 """
 
 from __future__ import annotations
@@ -14,11 +18,11 @@ import math
 import numpy as np
 
 from . import _core
-from .planning import plan
+from .expert import MAX_MOVES, solve
 from .scenario import generate_episode
 
-VERIFY_NODES = 5000  #: node budget of the feasibility check
-VERIFY_SEED = 0  #: planner seed of the check
+VERIFY_NODES = MAX_MOVES  #: move budget of the expert's check
+VERIFY_SEED = 0  #: the expert's seed (its navigation's sampler)
 MAX_ATTEMPTS = 200  #: episodes drawn per index before giving up
 SHORTCUT_TRIES = 40  #: shortcut attempts per demonstration
 
@@ -26,17 +30,19 @@ _C = _core.constants()
 
 
 def verified_episode(split: str, seed: int, index: int, nodes: int = VERIFY_NODES):
-    """(episode, plan result) for the first attempt of (split, seed, index) that RRT+Oracle with
-    `nodes` nodes satisfies; the episode records the check. With nodes == 0, no check."""
+    """(episode, expert result) for the first attempt of (split, seed, index) that the expert
+    carries out within `nodes` moves, its path replayed to an oracle success; the episode
+    records the check. With nodes == 0, no check (and no result)."""
     for attempt in range(MAX_ATTEMPTS):
         ep = generate_episode(split, seed, index, attempt)
         if nodes == 0:
             return ep, None
         world = _core.World(ep["map"])
-        result = plan(ep, "oracle", nodes=nodes, seed=VERIFY_SEED, world=world, stop_early=True)
-        if result.success:
-            ep["verified"] = {"planner": "oracle", "nodes": nodes, "seed": VERIFY_SEED, "attempt": attempt,
-                              "nodes_used": result.nodes}
+        result = solve(ep, world, seed=VERIFY_SEED, max_moves=nodes)
+        if result.success and _replay(world, _core.Oracle(world, ep["tree"]), world.initial_state(),
+                                      result.moves) is not None:
+            ep["verified"] = {"planner": "expert", "nodes": nodes, "seed": VERIFY_SEED, "attempt": attempt,
+                              "nodes_used": len(result.moves)}
             return ep, result
     raise RuntimeError(f"no {split} episode of seed {seed}, index {index} was feasible in {MAX_ATTEMPTS} attempts")
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import langrrt
+from langrrt.expert import MAX_MOVES, solve
 from langrrt import _core
 from langrrt.language import parse_sexpr
 from langrrt.maps import SPLITS
@@ -136,7 +137,8 @@ def test_env_rewards_the_oracle():
 
 
 def test_verified_episodes_record_their_check_and_replay(tmp_path):
-    """maps keeps an episode only if RRT+Oracle solves it; the check is in the file; in parallel."""
+    """maps keeps an episode only if the expert carries it out; the check is in the file, and the
+    expert's path, replayed through the physics, satisfies the oracle; in parallel."""
     out = tmp_path / "v"
     r = subprocess.run([sys.executable, "-m", "langrrt", "maps", "--split", "test-2", "--count", "4", "--seed", "3",
                         "--out", str(out), "--quiet", "--workers", "2"], capture_output=True, text=True)
@@ -144,9 +146,16 @@ def test_verified_episodes_record_their_check_and_replay(tmp_path):
     for f in sorted(out.iterdir()):
         ep = json.loads(f.read_text())
         v = ep["verified"]
-        assert v["planner"] == "oracle" and v["nodes"] == 5000 and 1 <= v["nodes_used"] <= 5000
-        result = langrrt.plan(ep, "oracle", nodes=v["nodes"], seed=v["seed"], stop_early=True)
-        assert result.success and result.nodes == v["nodes_used"]
+        assert v["planner"] == "expert" and v["nodes"] == MAX_MOVES and 1 <= v["nodes_used"] <= MAX_MOVES
+        world = langrrt.World(ep["map"])
+        result = solve(ep, world, seed=v["seed"], max_moves=v["nodes"])
+        assert result.success and len(result.moves) == v["nodes_used"]
+        states = [world.initial_state()]
+        for m in result.moves:
+            states.append(world.extend(states[-1], m))
+            assert states[-1] is not None
+        assert states == result.states
+        assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"]
 
 
 def test_demonstrations_are_shortened_and_reverified(tmp_path):
