@@ -2,9 +2,10 @@
 
     python benchmarks/rrt_oracle_rates.py --count 200 --seed 2000 --nodes 500 --workers 2 --data data/calib
 
-Episodes come from `langrrt maps` (verified feasible with 5,000 nodes, planner seed 0); the
-evaluation uses another planner seed (1), so that it does not replay the verification's own tree.
-Prints a table and writes JSON with `--json-out`.
+Episodes come from `langrrt maps` (verified by the expert); every plan uses planner seed 1.
+Prints the success per split and, per split, per verb (a sentence's verb; `seq` for several
+sentences), and writes JSON with `--json-out`. `--param NAME=VALUE` sets a planner tunable
+(step_size, gripper_toggle_probability, ...) for every plan.
 """
 
 from __future__ import annotations
@@ -20,13 +21,19 @@ SPLITS = ["train", "test-2", "test-56", "obstacles", "cuplid", "door", "seq-1", 
 
 
 def _evaluate(args):
-    path, nodes, seed = args
+    path, nodes, seed, params = args
     import langrrt
     from langrrt.io import load_world
 
     ep, world = load_world(path)
-    r = langrrt.plan(ep, "oracle", nodes=nodes, seed=seed, world=world)
-    return bool(r.success), r.nodes / max(r.seconds, 1e-9)
+    r = langrrt.plan(ep, "oracle", nodes=nodes, seed=seed, world=world, **params)
+    verbs = [c["verb"] for c in ep["referents"]["clauses"]]
+    return bool(r.success), r.nodes / max(r.seconds, 1e-9), verbs[0] if len(verbs) == 1 else "seq"
+
+
+def _param(text: str):
+    name, _, value = text.partition("=")
+    return name, float(value)
 
 
 def main(argv=None) -> int:
@@ -41,7 +48,9 @@ def main(argv=None) -> int:
     p.add_argument("--data", default="data/calib")
     p.add_argument("--splits", default=",".join(SPLITS))
     p.add_argument("--json-out")
+    p.add_argument("--param", action="append", type=_param, default=[], help="planner tunable NAME=VALUE")
     a = p.parse_args(argv)
+    params = dict(a.param)
     results = {}
     for split in a.splits.split(","):
         t0 = time.perf_counter()
@@ -50,13 +59,20 @@ def main(argv=None) -> int:
         t_maps = time.perf_counter() - t0
         paths = [str(out / episode_name(split, a.seed, i)) for i in range(a.count)]
         with ProcessPoolExecutor(max_workers=a.workers) as pool:
-            runs = list(pool.map(_evaluate, [(q, a.nodes, a.plan_seed) for q in paths]))
-        rate = sum(s for s, _ in runs) / len(runs)
+            runs = list(pool.map(_evaluate, [(q, a.nodes, a.plan_seed, params) for q in paths]))
+        rate = sum(r[0] for r in runs) / len(runs)
+        per_verb = {}
+        for ok, _, verb in runs:
+            v = per_verb.setdefault(verb, {"solved": 0, "n": 0})
+            v["solved"] += ok
+            v["n"] += 1
         results[split] = {"success_rate": round(rate, 3), "n": len(runs), "episode_seed": a.seed,
-                          "plan_seed": a.plan_seed, "nodes": a.nodes,
-                          "nodes_per_s": round(sum(v for _, v in runs) / len(runs)), "maps_seconds": round(t_maps, 1)}
-        print(f"{split:10s} {rate:.3f}  (n={len(runs)}, {results[split]['nodes_per_s']} nodes/s, maps {t_maps:.0f} s)",
-              flush=True)
+                          "plan_seed": a.plan_seed, "nodes": a.nodes, "params": params,
+                          "nodes_per_s": round(sum(r[1] for r in runs) / len(runs)), "maps_seconds": round(t_maps, 1),
+                          "per_verb": dict(sorted(per_verb.items()))}
+        verbs = "  ".join(f"{k} {v['solved']}/{v['n']}" for k, v in sorted(per_verb.items()))
+        print(f"{split:10s} {rate:.3f}  (n={len(runs)}, {results[split]['nodes_per_s']} nodes/s, maps {t_maps:.0f} s)"
+              f"  {verbs}", flush=True)
     if a.json_out:
         Path(a.json_out).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json_out).write_text(json.dumps(results, indent=1) + "\n")

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import _core
 from .language.grammar import command_text, sample_command
-from .language.lexicon import COLORS, NOUNS, RELATIONS, SIZES
+from .language.lexicon import COLORS, NOUNS, RELATIONS, SIZES, VERBS
 from .language.tree import Node
 from .maps import COLORS as MAP_COLORS
 from .maps import SHAPES, SPLITS, _r, _wrap, make_layout, shape_radius
@@ -28,6 +28,7 @@ from .maps import SHAPES, SPLITS, _r, _wrap, make_layout, shape_radius
 _RELATION_AXIS = {"left_of": math.pi, "on_the_left_of": math.pi, "right_of": 0.0, "on_the_right_of": 0.0,
                   "above": math.pi / 2, "top_of": math.pi / 2, "below": -math.pi / 2, "bottom_of": -math.pi / 2}
 _ORACLE = _core.oracle_constants()
+_MAPS_PER_COMMAND = 10  #: maps drawn for one command before another command is drawn
 
 
 @dataclass(frozen=True)
@@ -254,16 +255,36 @@ class _Builder:
         return True
 
 
+def clause_verbs(split: str, seed: int, index: int) -> tuple[str, ...]:
+    """The verbs of episode `index`'s sentences. Verbs come in equal shares by design: clause k
+    of a split (counting every sentence of every episode in order) takes its verb from a
+    permutation of the seven verbs drawn for its block of seven clauses
+    (default_rng([seed, k // 7, crc32(split), 7])), so each block holds each verb once. The
+    verbs do not depend on the attempt: an episode the expert rejects is redrawn with its verbs."""
+    n = EPISODE_SPLITS[split].sentences
+    out = []
+    for k in range(index * n, index * n + n):
+        perm = np.random.default_rng([seed, k // len(VERBS), zlib.crc32(split.encode()), len(VERBS)]).permutation(len(VERBS))
+        out.append(VERBS[int(perm[k % len(VERBS)])])
+    return tuple(out)
+
+
 def generate_episode(split: str, seed: int, index: int, attempt: int = 0) -> dict:
     """The episode (command and map) for (split, seed, index); its generator is
     numpy.random.default_rng([seed, index, crc32(split), attempt]), so splits of one seed differ
-    and a rejected episode (see verify.py) is redrawn reproducibly with the next attempt."""
+    and a rejected episode (see verify.py) is redrawn reproducibly with the next attempt. The
+    sentences' verbs are `clause_verbs(split, seed, index)`."""
     if split not in EPISODE_SPLITS:
         raise ValueError(f"split: unknown split {split!r} (expected one of {', '.join(EPISODE_SPLITS)})")
     spec = EPISODE_SPLITS[split]
+    verbs = clause_verbs(split, seed, index)
     rng = np.random.default_rng([seed, index, zlib.crc32(split.encode()), attempt])
     for _attempt in range(200):
-        tree = sample_command(rng, spec.concepts, spec.sentences)
+        # A map is redrawn for the same command before the command is: otherwise the commands
+        # that are harder to lay out (a push with room around it, a destination far away) would
+        # be replaced by easier ones, and the verbs would no longer come in equal shares.
+        if _attempt % _MAPS_PER_COMMAND == 0:
+            tree = sample_command(rng, spec.concepts, spec.sentences, verbs)
         try:
             builder = _Builder(spec, rng)
             m, referents = builder.build(tree)
@@ -278,4 +299,4 @@ def generate_episode(split: str, seed: int, index: int, attempt: int = 0) -> dic
     raise RuntimeError(f"could not build a {split} episode for seed {seed}, index {index}")
 
 
-__all__ = ["EPISODE_SPLITS", "EpisodeSplit", "generate_episode", "NOUNS"]
+__all__ = ["EPISODE_SPLITS", "EpisodeSplit", "clause_verbs", "generate_episode", "NOUNS"]

@@ -93,12 +93,16 @@ def _sample_np(rng: np.random.Generator, budget: int, heads=NOUNS) -> Node:
     return Node(str(rng.choice(RELATIONS)), (_sample_nb(rng, obj, heads), _sample_np(rng, budget - 1 - obj)))
 
 
-def sample_sentence(rng: np.random.Generator, concepts: int) -> Node:
-    """One sentence with exactly `concepts` concepts (2 or more)."""
+def sample_sentence(rng: np.random.Generator, concepts: int, verb: str | None = None) -> Node:
+    """One sentence with exactly `concepts` concepts (2 or more); its verb drawn uniformly
+    unless given."""
     if concepts < 2:
         raise ValueError("concepts: a sentence has at least 2 (a verb and a noun)")
+    if verb is not None and verb not in VERBS:
+        raise ValueError(f"verb: {verb!r} is not a verb of the lexicon")
+    fixed = verb
     for _ in range(100):
-        verb = str(rng.choice(VERBS))
+        verb = fixed or str(rng.choice(VERBS))
         heads = VERB_PATIENTS[verb]
         rest = concepts - 1
         if verb in VERBS_WITH_DESTINATION and rest >= 3 and rng.random() < 0.6:
@@ -112,10 +116,15 @@ def sample_sentence(rng: np.random.Generator, concepts: int) -> Node:
     raise RuntimeError(f"could not sample a sentence of {concepts} concepts")
 
 
-def sample_command(rng: np.random.Generator, concepts: int | tuple[int, int] = (2, 4), sentences: int = 1) -> Node:
-    """A command tree: `sentences` sentences, each with `concepts` concepts (a number, or a range)."""
+def sample_command(rng: np.random.Generator, concepts: int | tuple[int, int] = (2, 4), sentences: int = 1,
+                   verbs: tuple[str, ...] | None = None) -> Node:
+    """A command tree: `sentences` sentences, each with `concepts` concepts (a number, or a
+    range); the sentences' verbs drawn uniformly, or given (one per sentence)."""
     lo, hi = (concepts, concepts) if isinstance(concepts, int) else concepts
-    sents = tuple(sample_sentence(rng, int(rng.integers(lo, hi + 1))) for _ in range(sentences))
+    if verbs is not None and len(verbs) != sentences:
+        raise ValueError(f"verbs: expected {sentences}, got {len(verbs)}")
+    sents = tuple(sample_sentence(rng, int(rng.integers(lo, hi + 1)), verbs[k] if verbs else None)
+                  for k in range(sentences))
     return sents[0] if len(sents) == 1 else Node("seq", sents)
 
 
