@@ -33,7 +33,7 @@ def _evaluate(args):
 
 def _param(text: str):
     name, _, value = text.partition("=")
-    return name, float(value)
+    return name, value
 
 
 def main(argv=None) -> int:

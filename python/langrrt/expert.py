@@ -420,30 +420,35 @@ class Expert:
 
     # -- moving things -----------------------------------------------------------------------
     def destinations(self, x: int, dest, prep, reach: float):
-        """Where object x should go: points that move it by more than the oracle's set
-        distance and, towards / away from `dest`, change its distance to it by more than that."""
+        """Where object x should go: points that move it by more than the oracle's set distance
+        and, towards / away from `dest`, change its distance to it by more than that; best first
+        (beside the destination, or straight away from it), then any direction that will do (a
+        wall between the object and its destination is pushed along, not through)."""
         cx, cy = self.centre(x)
+        need = _ORACLE["move_distance"] + 0.06
         out = []
-        if dest is not None and prep == "towards":
+        if dest is not None:
             yx, yy = self.centre(dest)
             a0 = math.atan2(cy - yy, cx - yx)
-            d = self.radius(dest) + self.radius(x) + 0.12
-            for k in range(9):
-                a = a0 + (k + 1) // 2 * (math.pi / 10) * (1 if k % 2 else -1)
-                out.append((yx + d * math.cos(a), yy + d * math.sin(a)))
+            d0 = math.hypot(cx - yx, cy - yy)
+            if prep == "towards":
+                d = self.radius(dest) + self.radius(x) + 0.12
+                for k in range(9):
+                    a = a0 + (k + 1) // 2 * (math.pi / 10) * (1 if k % 2 else -1)
+                    out.append((yx + d * math.cos(a), yy + d * math.sin(a)))
         else:
-            if dest is not None:
-                yx, yy = self.centre(dest)
-                a0 = math.atan2(cy - yy, cx - yx)
-            else:
-                rx, ry, _ = self.state.robot_pose
-                a0 = math.atan2(cy - ry, cx - rx)
-            for r in (reach, 0.7 * reach):
-                for k in range(16):
-                    a = a0 + (k + 1) // 2 * (math.pi / 8) * (1 if k % 2 else -1)
-                    if dest is not None and abs(_wrap(a - a0)) > 0.4 * math.pi:
-                        continue  # away from Y: not back past it
-                    out.append((cx + r * math.cos(a), cy + r * math.sin(a)))
+            rx, ry, _ = self.state.robot_pose
+            a0 = math.atan2(cy - ry, cx - rx)
+        ideal = a0 + (math.pi if prep == "towards" else 0.0)
+        for r in (reach, 0.7 * reach, 1.4 * reach, 0.5 * reach):
+            for k in range(16):
+                a = ideal + (k + 1) // 2 * (math.pi / 8) * (1 if k % 2 else -1)
+                gx, gy = cx + r * math.cos(a), cy + r * math.sin(a)
+                if dest is not None:
+                    d1 = math.hypot(gx - yx, gy - yy)
+                    if (d0 - d1 if prep == "towards" else d1 - d0) < need:
+                        continue
+                out.append((gx, gy))
         return out
 
     def _carry(self, x: int, dest, prep) -> None:

@@ -98,12 +98,19 @@ class _Builder:
             a = angle() if callable(angle) else angle
             d = dist() if callable(dist) else dist
             x, y = c[0] + d * math.cos(a), c[1] + d * math.sin(a)
-            b = self.lay.bounds
+            # On the landmark's side of the walls: inside the room, unless the landmark is out
+            # (the door split's target); a relation alone never puts an object outside.
+            b = self.lay.room if self._in_room(near) else self.lay.bounds
             if not (b[0] + r < x < b[2] - r and b[1] + r < y < b[3] - r):
                 continue
             if self.lay.placer.free(x, y, r + reserve):
                 return x, y
         raise _Retry
+
+    def _in_room(self, idx) -> bool:
+        x, y = self.objects[idx]["pose"][:2]
+        b = self.lay.room
+        return b[0] < x < b[2] and b[1] < y < b[3]
 
     # -- noun phrases -------------------------------------------------------------------------
     def realise(self, nb: Node) -> dict:
@@ -212,6 +219,8 @@ class _Builder:
             dest = None
             if len(clause.children) > 1:
                 dest = self.place_np(clause.children[1].children[0], far_from=patient)
+                if dest == patient:
+                    raise _Retry  # "push the block towards the block": one object, no destination
             referents.append({"verb": verb, "patient": patient, "destination": dest})
         # Fill up to the map's object count with objects that keep the referents unique.
         lo, hi = self.dist.objects
