@@ -55,6 +55,7 @@ if(LANGRRT_BUILD_TESTS)
     tests/cpp/test_render.cpp
     tests/cpp/test_oracle.cpp
     tests/cpp/test_planner.cpp
+    tests/cpp/test_navigate.cpp
   )
   target_link_libraries(langrrt_tests PRIVATE langrrt_core GTest::gtest_main)
   include(GoogleTest)
