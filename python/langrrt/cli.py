@@ -219,6 +219,34 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_diagnose(args) -> int:
+    from .models.data import load_demos
+    from .models.diagnostics import diagnose
+    from .planning import load_cached
+
+    if not Path(args.data).is_dir():
+        raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
+    net = load_cached(args.model)
+    try:
+        demos = load_demos(args.data, args.limit)
+    except FileNotFoundError as e:
+        raise UsageError(str(e)) from None
+    r = diagnose(net, demos)
+    r["model"], r["data"] = args.model, args.data
+    if args.json:
+        print(json.dumps(r))
+        return 0
+    fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
+    print(f"{r['demonstrations']} demonstrations, {r['n']} translating steps")
+    print(f"direction agreement: {fmt(r['direction_agreement'])}  (" +
+          ", ".join(f"{v} {fmt(a)}" for v, a in r["direction_agreement_per_verb"].items()) + ")")
+    print(f"referent attention: patient's phrase {fmt(r['referent_attention'])}, root {fmt(r['referent_attention_root'])}"
+          f" (chance {fmt(r['referent_attention_chance'])}; {r['referent_frames']} frames with the patient in view)")
+    print(f"gripper accuracy: {fmt(r['gripper_accuracy'])} on {r['gripper_steps']} open/close steps")
+    print(f"stop AUC: {fmt(r['stop_auc'])}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -313,6 +341,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--plot", help="write a bar plot PNG here")
     ev.add_argument("--json", action="store_true")
     ev.set_defaults(func=cmd_eval)
+
+    dg = sub.add_parser("diagnose", help="a model's direction agreement, referent attention, gripper accuracy, stop AUC")
+    dg.add_argument("--model", required=True, help="a folder written by langrrt train (model.pt)")
+    dg.add_argument("--data", required=True, help="held-out demonstrations (langrrt demos, another seed)")
+    dg.add_argument("--limit", type=_positive, help="only the first N demonstrations")
+    dg.add_argument("--json", action="store_true")
+    dg.set_defaults(func=cmd_diagnose)
 
     b = sub.add_parser("bench", help="speed of the core against its Python baselines")
     b.add_argument("--json", action="store_true")

@@ -30,6 +30,10 @@ class Demo:
     grips: torch.Tensor  #: (T,) 0 keep, 1 open, 2 close
     clause: torch.Tensor  #: (T+1,) the clause each state works on
     stop: torch.Tensor  #: (T+1,) 1 where the state completes its clause
+    # For the diagnostics only (evaluation reads them; training never does):
+    verbs: tuple = ()  #: each clause's verb
+    robot: torch.Tensor | None = None  #: (T+1, 3) the robot's pose at each state
+    patient: torch.Tensor | None = None  #: (T+1, 3) x, y and radius of the patient of the clause each state works on
 
     @property
     def steps(self) -> int:
@@ -54,6 +58,15 @@ def load_demo(path: str | Path) -> Demo:
             clause.append(0)
             stop.append(1.0 if p.clause > 0 else 0.0)
     tree = parse_sexpr(ep["tree"])
+    patient = np.full((len(states), 3), np.nan, dtype=np.float32)
+    refs = ep.get("referents", {}).get("clauses", [])
+    shapes = {t["name"]: t for t in _core.shape_table()}
+    for i, s in enumerate(states):
+        if clause[i] < len(refs):
+            k = world.index_of(refs[clause[i]]["patient"])
+            spec = ep["map"]["objects"][k]
+            patient[i, :2] = s.object_poses[k][:2]
+            patient[i, 2] = shapes[spec["shape"]]["radius_" + spec["size"]]
     moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
     return Demo(
         tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses),
@@ -61,7 +74,9 @@ def load_demo(path: str | Path) -> Demo:
         proprio=torch.from_numpy(np.stack([world.proprio(s) for s in states])),
         moves=torch.from_numpy(moves.astype(np.float32)),
         grips=torch.tensor([GRIPPER[m[3]] for m in d["moves"]], dtype=torch.long),
-        clause=torch.tensor(clause, dtype=torch.long), stop=torch.tensor(stop, dtype=torch.float32))
+        clause=torch.tensor(clause, dtype=torch.long), stop=torch.tensor(stop, dtype=torch.float32),
+        verbs=tuple(c.word for c in tree.clauses),
+        robot=torch.tensor([s.robot_pose for s in states], dtype=torch.float32), patient=torch.from_numpy(patient))
 
 
 def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False) -> list[Demo]:

@@ -1,0 +1,169 @@
+"""Diagnostics cheaper than a success rate (DESIGN §6), for any model on held-out
+demonstrations: what `langrrt diagnose` prints and training records per epoch.
+
+- *direction agreement*: the cosine between the proposal's mean translation (forward, lateral)
+  and the demonstrated one, over the steps that translate; overall and per verb;
+- *referent attention*: the share of an attention map's mass on the cells within 0.3 m of the
+  clause's patient (beyond its radius), over the frames where the patient is in view, for the
+  patient's noun phrase and for the root; beside it the chance level, the share a uniform map
+  would give. The patient comes from the episode's `referents`: evaluation reads them, training
+  never does;
+- *gripper accuracy*: the most likely gripper command against the demonstrated one, on the steps
+  that open or close;
+- *stop AUC*: how often the stop probability ranks a state that completes its clause above one
+  that does not (ties count a half).
+
+The network runs along each demonstration as the planner runs it: one state at a time, each
+word's hidden state carried forward, fresh hidden states when a clause starts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from .data import Demo
+from .modules import GRID
+
+VIEW_EXTENT = 4.0  #: metres across the egocentric view the grid covers
+NEAR = 0.3  #: a cell counts as on the patient within this distance of its outline (m)
+
+
+def cell_offsets(grid: int = GRID, extent: float = VIEW_EXTENT) -> np.ndarray:
+    """(grid * grid, 2): each cell's centre in the robot frame (forward, left), row-major with
+    row 0 at the top of the image (ahead) and column 0 on the robot's left."""
+    c = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0  # -1 .. 1
+    across, up = np.meshgrid(c, -c)  # across: image right (the robot's right); up: ahead
+    half = extent / 2.0
+    return np.stack([up.ravel() * half, -across.ravel() * half], 1)
+
+
+def to_world(pose, offsets: np.ndarray) -> np.ndarray:
+    x, y, th = pose
+    c, s = math.cos(th), math.sin(th)
+    return np.stack([x + c * offsets[:, 0] - s * offsets[:, 1], y + s * offsets[:, 0] + c * offsets[:, 1]], 1)
+
+
+def in_view(pose, point, extent: float = VIEW_EXTENT) -> bool:
+    x, y, th = pose
+    dx, dy = point[0] - x, point[1] - y
+    f, l = math.cos(th) * dx + math.sin(th) * dy, -math.sin(th) * dx + math.cos(th) * dy
+    return abs(f) < extent / 2 and abs(l) < extent / 2
+
+
+def referent_share(attention: np.ndarray, cells_world: np.ndarray, patient_xy, radius: float) -> tuple[float, float]:
+    """(share of the map's mass near the patient, the share a uniform map would give)."""
+    near = np.hypot(cells_world[:, 0] - patient_xy[0], cells_world[:, 1] - patient_xy[1]) <= NEAR + radius
+    total = float(attention.sum())
+    share = float(attention[near].sum()) / total if total > 0 else 0.0
+    return share, float(near.mean())
+
+
+def cosine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cosine of (N, 2) arrays (0 where either is zero)."""
+    na, nb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    ok = (na > 1e-9) & (nb > 1e-9)
+    out = np.zeros(len(a))
+    out[ok] = (a[ok] * b[ok]).sum(1) / (na[ok] * nb[ok])
+    return out
+
+
+def stop_auc(scores, labels) -> float | None:
+    """Probability that a positive outranks a negative (Mann-Whitney, ties a half); None without both."""
+    s, y = np.asarray(scores, float), np.asarray(labels, bool)
+    pos, neg = s[y], s[~y]
+    if len(pos) == 0 or len(neg) == 0:
+        return None
+    order = np.argsort(np.concatenate([pos, neg]), kind="mergesort")
+    ranks = np.empty(len(order))
+    allv = np.concatenate([pos, neg])[order]
+    # average ranks over ties
+    i = 0
+    while i < len(allv):
+        j = i
+        while j + 1 < len(allv) and allv[j + 1] == allv[i]:
+            j += 1
+        ranks[order[i:j + 1]] = (i + j) / 2.0 + 1.0
+        i = j + 1
+    return float((ranks[:len(pos)].sum() - len(pos) * (len(pos) + 1) / 2.0) / (len(pos) * len(neg)))
+
+
+@torch.no_grad()
+def collect(net: torch.nn.Module, demos: list[Demo]) -> dict:
+    """Run the network along each demonstration; gather what the diagnostics need."""
+    net.eval()
+    offsets = cell_offsets()
+    rows = {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
+            "att_np": [], "att_root": [], "chance": []}
+    for d in demos:
+        hidden, current = None, -1
+        for t in range(d.steps + 1):
+            c = int(d.clause[t])
+            plan = d.plans[min(c, len(d.plans) - 1)]
+            if c != current or hidden is None:
+                hidden, current = net.initial_hidden(plan, 1), c
+            out = net.step(plan, d.images[t:t + 1], d.proprio[t:t + 1], hidden)
+            hidden = out.hidden
+            rows["stop_score"].append(float(torch.sigmoid(out.stop_logit[0])))
+            rows["stop_label"].append(bool(d.stop[t] > 0.5))
+            if t < d.steps:
+                rows["pred"].append(out.mean[0, :2].numpy())
+                rows["move"].append(d.moves[t, :2].numpy())
+                rows["verb"].append(d.verbs[c] if c < len(d.verbs) else "")
+                g = int(d.grips[t])
+                if g != 0:
+                    rows["grip_pred"].append(int(out.grip_logits[0].argmax()))
+                    rows["grip"].append(g)
+            if d.patient is not None and d.robot is not None and not math.isnan(float(d.patient[t, 0])):
+                pose = d.robot[t].tolist()
+                p = d.patient[t].tolist()
+                if in_view(pose, p):
+                    cells = to_world(pose, offsets)
+                    np_node = plan.children[-1][0] if plan.children[-1] else plan.words - 1
+                    share, chance = referent_share(out.attention[np_node][0].numpy(), cells, p, p[2])
+                    root, _ = referent_share(out.attention[-1][0].numpy(), cells, p, p[2])
+                    rows["att_np"].append(share)
+                    rows["att_root"].append(root)
+                    rows["chance"].append(chance)
+    return rows
+
+
+def summarise(rows: dict) -> dict:
+    pred = np.array(rows["pred"]).reshape(-1, 2)
+    move = np.array(rows["move"]).reshape(-1, 2)
+    translating = np.linalg.norm(move, axis=1) > 1e-6
+    cos = cosine(pred[translating], move[translating])
+    verbs = np.array(rows["verb"])[translating]
+    per_verb = {v: round(float(cos[verbs == v].mean()), 4) for v in sorted(set(verbs.tolist())) if v}
+    mean = lambda xs: round(float(np.mean(xs)), 4) if len(xs) else None  # noqa: E731
+    auc = stop_auc(rows["stop_score"], rows["stop_label"])
+    return {
+        "direction_agreement": mean(cos),
+        "direction_agreement_per_verb": per_verb,
+        "referent_attention": mean(rows["att_np"]),
+        "referent_attention_root": mean(rows["att_root"]),
+        "referent_attention_chance": mean(rows["chance"]),
+        "referent_frames": len(rows["chance"]),
+        "gripper_accuracy": mean(np.array(rows["grip_pred"]) == np.array(rows["grip"])) if rows["grip"] else None,
+        "gripper_steps": len(rows["grip"]),
+        "stop_auc": None if auc is None else round(auc, 4),
+        "n": int(translating.sum()),
+    }
+
+
+def diagnose(net: torch.nn.Module, demos: list[Demo]) -> dict:
+    """The diagnostics of `net` on `demos` (n: the translating steps the agreement averages)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        out = summarise(collect(net, demos))
+    finally:
+        torch.set_num_threads(threads)
+    out["demonstrations"] = len(demos)
+    return out
+
+
+__all__ = ["cell_offsets", "collect", "cosine", "diagnose", "in_view", "referent_share", "stop_auc", "summarise",
+           "to_world"]

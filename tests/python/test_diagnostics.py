@@ -1,0 +1,73 @@
+"""The diagnostics on constructed cases, the view geometry they rest on, and `langrrt diagnose`."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import langrrt
+from langrrt.models.diagnostics import cell_offsets, cosine, in_view, referent_share, stop_auc, to_world
+from conftest import obj, room
+
+
+def test_a_perfect_predictor_agrees_and_ranks_perfectly():
+    moves = np.random.default_rng(0).normal(size=(50, 2))
+    assert np.allclose(cosine(moves, 3.0 * moves), 1.0)
+    assert np.allclose(cosine(moves, -moves), -1.0)
+    assert stop_auc([0.9, 0.8, 0.1, 0.2, 0.3], [1, 1, 0, 0, 0]) == 1.0
+    assert stop_auc([0.1, 0.9], [1, 0]) == 0.0
+    assert stop_auc([0.5, 0.5], [1, 0]) == 0.5  # a tie counts a half
+    assert stop_auc([0.5, 0.5], [0, 0]) is None
+
+
+def test_a_map_all_on_the_patient_has_referent_attention_one():
+    pose = (2.0, 2.0, 0.7)
+    cells = to_world(pose, cell_offsets())
+    patient = (2.6, 2.5)
+    near = np.hypot(cells[:, 0] - patient[0], cells[:, 1] - patient[1]) <= 0.3 + 0.1
+    on = np.where(near, 1.0, 0.0)
+    share, chance = referent_share(on, cells, patient, 0.1)
+    assert share == 1.0 and 0 < chance < 0.1
+    uniform, chance2 = referent_share(np.ones(len(cells)), cells, patient, 0.1)
+    assert uniform == pytest.approx(chance) and chance2 == chance
+    assert referent_share(1.0 - on, cells, patient, 0.1)[0] == 0.0
+
+
+@pytest.mark.parametrize("theta, forward, left", [(0.7, 1.0, 0.5), (2.5, -0.8, 1.2), (-1.2, 0.3, -1.5)])
+def test_grid_cells_are_where_the_observation_draws_things(theta, forward, left):
+    """The cell nearest an object is the cell of the view in which it is drawn."""
+    x, y = 2.0, 2.0
+    bx, by = x + math.cos(theta) * forward - math.sin(theta) * left, y + math.sin(theta) * forward + math.cos(theta) * left
+    m = room(obj(0, "ball", bx, by, color="red"))
+    m["robot"]["pose"] = [x, y, theta]
+    world = langrrt.World(m)
+    s = world.initial_state()
+    assert in_view(s.robot_pose, (bx, by)) and not in_view(s.robot_pose, (x + 3.0, y))
+    img = world.observe(s).astype(int)
+    red = np.all(np.abs(img - np.array(langrrt._core.color_table()["red"])) < 25, axis=2)
+    rows, cols = np.nonzero(red)
+    cells = to_world(s.robot_pose, cell_offsets())
+    r, c = divmod(int(np.argmin(np.hypot(cells[:, 0] - bx, cells[:, 1] - by))), 16)
+    assert abs(rows.mean() / 4 - (r + 0.5)) < 1.0 and abs(cols.mean() / 4 - (c + 0.5)) < 1.0
+
+
+def test_langrrt_diagnose_prints_every_figure(tmp_path):
+    data = tmp_path / "d"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--count", "4", "--seed", "21", "--out", str(data),
+                        "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(Path(__file__).resolve().parents[2] / "export" / "default-bow"), "--data", str(data),
+                        "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    for key in ("direction_agreement", "direction_agreement_per_verb", "referent_attention", "referent_attention_root",
+                "gripper_accuracy", "stop_auc", "n"):
+        assert key in d
+    assert -1 <= d["direction_agreement"] <= 1 and d["n"] > 0 and d["demonstrations"] == 4
+    bad = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(tmp_path), "--data", str(data)],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "no model.pt" in bad.stderr and bad.stderr.count("\n") == 1
