@@ -271,6 +271,31 @@ PYBIND11_MODULE(_core, m) {
           py::arg("state"), py::arg("size") = 64, py::arg("extent") = 4.0,
           "The egocentric RGB view, (size, size, 3) uint8, fingers pointing up.")
       .def(
+          "observe_scene",
+          [](const World& w, const WorldState& s, int size, double px_per_m) {
+            if (size < 8 || size > 2048) throw InputError("size: expected 8 to 2048 pixels");
+            if (!(px_per_m >= 1 && px_per_m <= 400)) throw InputError("px_per_m: expected 1 to 400");
+            const SceneSpec sp{size, px_per_m};
+            sp.frame(w);  // the map must fit: an error here, never a silent crop
+            py::array_t<uint8_t> img({size, size, 3});
+            uint8_t* out = img.mutable_data();
+            {
+              py::gil_scoped_release release;
+              renderScene(w, s, sp, out);
+            }
+            return img;
+          },
+          py::arg("state"), py::arg("size") = 256, py::arg("px_per_m") = 20.0,
+          "The scene view: the whole map north up at a fixed scale, centred, without the robot, (size, size, 3) "
+          "uint8; InputError if the map does not fit.")
+      .def(
+          "scene_centre",
+          [](const World& w, int size, double px_per_m) {
+            const SceneSpec::Frame f = SceneSpec{size, px_per_m}.frame(w);
+            return py::make_tuple(f.cx, f.cy);
+          },
+          py::arg("size") = 256, py::arg("px_per_m") = 20.0, "World point at the scene view's centre.")
+      .def(
           "observe_batch",
           [](const World& w, const std::vector<WorldState>& states, int size, double extent) {
             const ObservationSpec sp = spec(size, extent);

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+
+#include "errors.h"
 
 #include "canvas.h"
 
@@ -36,8 +39,8 @@ Polygon grown(const Polygon& p, double d) { return shrunk(p, -d); }
 
 class ScenePainter {
  public:
-  ScenePainter(Canvas& canvas, const World& world, const WorldState& s, bool detailed)
-      : c_(canvas), m_(world.map()), s_(s), detailed_(detailed) {
+  ScenePainter(Canvas& canvas, const World& world, const WorldState& s, bool detailed, bool robot = true)
+      : c_(canvas), m_(world.map()), s_(s), detailed_(detailed), draw_robot_(robot) {
     outline_ = detailed ? 2.0 / c_.scale() : 0.0;  // two pixels, in metres
   }
 
@@ -69,7 +72,7 @@ class ScenePainter {
       else
         object(h);
     }
-    robot();
+    if (draw_robot_) robot();
   }
 
  private:
@@ -147,6 +150,7 @@ class ScenePainter {
   const Map& m_;
   const WorldState& s_;
   bool detailed_;
+  bool draw_robot_;
   double outline_;
 };
 
@@ -163,6 +167,28 @@ void renderObservation(const World& world, const WorldState& s, const Observatio
   canvas.setTransform(ppm * sn, -ppm * c, half + ppm * (-sn * r.x + c * r.y),  //
                       -ppm * c, -ppm * sn, half + ppm * (c * r.x + sn * r.y));
   ScenePainter(canvas, world, s, false).paint();
+}
+
+SceneSpec::Frame SceneSpec::frame(const World& world) const {
+  const AABB& b = world.map().bounds;
+  const double extent = size / px_per_m;
+  if (b.xmax - b.xmin > extent + 1e-9 || b.ymax - b.ymin > extent + 1e-9) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "map: " << (b.xmax - b.xmin) << " x " << (b.ymax - b.ymin) << " m does not fit the scene view (" << extent
+       << " m a side at " << px_per_m << " px/m)";
+    throw InputError(os.str());
+  }
+  return {0.5 * (b.xmin + b.xmax), 0.5 * (b.ymin + b.ymax)};
+}
+
+void renderScene(const World& world, const WorldState& s, const SceneSpec& spec, uint8_t* out) {
+  const SceneSpec::Frame f = spec.frame(world);
+  Canvas canvas(out, spec.size, spec.size);
+  const double k = spec.px_per_m, half = 0.5 * spec.size;
+  // North up, the map's centre at the image's centre: col = half + k (x - cx), row = half - k (y - cy).
+  canvas.setTransform(k, 0, half - k * f.cx, 0, -k, half + k * f.cy);
+  ScenePainter(canvas, world, s, false, false).paint();
 }
 
 std::array<float, 2> proprioception(const WorldState& s) {

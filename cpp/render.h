@@ -19,6 +19,23 @@ struct ObservationSpec {
 /// Renders the observation of `s` into `out` (size*size*3 bytes, row-major RGB).
 void renderObservation(const World& world, const WorldState& s, const ObservationSpec& spec, uint8_t* out);
 
+/// The scene view: the whole map, north up, at a fixed scale, centred in a square image, without
+/// the robot (what it holds is drawn). It changes only when something other than the robot moves,
+/// so features computed from it can be cached per arrangement; the robot's pose reaches a network
+/// as robot-relative coordinate planes instead.
+struct SceneSpec {
+  int size = 256;          ///< pixels a side
+  double px_per_m = 20.0;  ///< scale: 12.8 m a side at the defaults, the largest map is 10.4 m
+  /// World point at the image's centre; throws InputError if the map does not fit the view.
+  struct Frame {
+    double cx, cy;
+  };
+  Frame frame(const World& world) const;
+};
+
+/// Renders the scene view of `s` into `out` (size*size*3 bytes, row-major RGB).
+void renderScene(const World& world, const WorldState& s, const SceneSpec& spec, uint8_t* out);
+
 /// Proprioception: [opening / kMaxOpening, 1 if holding something else 0].
 std::array<float, 2> proprioception(const WorldState& s);
 
