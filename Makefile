@@ -18,7 +18,7 @@ APT_PACKAGES := build-essential cmake python3-dev python3-venv \
 
 # Python packages; torch pinned to the CPU build (an unpinned torch pulls a CUDA build of GBs).
 PY_PACKAGES := torch==2.13.0 numpy nltk tqdm pytest hypothesis box2d==2.3.10 pillow \
-  pybind11 scikit-build-core gymnasium
+  pybind11 scikit-build-core gymnasium matplotlib
 
 DEPS_STAMP := $(VENV)/.deps-stamp
 PKG_STAMP := $(VENV)/.package-stamp

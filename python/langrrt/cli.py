@@ -184,7 +184,9 @@ def cmd_train(args) -> int:
 
     if not Path(args.data).is_dir():
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
-    cfg = TrainConfig(arch=args.arch, epochs_phase1=args.epochs1, epochs_phase2=args.epochs2, batch=args.batch,
+    if args.view == "scene":
+        return _train_scene(args)
+    cfg = TrainConfig(arch=args.arch, epochs_phase1=args.epochs1, epochs_phase2=args.epochs2, batch=args.batch or 8,
                       lr=args.lr, seed=args.seed, limit=args.limit, val_episodes=args.val_episodes,
                       threads=args.threads)
     command = "langrrt " + " ".join(shlex.quote(a) for a in _sys.argv[1:])
@@ -200,6 +202,32 @@ def cmd_train(args) -> int:
         if v.get("episodes"):
             print(f"validation after phase {phase}: {v['success_rate']:.2f} on {v['episodes']} episodes")
     print(f"wrote {args.out}/model.pt and {args.out}/training.json")
+    return 0
+
+
+def _train_scene(args) -> int:
+    import shlex
+    import sys as _sys
+
+    from .models.scene_train import SceneTrainConfig, train_scene
+
+    if args.val_data and not Path(args.val_data).is_dir():
+        raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
+    cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
+                           epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
+                           seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
+    command = "langrrt " + " ".join(shlex.quote(a) for a in _sys.argv[1:])
+    try:
+        record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
+                             progress=not args.quiet, command=command)
+    except FileNotFoundError as e:
+        raise UsageError(str(e)) from None
+    for e in record["epochs"]:
+        d = e.get("diagnostics", {})
+        extra = (f", agreement {d['direction_agreement']}, root attention {d['referent_attention_root']}"
+                 f" (chance {d['referent_attention_chance']})") if d else ""
+        print(f"{e['stage']} epoch {e['epoch']}: loss {e['loss']}, {e['steps_per_s']} steps/s{extra}")
+    print(f"wrote {args.out}/model.pt and {args.out}/training.json" + (f" and {args.out}/curves.png" if args.val_data else ""))
     return 0
 
 
@@ -228,7 +256,12 @@ def cmd_diagnose(args) -> int:
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
     net = load_cached(args.model)
     try:
-        demos = load_demos(args.data, args.limit)
+        if getattr(net, "view", "") == "scene":
+            from .models.scene_data import load_scene_demos
+
+            demos = load_scene_demos(args.data, args.limit)
+        else:
+            demos = load_demos(args.data, args.limit)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
     r = diagnose(net, demos)
@@ -318,13 +351,21 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True)
     t.add_argument("--epochs1", type=_positive, default=4, help="phase 1 epochs (moves)")
     t.add_argument("--epochs2", type=_positive, default=1, help="phase 2 epochs (stop probability)")
-    t.add_argument("--batch", type=_positive, default=8, help="demonstrations per batch")
+    t.add_argument("--batch", type=_positive, help="demonstrations per batch (default 16 on the scene view, 8 otherwise)")
     t.add_argument("--lr", type=float, default=1e-3)
     t.add_argument("--seed", type=_seed, default=0)
     t.add_argument("--limit", type=_positive, help="use only the first N demonstrations")
     t.add_argument("--val-episodes", type=_seed, default=20)
     t.add_argument("--threads", type=_positive, default=2,
                    help="torch threads (training is bound by many small operations: 1 thread does nearly as well)")
+    t.add_argument("--view", choices=["scene", "egocentric"], default="scene",
+                   help="scene: the whole map, cached per arrangement (default); egocentric: the 64x64 view of the shipped models")
+    t.add_argument("--epochs-frames", type=_seed, default=3, help="scene view: phase 1 epochs on frames, hidden states zero")
+    t.add_argument("--epochs-recurrent", type=_seed, default=1, help="scene view: phase 1 epochs with the recurrence")
+    t.add_argument("--aux-weight", type=float, default=1.0,
+                   help="scene view: weight of the auxiliary loss (root map on where the clause ends; 0: off)")
+    t.add_argument("--val-data", help="held-out demonstrations: diagnostics after every epoch, and curves.png")
+    t.add_argument("--minutes", type=float, default=0.0, help="scene view: time budget of the whole run (0: none)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=cmd_train)

@@ -108,9 +108,11 @@ def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, para
         return PlanResult(success=r["success"], nodes=len(r["states"]), iterations=len(r["moves"]),
                           seconds=r["seconds"], stop_prob=r["stop_prob"], path=path, moves=r["moves"],
                           states=r["states"], tree=[], reason=r["reason"])
-    from .models.guide import ModelGuide
+    from .models.guide import ModelGuide, SceneModelGuide
 
-    return _run(world, episode["tree"], ModelGuide(net, episode["tree"]), nodes, seed, time_limit, params)
+    guide = SceneModelGuide(net, episode["tree"], world) if getattr(net, "view", "") == "scene" \
+        else ModelGuide(net, episode["tree"])
+    return _run(world, episode["tree"], guide, nodes, seed, time_limit, params)
 
 
 def _run(world, tree, how, nodes, seed, time_limit, params) -> PlanResult:

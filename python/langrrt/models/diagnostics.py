@@ -130,6 +130,53 @@ def collect(net: torch.nn.Module, demos: list[Demo]) -> dict:
     return rows
 
 
+@torch.no_grad()
+def collect_scene(net: torch.nn.Module, demos, batch: int = 32) -> dict:
+    """`collect` for the scene-view networks: demonstrations run recurrently, several at a time
+    (the whole map is in view, so every frame counts for referent attention)."""
+    from .scene_train import _features, _plan
+
+    net.eval()
+    rows = {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
+            "att_np": [], "att_root": [], "chance": []}
+    for k0 in range(0, len(demos), batch):
+        ds = demos[k0:k0 + batch]
+        frames_all = [(b, t) for b, d in enumerate(ds) for t in range(d.steps + 1)]
+        feats, index_all, planes_all = _features(net, ds, frames_all)
+        pos = {f: k for k, f in enumerate(frames_all)}
+        hidden = {}
+        for t in range(max(d.steps for d in ds) + 1):
+            frames = [(b, t) for b, d in enumerate(ds) if t <= d.steps]
+            ks = torch.tensor([pos[f] for f in frames])
+            plans = [_plan(ds[b], t) for b, _ in frames]
+            hs = [hidden.get((b, int(ds[b].clause[t])), torch.zeros(p.words, 64)) for (b, _), p in zip(frames, plans)]
+            outs = net.forward_frames(plans, feats, index_all[ks], planes_all[ks], hs)
+            for (b, _), plan, o in zip(frames, plans, outs):
+                d = ds[b]
+                c = int(d.clause[t])
+                hidden[(b, c)] = o.hidden[:, 0]
+                rows["stop_score"].append(float(torch.sigmoid(o.stop_logit[0])))
+                rows["stop_label"].append(bool(d.stop[t] > 0.5))
+                if t < d.steps:
+                    rows["pred"].append(o.mean[0, :2].numpy())
+                    rows["move"].append(d.moves[t, :2].numpy())
+                    rows["verb"].append(d.verbs[c] if c < len(d.verbs) else "")
+                    g = int(d.grips[t])
+                    if g != 0:
+                        rows["grip_pred"].append(int(o.grip_logits[0].argmax()))
+                        rows["grip"].append(g)
+                p = d.patient[t].tolist()
+                if not math.isnan(p[0]):
+                    cells = d.cells.numpy()
+                    np_node = plan.children[-1][0] if plan.children[-1] else plan.words - 1
+                    share, chance = referent_share(o.attention[np_node][0].numpy(), cells, p, p[2])
+                    root, _ = referent_share(o.attention[-1][0].numpy(), cells, p, p[2])
+                    rows["att_np"].append(share)
+                    rows["att_root"].append(root)
+                    rows["chance"].append(chance)
+    return rows
+
+
 def summarise(rows: dict) -> dict:
     pred = np.array(rows["pred"]).reshape(-1, 2)
     move = np.array(rows["move"]).reshape(-1, 2)
@@ -158,7 +205,8 @@ def diagnose(net: torch.nn.Module, demos: list[Demo]) -> dict:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        out = summarise(collect(net, demos))
+        scene = getattr(net, "view", "egocentric") == "scene"
+        out = summarise(collect_scene(net, demos) if scene else collect(net, demos))
     finally:
         torch.set_num_threads(threads)
     out["demonstrations"] = len(demos)

@@ -76,6 +76,45 @@ class ModelGuide(_core.Guide):
         return answers
 
 
+class SceneModelGuide(_core.Guide):
+    """The guide for a scene-view network: it renders and caches the scene view itself (one CNN
+    run per arrangement of the map), so the planner renders nothing per node."""
+
+    def __init__(self, net: torch.nn.Module, tree: str, world: _core.World):
+        super().__init__()
+        from .scene import SceneCache
+
+        self.net = net.eval()
+        self.plans = [Plan.of(c) for c in parse_sexpr(tree).clauses]
+        self.cache = SceneCache(self.net, world)
+        self.needs_observation = False
+
+    def evaluate(self, queries):
+        plans, states, hidden, clauses = [], [], [], []
+        for parent, _, move, clause, state in queries:
+            c = min(clause, len(self.plans) - 1)
+            plan = self.plans[c]
+            plans.append(plan)
+            states.append(state)
+            clauses.append(c)
+            hidden.append(parent[1] if parent is not None and parent[0] == c else torch.zeros(plan.words, 64))
+        outs = self.cache.step(plans, states, hidden)
+        answers = []
+        for (parent, _, move, _, _), c, out in zip(queries, clauses, outs):
+            mean, log_std = out.mean[0].tolist(), out.log_std[0].tolist()
+            log_grip = torch.log_softmax(out.grip_logits[0], 0).tolist()
+            q = 1.0
+            if parent is not None:
+                q = math.exp(min(max(_log_likelihood(parent[2], move), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
+            state = (c, out.hidden[:, 0].clone(), (mean, log_std, log_grip))
+            std = [math.exp(v) for v in log_std]
+            proposal = ([m * b for m, b in zip(mean, MOVE_SCALE)], [v * b for v, b in zip(std, MOVE_SCALE)],
+                        [math.exp(v) for v in log_grip])
+            answers.append((state, float(torch.sigmoid(out.stop_logit[0])), q,
+                            float(confidence_from_spread(out.log_std)[0]), proposal))
+        return answers
+
+
 def _log_likelihood(proposal, move) -> float:
     """modules.move_log_likelihood for one move, on a proposal kept as floats (mean, log std,
     log gripper probabilities)."""

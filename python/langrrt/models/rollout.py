@@ -28,10 +28,18 @@ def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_
     stop_prob = 0.0
     t0 = time.perf_counter()
     c = _core.constants()
+    cache = None
+    if getattr(net, "view", "") == "scene":
+        from .scene import SceneCache
+
+        cache = SceneCache(net, world)
     for _ in range(max_steps):
-        image = torch.from_numpy(world.observe(state)[None])
-        proprio = torch.from_numpy(world.proprio(state)[None])
-        out = net.step(plans[clause], image, proprio, hidden)
+        if cache is not None:
+            out = cache.step([plans[clause]], [state], [hidden[:, 0]])[0]
+        else:
+            image = torch.from_numpy(world.observe(state)[None])
+            proprio = torch.from_numpy(world.proprio(state)[None])
+            out = net.step(plans[clause], image, proprio, hidden)
         hidden = out.hidden
         stop_prob = float(torch.sigmoid(out.stop_logit)[0])
         if stop_prob >= threshold:

@@ -212,6 +212,10 @@ def load_model(folder: str | Path) -> nn.Module:
     if not path.exists():
         raise FileNotFoundError(f"{folder}: no model.pt")
     ck = torch.load(path, map_location="cpu", weights_only=True)
+    if ck.get("view") == "scene":
+        from .scene_train import load_scene_model
+
+        return load_scene_model(ck)
     net = build(ck["arch"])
     net.load_state_dict(ck["model"])
     return net.eval()

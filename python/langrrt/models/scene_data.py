@@ -1,0 +1,113 @@
+"""Demonstrations for the scene-view networks: states kept as C++ states, scene views rendered
+per batch from them (25,000 a second in C++; storing 256 x 256 images for 6,099 demonstrations
+would take gigabytes), each distinct arrangement of a batch rendered and run through the CNN once."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .. import _core
+from ..language.tree import parse_sexpr
+from .data import GRIPPER, MOVE_SCALE
+from .networks import Plan
+from .scene import GRID, SCENE_PPM, SCENE_SIZE, cell_world, proprio_of, scene_key
+
+AUX_SIGMA = 0.3  #: metres: the spread of the auxiliary target around where the clause's segment ends
+
+
+@dataclass
+class SceneDemo:
+    tree: str
+    plans: tuple
+    verbs: tuple
+    world: object  #: the C++ World
+    states: list  #: C++ states, T + 1
+    moves: torch.Tensor  #: (T, 3) normalised
+    grips: torch.Tensor  #: (T,)
+    clause: torch.Tensor  #: (T+1,)
+    stop: torch.Tensor  #: (T+1,)
+    robot: torch.Tensor  #: (T+1, 3)
+    proprio: torch.Tensor  #: (T+1, 2)
+    scene: torch.Tensor  #: (T+1,) index of each state's arrangement in `scene_states`
+    scene_states: list  #: one state per distinct arrangement
+    cells: torch.Tensor  #: (G*G, 2) world position of the grid's cells
+    aux: torch.Tensor  #: (T+1, G*G) target distribution: where the state's clause segment ends
+    patient: torch.Tensor  #: (T+1, 3) patient x, y, radius (evaluation only)
+
+    @property
+    def steps(self) -> int:
+        return int(self.moves.shape[0])
+
+
+def load_scene_demo(path: str | Path) -> SceneDemo:
+    d = json.loads(Path(path).read_text())
+    ep = d["episode"]
+    world = _core.World(ep["map"])
+    states = [world.state_from_json(s) for s in d["states"]]
+    oracle = _core.Oracle(world, ep["tree"])
+    clause, stop = [0], [0.0]
+    p = oracle.start(states[0])
+    if p.clause > 0:
+        stop[0] = 1.0
+    for s in states[1:]:
+        before = p.clause
+        p = oracle.advance(p, s)
+        clause.append(before)
+        stop.append(1.0 if p.clause > before else 0.0)
+    tree = parse_sexpr(ep["tree"])
+    n = len(ep["map"]["objects"])
+    keys, scene, scene_states = {}, [], []
+    for s in states:
+        k = scene_key(s, n)
+        if k not in keys:
+            keys[k] = len(scene_states)
+            scene_states.append(s)
+        scene.append(keys[k])
+    cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
+    robot = np.array([s.robot_pose for s in states], dtype=np.float32)
+    # Where each clause's segment ends (the first state completing it; the last state otherwise).
+    ends = {}
+    for i, (c, st) in enumerate(zip(clause, stop)):
+        if st > 0 and c not in ends:
+            ends[c] = i
+    aux = np.zeros((len(states), GRID * GRID), dtype=np.float32)
+    for i, c in enumerate(clause):
+        e = robot[ends.get(c, len(states) - 1), :2]
+        w = np.exp(-0.5 * ((cells - e) ** 2).sum(1) / AUX_SIGMA ** 2)
+        aux[i] = w / w.sum()
+    shapes = {t["name"]: t for t in _core.shape_table()}
+    refs = ep.get("referents", {}).get("clauses", [])
+    patient = np.full((len(states), 3), np.nan, dtype=np.float32)
+    for i, s in enumerate(states):
+        if clause[i] < len(refs):
+            k = world.index_of(refs[clause[i]]["patient"])
+            spec = ep["map"]["objects"][k]
+            patient[i] = [*s.object_poses[k][:2], shapes[spec["shape"]]["radius_" + spec["size"]]]
+    moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
+    return SceneDemo(
+        tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses), verbs=tuple(c.word for c in tree.clauses),
+        world=world, states=states, moves=torch.from_numpy(moves.astype(np.float32)),
+        grips=torch.tensor([GRIPPER[m[3]] for m in d["moves"]], dtype=torch.long),
+        clause=torch.tensor(clause, dtype=torch.long), stop=torch.tensor(stop, dtype=torch.float32),
+        robot=torch.from_numpy(robot), proprio=torch.tensor([proprio_of(s) for s in states], dtype=torch.float32),
+        scene=torch.tensor(scene, dtype=torch.long), scene_states=scene_states, cells=torch.from_numpy(cells),
+        aux=torch.from_numpy(aux), patient=torch.from_numpy(patient))
+
+
+def load_scene_demos(folder: str | Path, limit: int | None = None, progress: bool = False) -> list[SceneDemo]:
+    from tqdm import tqdm
+
+    files = sorted(Path(folder).glob("*.json"))[:limit]
+    if not files:
+        raise FileNotFoundError(f"{folder}: no demonstration files (*.json)")
+    return [load_scene_demo(f) for f in tqdm(files, desc="demos", disable=not progress, leave=False)]
+
+
+def render_scenes(items) -> torch.Tensor:
+    """(len(items), 256, 256, 3) uint8 scene views of (world, state) pairs."""
+    return torch.from_numpy(np.stack([w.observe_scene(s, SCENE_SIZE, SCENE_PPM) for w, s in items]))

@@ -1,0 +1,260 @@
+"""Training the scene-view networks (issue: grounding): fast, batched across trees, the recurrence kept.
+
+Phase 1 maximises the likelihood of the demonstrated moves and gripper commands, in two stages:
+1a. *frames*: every frame of a batch of demonstrations at once, each word's hidden state zero
+    (many updates, decorrelated frames: this is what makes the maps learn to localise);
+1b. *recurrent*: whole demonstrations step by step, each word's hidden state carried along the
+    path as the planner carries it along a branch (the paper's model).
+An auxiliary loss, switchable (`aux_weight`, 0 turns it off), asks the root's map to cover the
+place where the clause's segment of the demonstration ends: a Gaussian of 0.3 m there. It comes
+from the path alone, like everything else training reads.
+Phase 2 freezes everything but the proposal heads and fits the stop probability, recurrently.
+
+Each batch renders every distinct arrangement of its frames once (C++) and runs the CNN once per
+arrangement; the word modules run once per (word, arity) and tree level on all their
+occurrences. Checkpoints are atomic and resumable, diagnostics on held-out demonstrations are
+recorded after every epoch, and `curves.png` draws them.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import random
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from ..io import write_atomic
+from .modules import move_log_likelihood
+from .scene import SceneNet, robot_planes
+from .scene_data import SceneDemo, load_scene_demos, render_scenes
+
+
+@dataclass
+class SceneTrainConfig:
+    arch: str = "compositional"
+    epochs_frames: int = 3  #: stage 1a epochs
+    epochs_recurrent: int = 1  #: stage 1b epochs
+    epochs_stop: int = 1  #: phase 2 epochs
+    batch: int = 16  #: demonstrations per batch
+    lr: float = 2e-3
+    aux_weight: float = 1.0  #: the auxiliary loss's weight (0: off)
+    clip: float = 20.0  #: gradient norm clip
+    seed: int = 0
+    limit: int | None = None
+    val_limit: int = 200  #: held-out demonstrations for the diagnostics
+    threads: int = 2
+    minutes: float = 0.0  #: stop the current stage's epoch after this many minutes in all (0: no limit)
+
+
+def _features(net: SceneNet, demos: list[SceneDemo], frames: list[tuple[int, int]]):
+    """Scene features of the distinct arrangements, each frame's index into them, its planes."""
+    keys, items, index = {}, [], []
+    for b, t in frames:
+        k = (b, int(demos[b].scene[t]))
+        if k not in keys:
+            keys[k] = len(items)
+            items.append((demos[b].world, demos[b].scene_states[k[1]]))
+        index.append(keys[k])
+    feats = net.cnn(render_scenes(items))
+    cells = torch.stack([demos[b].cells for b, _ in frames])
+    pose = torch.stack([demos[b].robot[t] for b, t in frames])
+    prop = torch.stack([demos[b].proprio[t] for b, t in frames])
+    return feats, torch.tensor(index), robot_planes(cells, pose, prop)
+
+
+def _plan(d: SceneDemo, t: int):
+    return d.plans[min(int(d.clause[t]), len(d.plans) - 1)]
+
+
+def _move_terms(outs, demos, frames, aux_weight):
+    moving = [k for k, (b, t) in enumerate(frames) if t < demos[b].steps]
+    loss = torch.zeros(())
+    if moving:
+        mean = torch.cat([outs[k].mean for k in moving])
+        log_std = torch.cat([outs[k].log_std for k in moving])
+        grip_l = torch.cat([outs[k].grip_logits for k in moving])
+        move = torch.stack([demos[frames[k][0]].moves[frames[k][1]] for k in moving])
+        grip = torch.stack([demos[frames[k][0]].grips[frames[k][1]] for k in moving])
+        loss = -move_log_likelihood(mean, log_std, grip_l, move, grip).sum()
+    if aux_weight > 0:
+        root = torch.cat([outs[k].attention[-1] for k in range(len(frames))]).clamp_min(1e-12).log()
+        target = torch.stack([demos[b].aux[t] for b, t in frames])
+        loss = loss - aux_weight * (target * root).sum()
+    return loss, len(moving)
+
+
+def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float):
+    frames = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
+    feats, index, planes = _features(net, demos, frames)
+    plans = [_plan(demos[b], t) for b, t in frames]
+    hidden = [torch.zeros(p.words, 64) for p in plans]
+    outs = net.forward_frames(plans, feats, index, planes, hidden)
+    return _move_terms(outs, demos, frames, aux_weight)
+
+
+def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float):
+    """Whole demonstrations step by step, hidden states carried (fresh when a clause starts)."""
+    frames_all = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
+    feats, index_all, planes_all = _features(net, demos, frames_all)
+    pos = {f: k for k, f in enumerate(frames_all)}
+    hidden: dict[tuple[int, int], torch.Tensor] = {}
+    total, count = torch.zeros(()), 0
+    for t in range(max(d.steps for d in demos) + 1):
+        frames = [(b, t) for b, d in enumerate(demos) if t <= d.steps]
+        ks = torch.tensor([pos[f] for f in frames])
+        plans = [_plan(demos[b], t) for b, _ in frames]
+        hs = [hidden.get((b, int(demos[b].clause[t])), torch.zeros(p.words, 64)) for (b, _), p in zip(frames, plans)]
+        outs = net.forward_frames(plans, feats, index_all[ks], planes_all[ks], hs)
+        for (b, _), o in zip(frames, outs):
+            hidden[(b, int(demos[b].clause[t]))] = o.hidden[:, 0]
+        if phase == 1:
+            loss, n = _move_terms(outs, demos, frames, aux_weight)
+            total, count = total + loss, count + n
+        else:
+            logits = torch.cat([o.stop_logit for o in outs])
+            target = torch.stack([demos[b].stop[t] for b, _ in frames])
+            total = total + nn.functional.binary_cross_entropy_with_logits(logits, target, reduction="sum")
+            count += len(frames)
+    return total, count
+
+
+def _batches(n: int, size: int, seed: int, epoch: int) -> list[list[int]]:
+    idx = np.random.default_rng([seed, epoch]).permutation(n).tolist()
+    return [idx[k:k + size] for k in range(0, n, size)]
+
+
+def _save(path: Path, obj) -> None:
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    write_atomic(path, buf.getvalue())
+
+
+def _optimiser(net: SceneNet, stop_only: bool, lr: float):
+    for p in net.parameters():
+        p.requires_grad_(not stop_only)
+    if not stop_only:
+        return torch.optim.Adam(net.parameters(), lr=lr)
+    params = [p for name, p in net.named_parameters() if name.startswith("head") or name.startswith("heads")]
+    for p in params:
+        p.requires_grad_(True)
+    return torch.optim.Adam(params, lr=lr)
+
+
+STAGES = ("frames", "recurrent", "stop")
+
+
+def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_data: str | Path | None = None,
+                resume: bool = False, progress: bool = True, command: str = "", demos=None, val=None) -> dict:
+    from .diagnostics import diagnose
+
+    torch.set_num_threads(cfg.threads)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt = out / "checkpoint.pt"
+    demos = demos if demos is not None else load_scene_demos(data, cfg.limit, progress)
+    if val is None and val_data:
+        val = load_scene_demos(val_data, cfg.val_limit, progress)
+    torch.manual_seed(cfg.seed)
+    random.seed(cfg.seed)
+    net = SceneNet(cfg.arch)
+    record = {"command": command, "data": str(data), "val_data": str(val_data or ""), "demonstrations": len(demos),
+              "config": asdict(cfg), "epochs": [], "view": "scene"}
+    stage, epoch, elapsed = 0, 0, 0.0
+    opt = _optimiser(net, False, cfg.lr)
+    if resume and ckpt.exists():
+        ck = torch.load(ckpt, map_location="cpu", weights_only=True)
+        net.load_state_dict(ck["model"])
+        stage, epoch, elapsed = ck["stage"], ck["epoch"], ck["elapsed"]
+        opt = _optimiser(net, STAGES[stage] == "stop", cfg.lr)
+        opt.load_state_dict(ck["optim"])
+        torch.set_rng_state(ck["torch_rng"])
+        record = json.loads(ck["record"])
+    plan_epochs = [cfg.epochs_frames, cfg.epochs_recurrent, cfg.epochs_stop]
+    while stage < len(STAGES):
+        name = STAGES[stage]
+        while epoch < plan_epochs[stage]:
+            net.train()
+            order = _batches(len(demos), cfg.batch, cfg.seed, 100 * stage + epoch)
+            t0, steps, running = time.perf_counter(), 0, 0.0
+            bar = tqdm(order, desc=f"{name} {epoch + 1}/{plan_epochs[stage]}", disable=not progress, leave=False)
+            for k, b in enumerate(bar):
+                batch = [demos[i] for i in b]
+                if name == "frames":
+                    loss, n = frames_loss(net, batch, cfg.aux_weight)
+                else:
+                    loss, n = recurrent_loss(net, batch, 1 if name == "recurrent" else 2, cfg.aux_weight)
+                opt.zero_grad()
+                (loss / max(n, 1)).backward()
+                nn.utils.clip_grad_norm_([p for p in net.parameters() if p.requires_grad], cfg.clip)
+                opt.step()
+                steps += n
+                v = loss.item() / max(n, 1)
+                running = 0.95 * running + 0.05 * v if k else v
+                bar.set_postfix(loss=f"{running:.3f}")
+                if cfg.minutes and elapsed + time.perf_counter() - t0 > 60 * cfg.minutes * (stage + 1) / len(STAGES):
+                    break
+            seconds = time.perf_counter() - t0
+            elapsed += seconds
+            epoch += 1
+            entry = {"stage": name, "epoch": epoch, "loss": round(running, 4), "seconds": round(seconds, 1),
+                     "elapsed_minutes": round(elapsed / 60, 2), "steps_per_s": round(steps / max(seconds, 1e-9), 1)}
+            if val:
+                entry["diagnostics"] = diagnose(net, val)
+            record["epochs"].append(entry)
+            _save(ckpt, {"model": net.state_dict(), "optim": opt.state_dict(), "stage": stage, "epoch": epoch,
+                         "elapsed": elapsed, "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
+        stage, epoch = stage + 1, 0
+        if stage < len(STAGES):
+            opt = _optimiser(net, STAGES[stage] == "stop", cfg.lr)
+    _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "model": net.state_dict()})
+    write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
+    if val:
+        learning_curves(record, out / "curves.png")
+    return record
+
+
+def learning_curves(record: dict, path: str | Path) -> None:
+    """Direction agreement and referent attention per epoch (matplotlib, PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eps = [e for e in record["epochs"] if "diagnostics" in e]
+    x = [e["elapsed_minutes"] for e in eps]
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
+    ax[0].plot(x, [e["diagnostics"]["direction_agreement"] for e in eps], "o-", label="direction agreement")
+    ax[0].plot(x, [e["diagnostics"]["stop_auc"] or 0 for e in eps], "s--", label="stop AUC")
+    ax[0].set_xlabel("training time (min)")
+    ax[0].set_ylim(-0.2, 1.0)
+    ax[0].legend(loc="lower right")
+    ax[0].set_title("proposal")
+    ax[1].plot(x, [e["diagnostics"]["referent_attention_root"] for e in eps], "o-", label="root")
+    ax[1].plot(x, [e["diagnostics"]["referent_attention"] for e in eps], "s-", label="patient's phrase")
+    ax[1].plot(x, [e["diagnostics"]["referent_attention_chance"] for e in eps], ":", label="chance")
+    ax[1].set_xlabel("training time (min)")
+    ax[1].set_ylabel("attention mass near the patient")
+    ax[1].legend(loc="upper left")
+    ax[1].set_title("referent attention")
+    fig.suptitle(f"{record['config']['arch']} on the scene view: {record['demonstrations']} demonstrations")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_atomic(Path(path), buf.getvalue())
+
+
+def load_scene_model(ck: dict) -> SceneNet:
+    net = SceneNet(ck["arch"])
+    net.load_state_dict(ck["model"])
+    return net.eval()
+
+
+__all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "load_scene_model", "recurrent_loss", "train_scene"]

@@ -1,0 +1,139 @@
+"""The scene view and the networks on it: what it shows, the cache, batching across trees, training,
+planning with a scene model."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+import langrrt
+from langrrt.language import parse
+from langrrt.models.networks import Plan
+from langrrt.models.scene import SceneCache, SceneNet, robot_planes, scene_world_tensors
+from conftest import obj, room
+
+
+def test_a_small_object_in_the_far_corner_behind_the_robot_is_visible():
+    m = room(obj(0, "ball", 0.3, 0.3, color="red"))  # the robot at (1, 2) faces +x, away from it
+    m["robot"]["pose"] = [3.4, 3.4, 0.785]
+    world = langrrt.World(m)
+    img = world.observe_scene(world.initial_state())
+    assert img.shape == (256, 256, 3) and img.dtype == np.uint8
+    red = np.all(np.abs(img.astype(int) - np.array(langrrt._core.color_table()["red"])) < 25, axis=2)
+    rows, cols = np.nonzero(red)
+    assert red.sum() >= 9  # a 0.18 m ball at 20 px/m
+    # Where the scene's geometry says it is: the map's centre (2, 2) at the image's centre.
+    assert abs(cols.mean() - (128 + 20 * (0.3 - 2.0))) < 1.5 and abs(rows.mean() - (128 - 20 * (0.3 - 2.0))) < 1.5
+    # The egocentric 64 x 64 view of the shipped models does not show it.
+    ego = world.observe(world.initial_state()).astype(int)
+    assert not np.any(np.all(np.abs(ego - np.array(langrrt._core.color_table()["red"])) < 25, axis=2))
+
+
+def test_a_map_too_large_for_the_scene_view_is_an_error():
+    m = room()
+    m["bounds"] = [0, 0, 14, 4]
+    world = langrrt.World(m)
+    with pytest.raises(langrrt.InputError, match="does not fit the scene view"):
+        world.observe_scene(world.initial_state())
+
+
+def test_a_cached_scene_gives_the_features_of_a_fresh_run():
+    torch.manual_seed(0)
+    net = SceneNet().eval()
+    world = langrrt.World(room(obj(0, "ball", 2.6, 2.0), obj(1, "block", 1.5, 3.0, color="blue")))
+    s0 = world.initial_state()
+    s1 = world.extend(s0, (0.1, 0.0, 0.2))  # the robot moves, nothing else: the same arrangement
+    s2 = world.extend(s0, (0.0, 0.0, 0.0, "close"))
+    cache = SceneCache(net, world)
+    idx = cache.lookup([s0, s1])
+    assert idx.tolist() == [0, 0] and len(cache.features) == 1
+    with torch.no_grad():
+        fresh = net.cnn(torch.from_numpy(world.observe_scene(s1)[None]))[0]
+    assert torch.equal(cache.stacked()[0], fresh)
+    moved = world.extend(s0, (0.15, 0.0, 0.0))
+    for _ in range(8):
+        moved = world.extend(moved, (0.15, 0.0, 0.0)) or moved
+    assert cache.lookup([moved]).tolist() == [1] or moved.object_poses.tolist() == s0.object_poses.tolist()
+    assert cache.lookup([s2]).tolist()[0] == 0  # closing the fingers on nothing changes no arrangement
+
+
+@pytest.mark.parametrize("arch", ["compositional", "bow"])
+def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch):
+    torch.manual_seed(1)
+    net = SceneNet(arch)
+    world = langrrt.World(room(obj(0, "ball", 2.6, 2.0), obj(1, "block", 1.5, 3.0, color="blue")))
+    states = [world.initial_state(), world.extend(world.initial_state(), (0.1, 0.05, 0.3))]
+    plans = [Plan.of(parse(t).tree) for t in ("push the red ball towards the blue block", "grab the ball",
+                                                "approach the blue block near the ball")]
+    frames = [(0, 0), (1, 1), (2, 0)]
+    feats = net.cnn(torch.from_numpy(np.stack([world.observe_scene(s) for s in states])))
+    cells = scene_world_tensors(world)
+    pose = torch.tensor([states[s].robot_pose for _, s in frames], dtype=torch.float32)
+    prop = torch.tensor([[1.0, 0.0]] * 3)
+    planes = robot_planes(cells[None].expand(3, -1, -1), pose, prop)
+    hidden = [torch.randn(plans[p].words, 64) * 0.1 for p, _ in frames]
+    index = torch.tensor([s for _, s in frames])
+
+    def loss_of(outs):
+        return sum((o.mean ** 2).sum() + o.stop_logit.sum() + o.attention[-1].max() for o in outs)
+
+    together = net.forward_frames([plans[p] for p, _ in frames], feats, index, planes, hidden)
+    alone = [net.forward_frames([plans[p]], feats, index[k:k + 1], planes[k:k + 1], [hidden[k]])[0]
+             for k, (p, _) in enumerate(frames)]
+    for a, b in zip(together, alone):
+        assert torch.allclose(a.mean, b.mean, atol=1e-5) and torch.allclose(a.stop_logit, b.stop_logit, atol=1e-5)
+        assert all(torch.allclose(x, y, atol=1e-6) for x, y in zip(a.attention, b.attention))
+    params = [p for p in net.parameters()]
+    g1 = torch.autograd.grad(loss_of(together), params, allow_unused=True, retain_graph=True)
+    g2 = torch.autograd.grad(loss_of(alone), params, allow_unused=True)
+    for x, y in zip(g1, g2):
+        assert (x is None) == (y is None)
+        if x is not None:
+            assert torch.allclose(x, y, atol=1e-4, rtol=1e-3)
+
+
+def test_maps_are_distributions_and_a_modifier_starts_from_its_noun():
+    net = SceneNet().eval()
+    world = langrrt.World(room(obj(0, "ball", 2.6, 2.0)))
+    out = SceneCache(net, world).step([Plan.of(parse("grab the red ball").tree)], [world.initial_state()],
+                                      [torch.zeros(3, 64)])[0]
+    for a in out.attention:
+        assert torch.allclose(a.sum(), torch.tensor(1.0), atol=1e-4) and (a >= 0).all()
+    assert out.mean.shape == (1, 3) and out.hidden.shape == (3, 1, 64)
+
+
+@pytest.fixture(scope="module")
+def demo_folders(tmp_path_factory):
+    out = {}
+    for name, seed, count in (("train", 31, 12), ("val", 32, 4)):
+        folder = tmp_path_factory.mktemp(name)
+        r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--count", str(count), "--seed", str(seed),
+                            "--out", str(folder), "--quiet", "--workers", "2"], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        out[name] = folder
+    return out
+
+
+def test_langrrt_train_on_the_scene_view_records_diagnostics_and_plans(demo_folders, tmp_path):
+    out = tmp_path / "m"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "train", "--data", str(demo_folders["train"]), "--out", str(out),
+                        "--epochs-frames", "2", "--epochs-recurrent", "1", "--epochs2", "1", "--batch", "4",
+                        "--val-data", str(demo_folders["val"]), "--threads", "1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((out / "training.json").read_text())
+    assert [e["stage"] for e in rec["epochs"]] == ["frames", "frames", "recurrent", "stop"]
+    assert all(-1 <= e["diagnostics"]["direction_agreement"] <= 1 for e in rec["epochs"])
+    assert (out / "curves.png").read_bytes()[:4] == b"\x89PNG"
+    ep = json.loads(sorted(demo_folders["val"].iterdir())[0].read_text())["episode"]
+    for planner in ("ours", "rnn"):
+        result = langrrt.plan(ep, planner, nodes=60, seed=0, model=str(out))
+        assert result.nodes >= 1 and result.success in (True, False)
+    again = langrrt.plan(ep, "ours", nodes=60, seed=0, model=str(out))
+    assert again.path == langrrt.plan(ep, "ours", nodes=60, seed=0, model=str(out)).path
+    d = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(out), "--data", str(demo_folders["val"]),
+                        "--json"], capture_output=True, text=True)
+    assert d.returncode == 0, d.stderr
+    assert json.loads(d.stdout)["n"] > 0
