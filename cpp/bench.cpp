@@ -66,6 +66,17 @@ double observationsPerSecond(const World& world, const std::vector<WorldState>& 
       states.size(), min_seconds);
 }
 
+double sceneViewsPerSecond(const World& world, const std::vector<WorldState>& states, const SceneSpec& spec,
+                           double min_seconds) {
+  std::vector<uint8_t> image(static_cast<size_t>(spec.size) * spec.size * 3);
+  return perSecond(
+      [&](size_t i) {
+        renderScene(world, states[i % states.size()], spec, image.data());
+        g_sink = g_sink + image[i % image.size()];
+      },
+      states.size(), min_seconds);
+}
+
 namespace {
 
 namespace ob = ompl::base;

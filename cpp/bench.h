@@ -19,6 +19,9 @@ double extensionsPerSecond(const World& world, const std::vector<BenchCase>& cas
 double nodePipelinePerSecond(const World& world, const std::vector<BenchCase>& cases,
                              const ObservationSpec& spec, double min_seconds);
 /// Observations per second of the given states.
+/// Scene views rendered per second (the whole map, no robot).
+double sceneViewsPerSecond(const World& world, const std::vector<WorldState>& states, const SceneSpec& spec,
+                           double min_seconds);
 double observationsPerSecond(const World& world, const std::vector<WorldState>& states,
                              const ObservationSpec& spec, double min_seconds);
 

@@ -549,6 +549,16 @@ PYBIND11_MODULE(_core, m) {
       py::arg("world"), py::arg("states"), py::arg("moves"), py::arg("seconds") = 1.0, py::arg("size") = 64,
       py::arg("extent") = 4.0);
   m.def(
+      "bench_scene_views",
+      [](const World& w, const std::vector<WorldState>& states, double secs) {
+        if (states.empty()) throw InputError("bench: need at least one state");
+        const SceneSpec sp;
+        sp.frame(w);
+        py::gil_scoped_release release;
+        return sceneViewsPerSecond(w, states, sp, secs);
+      },
+      py::arg("world"), py::arg("states"), py::arg("seconds") = 1.0);
+  m.def(
       "bench_observations",
       [](const World& w, const std::vector<WorldState>& states, double secs, int size, double extent) {
         if (states.empty()) throw InputError("bench: need at least one state");

@@ -113,7 +113,8 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     from .models.train import steps_per_second
 
     training = round(steps_per_second(seconds=0.5 if quick else 5.0), 1)
-    return {**planner, "training_steps_per_s": training,
+    scene = bench_scene(seconds, quick)
+    return {**planner, **scene, "training_steps_per_s": training,
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -168,6 +169,74 @@ def bench_planner(quick: bool = False) -> dict:
     }
 
 
+def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
+    """The scene-view figures (issue: grounding), each beside the egocentric network's in the same
+    run: the scene render, phase-1 training throughput on real demonstrations (two torch threads),
+    and the network's cost per tree node in a 500-node plan of a six-word clause (one thread)."""
+    import tempfile
+    import time
+
+    import torch
+
+    from .episodes import write_demos
+    from .models.data import load_demos
+    from .models.guide import ModelGuide, SceneModelGuide
+    from .models.networks import CompositionalNet
+    from .models.scene import SceneNet
+    from .models.scene_data import load_scene_demos
+    from .models.scene_train import frames_loss, recurrent_loss
+    from .models.train import batch_loss
+    from .planning import plan
+    from .scenario import generate_episode
+
+    m, world, states, _ = bench_workload()
+    scene_obs = _core.bench_scene_views(world, states, seconds)
+    count = 16 if quick else 64
+    with tempfile.TemporaryDirectory() as tmp:
+        write_demos("train", count, 7, tmp, progress=False, workers=1)
+        sdemos, edemos = load_scene_demos(tmp), load_demos(tmp)
+    threads = torch.get_num_threads()
+    torch.manual_seed(0)
+
+    def rate(step, batches) -> float:
+        done, t0, k = 0, time.perf_counter(), 0
+        while time.perf_counter() - t0 < (0.3 if quick else 4 * seconds) or done == 0:
+            loss, n = step(batches[k % len(batches)])
+            loss.backward()
+            done, k = done + n, k + 1
+        return done / (time.perf_counter() - t0)
+
+    torch.set_num_threads(2)
+    try:
+        snet, enet = SceneNet(), CompositionalNet()
+        sb = [sdemos[k:k + 16] for k in range(0, len(sdemos), 16)]
+        eb = [edemos[k:k + 8] for k in range(0, len(edemos), 8)]
+        frames = rate(lambda b: frames_loss(snet, b, 1.0), sb)
+        recurrent = rate(lambda b: recurrent_loss(snet, b, 1, 1.0), [sdemos[:48]] if len(sdemos) >= 48 else [sdemos])
+        ego = rate(lambda b: batch_loss(enet, b, 1), eb)
+        torch.set_num_threads(1)
+        tree = "(grab (below (orange ball) (black triangle)))"
+        ep = dict(generate_episode("test-56", 11, 0), tree=tree)
+        w = _core.World(ep["map"])
+        nodes = 100 if quick else 500
+        base = plan(ep, "rrt", nodes=nodes, seed=0, world=w).seconds
+        with torch.no_grad():
+            t_scene = plan(ep, guide=SceneModelGuide(snet.eval(), tree, w), nodes=nodes, seed=0, world=w)
+            t_ego = plan(ep, guide=ModelGuide(enet.eval(), tree), nodes=nodes, seed=0, world=w)
+    finally:
+        torch.set_num_threads(threads)
+    per_node = lambda r: 1000 * (r.seconds - base) / max(r.nodes, 1)  # noqa: E731
+    return {
+        "world_observations_per_s": round(scene_obs, 1),
+        "train_steps_per_s": round(frames, 1),
+        "train_recurrent_steps_per_s": round(recurrent, 1),
+        "train_steps_per_s_egocentric": round(ego, 1),
+        "node_eval_ms": round(per_node(t_scene), 3),
+        "node_eval_ms_egocentric": round(per_node(t_ego), 3),
+        "scene_workload": {"demonstrations": count, "clause": tree, "nodes": nodes},
+    }
+
+
 def format_bench(r: dict) -> str:
     w = r["workload"]
     lines = [
@@ -185,5 +254,11 @@ def format_bench(r: dict) -> str:
         f"RRT+Oracle nodes/s {r['oracle_nodes_per_s']:>12,.0f}   (test episodes, 500 nodes, physics and oracle included)",
         f"Python guide       {r['python_guide_us_per_node']:>12.2f} us per node over the null guide",
         f"training           {r['training_steps_per_s']:>12,.0f}   demonstration steps/s, phase 1, batch 16 (torch threads: 2)",
+        f"scene views/s      {r['world_observations_per_s']:>12,.0f}   (256x256, the whole map at 20 px/m)",
+        f"scene training     {r['train_steps_per_s']:>12,.0f}   real demonstration steps/s, frames (recurrent: "
+        f"{r['train_recurrent_steps_per_s']:,.0f}); egocentric network {r['train_steps_per_s_egocentric']:,.0f}"
+        f"   x{r['train_steps_per_s'] / max(r['train_steps_per_s_egocentric'], 1e-9):.1f}",
+        f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node, scene network; egocentric {r['node_eval_ms_egocentric']:.3f} ms"
+        f" ({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
     ]
     return "\n".join(lines)

@@ -140,11 +140,13 @@ class SoftWord(nn.Module):
 
 class CentroidHead(nn.Module):
     """Root map + hidden -> the proposal; the move's mean is gain(h) x the unit direction to the
-    map's centroid in the robot frame, plus a residual."""
+    map's centroid in the robot frame, plus a residual. It also reads the centroid's distance and
+    bearing and the proprioception (what the stop probability needs most: is the robot there, does
+    it hold something)."""
 
     def __init__(self):
         super().__init__()
-        self.linear = nn.Linear(HIDDEN + 4, 11)
+        self.linear = nn.Linear(HIDDEN + 6, 11)
         with torch.no_grad():
             self.linear.weight[10].zero_()
             self.linear.bias[10] = 1.0  # the gain: a full step towards the attended place at first
@@ -160,7 +162,9 @@ class CentroidHead(nn.Module):
         dist = torch.sqrt(fwd * fwd + left * left + STEP * STEP)
         ux, uy = fwd / dist, left / dist
         angle = torch.atan2(left, fwd)
-        y = self.linear(torch.cat([h, ux[:, None], uy[:, None], dist[:, None] / COORD_SCALE, angle[:, None] / math.pi], 1))
+        proprio = planes[:, 2:4, 0, 0]  # opening, holding: constant planes
+        y = self.linear(torch.cat([h, ux[:, None], uy[:, None], dist[:, None] / COORD_SCALE, angle[:, None] / math.pi,
+                                   proprio], 1))
         gain = y[:, 10]
         mean = torch.stack([gain * ux + y[:, 0], gain * uy + y[:, 1], y[:, 2]], 1)
         return mean, y[:, 3:6].clamp(-5.0, 2.0), y[:, 6:9], y[:, 9]

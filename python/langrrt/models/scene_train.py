@@ -42,7 +42,9 @@ class SceneTrainConfig:
     epochs_frames: int = 3  #: stage 1a epochs
     epochs_recurrent: int = 1  #: stage 1b epochs
     epochs_stop: int = 1  #: phase 2 epochs
-    batch: int = 16  #: demonstrations per batch
+    batch: int = 16  #: demonstrations per batch (frames)
+    recurrent_batch: int = 48  #: demonstrations per batch with the recurrence (more: fewer module calls per step)
+    stop_lr: float = 1e-2  #: phase 2's learning rate (only the heads' stop outputs learn)
     lr: float = 2e-3
     aux_weight: float = 1.0  #: the auxiliary loss's weight (0: off)
     clip: float = 20.0  #: gradient norm clip
@@ -172,7 +174,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         ck = torch.load(ckpt, map_location="cpu", weights_only=True)
         net.load_state_dict(ck["model"])
         stage, epoch, elapsed = ck["stage"], ck["epoch"], ck["elapsed"]
-        opt = _optimiser(net, STAGES[stage] == "stop", cfg.lr)
+        opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
         opt.load_state_dict(ck["optim"])
         torch.set_rng_state(ck["torch_rng"])
         record = json.loads(ck["record"])
@@ -181,7 +183,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         name = STAGES[stage]
         while epoch < plan_epochs[stage]:
             net.train()
-            order = _batches(len(demos), cfg.batch, cfg.seed, 100 * stage + epoch)
+            order = _batches(len(demos), cfg.batch if name == "frames" else cfg.recurrent_batch, cfg.seed,
+                             100 * stage + epoch)
             t0, steps, running = time.perf_counter(), 0, 0.0
             bar = tqdm(order, desc=f"{name} {epoch + 1}/{plan_epochs[stage]}", disable=not progress, leave=False)
             for k, b in enumerate(bar):
@@ -212,7 +215,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
                          "elapsed": elapsed, "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
         stage, epoch = stage + 1, 0
         if stage < len(STAGES):
-            opt = _optimiser(net, STAGES[stage] == "stop", cfg.lr)
+            opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
     _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "model": net.state_dict()})
     write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
     if val:
