@@ -205,9 +205,10 @@ class SceneNet(nn.Module):
         return self.words[key.replace("/", "_")] if self.arch == "compositional" else self.words[key.split("/")[0]]
 
     def forward_frames(self, plans: Sequence[Plan], scene_features: Tensor, feature_index: Tensor, planes: Tensor,
-                       hidden: List[Tensor]) -> List[Output]:
+                       hidden: List[Tensor], projections: dict | None = None) -> List[Output]:
         """plans[i] on frame i: scene features (S, C, G, G) picked by feature_index (N,), robot
-        planes (N, 4, G, G), hidden[i] (words_i, H). Returns one Output per frame (batch 1)."""
+        planes (N, 4, G, G), hidden[i] (words_i, H). Returns one Output per frame (batch 1).
+        `projections`, at inference, caches each (word, arrangement)'s scene projection across calls."""
         n = len(plans)
         g = scene_features.shape[-1]
         planes = planes.detach()  # inputs: no gradient to carry back through the gathers below
@@ -239,7 +240,17 @@ class SceneNet(nn.Module):
                 # scene part runs once per arrangement, the pooling reads them per node.
                 scenes, where = torch.unique(feature_index[frames], return_inverse=True)
                 sf = scene_features.index_select(0, scenes)
-                lm, hh = module.node(module.project(sf).index_select(0, where), planes[frames],
+                if projections is None:
+                    projected = module.project(sf)
+                else:
+                    cached = projections.setdefault(key, {})
+                    missing = [i for i, u in enumerate(scenes.tolist()) if u not in cached]
+                    if missing:
+                        fresh = module.project(sf[missing])
+                        for i, f_ in zip(missing, fresh):
+                            cached[int(scenes[i])] = f_
+                    projected = torch.stack([cached[u] for u in scenes.tolist()])
+                lm, hh = module.node(projected.index_select(0, where), planes[frames],
                                      sf.view(len(scenes), C_SCENE, g * g).index_select(0, where), child, h)
                 for k, l, hn in zip(ks, lm.unbind(0), hh.unbind(0)):
                     logmaps[k], new_h[k] = l, hn
@@ -298,6 +309,8 @@ class SceneCache:
         self.objects = len(world.map_json()["objects"])
         self.index: dict[bytes, int] = {}
         self.features: list[Tensor] = []
+        self.projections: dict = {}  # (word, arrangement) -> the word's scene projection
+        self._buffer: Tensor | None = None  # the features, stacked, with room to grow
 
     @torch.no_grad()
     def lookup(self, states) -> Tensor:
@@ -308,16 +321,20 @@ class SceneCache:
         if fresh:
             images = torch.from_numpy(np.stack([self.world.observe_scene(s, SCENE_SIZE, SCENE_PPM) for s in fresh.values()]))
             feats = self.net.cnn(images)
+            n = len(self.features)
+            if self._buffer is None or self._buffer.shape[0] < n + len(feats):  # grow by doubling: no copy per node
+                grown = torch.empty((max(16, 2 * (n + len(feats))),) + tuple(feats.shape[1:]))
+                if self._buffer is not None:
+                    grown[:n] = self._buffer[:n]
+                self._buffer = grown
+            self._buffer[n:n + len(feats)] = feats
             for k, f in zip(fresh, feats):
                 self.index[k] = len(self.features)
                 self.features.append(f)
-            self._stacked = None
         return torch.tensor([self.index[k] for k in keys])
 
     def stacked(self) -> Tensor:
-        if getattr(self, "_stacked", None) is None or self._stacked.shape[0] != len(self.features):
-            self._stacked = torch.stack(self.features)
-        return self._stacked
+        return self._buffer[:len(self.features)]
 
     @torch.no_grad()
     def step(self, plans, states, hidden) -> list:
@@ -326,4 +343,4 @@ class SceneCache:
         pose = torch.tensor([s.robot_pose for s in states], dtype=torch.float32)
         prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
         planes = robot_planes(self.cells[None].expand(len(states), -1, -1), pose, prop)
-        return self.net.forward_frames(plans, self.stacked(), idx, planes, hidden)
+        return self.net.forward_frames(plans, self.stacked(), idx, planes, hidden, self.projections)
