@@ -134,27 +134,17 @@ def collect(net: torch.nn.Module, demos: list[Demo]) -> dict:
 def collect_scene(net: torch.nn.Module, demos, batch: int = 32) -> dict:
     """`collect` for the scene-view networks: demonstrations run recurrently, several at a time
     (the whole map is in view, so every frame counts for referent attention)."""
-    from .scene_train import _features, _plan
+    from .scene_train import recurrent_steps
 
     net.eval()
     rows = {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
             "att_np": [], "att_root": [], "chance": []}
     for k0 in range(0, len(demos), batch):
         ds = demos[k0:k0 + batch]
-        frames_all = [(b, t) for b, d in enumerate(ds) for t in range(d.steps + 1)]
-        feats, index_all, planes_all = _features(net, ds, frames_all)
-        pos = {f: k for k, f in enumerate(frames_all)}
-        hidden = {}
-        for t in range(max(d.steps for d in ds) + 1):
-            frames = [(b, t) for b, d in enumerate(ds) if t <= d.steps]
-            ks = torch.tensor([pos[f] for f in frames])
-            plans = [_plan(ds[b], t) for b, _ in frames]
-            hs = [hidden.get((b, int(ds[b].clause[t])), torch.zeros(p.words, 64)) for (b, _), p in zip(frames, plans)]
-            outs = net.forward_frames(plans, feats, index_all[ks], planes_all[ks], hs)
-            for (b, _), plan, o in zip(frames, plans, outs):
+        for frames, plans, outs in recurrent_steps(net, ds):
+            for (b, t), plan, o in zip(frames, plans, outs):
                 d = ds[b]
                 c = int(d.clause[t])
-                hidden[(b, c)] = o.hidden[:, 0]
                 rows["stop_score"].append(float(torch.sigmoid(o.stop_logit[0])))
                 rows["stop_label"].append(bool(d.stop[t] > 0.5))
                 if t < d.steps:

@@ -24,7 +24,6 @@ batch, so a batch of mixed commands costs a few dozen module calls, not one per 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import List, Sequence
 
 import numpy as np
@@ -170,15 +169,6 @@ class CentroidHead(nn.Module):
         return mean, y[:, 3:6].clamp(-5.0, 2.0), y[:, 6:9], y[:, 9]
 
 
-@dataclass
-class Frame:
-    """One evaluation: a clause's plan on one node."""
-
-    plan: Plan
-    feature: int  #: index into the batch's scene features
-    hidden: Tensor  #: (words, H)
-
-
 class SceneNet(nn.Module):
     """The compositional network (arch 'compositional') or BoW (arch 'bow') on the scene view."""
 
@@ -295,7 +285,7 @@ def proprio_of(state) -> list[float]:
     return [state.opening / _MAX_OPENING, 0.0 if state.holding_index is None else 1.0]
 
 
-__all__ = ["C_F", "CentroidHead", "Frame", "GRID", "SCENE_PPM", "SCENE_SIZE", "SceneCNN", "SceneNet", "SoftWord",
+__all__ = ["C_F", "CentroidHead", "GRID", "SCENE_PPM", "SCENE_SIZE", "SceneCache", "SceneCNN", "SceneNet", "SoftWord",
            "cell_world", "proprio_of", "robot_planes", "scene_key", "scene_world_tensors"]
 
 

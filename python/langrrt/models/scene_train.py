@@ -101,13 +101,13 @@ def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float):
     return _move_terms(outs, demos, frames, aux_weight)
 
 
-def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float):
-    """Whole demonstrations step by step, hidden states carried (fresh when a clause starts)."""
+def recurrent_steps(net: SceneNet, demos: list[SceneDemo]):
+    """Whole demonstrations step by step, each word's hidden state carried (fresh when a clause
+    starts), as the planner carries it along a branch: yields (frames, plans, outputs) per step."""
     frames_all = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
     feats, index_all, planes_all = _features(net, demos, frames_all)
     pos = {f: k for k, f in enumerate(frames_all)}
     hidden: dict[tuple[int, int], torch.Tensor] = {}
-    total, count = torch.zeros(()), 0
     for t in range(max(d.steps for d in demos) + 1):
         frames = [(b, t) for b, d in enumerate(demos) if t <= d.steps]
         ks = torch.tensor([pos[f] for f in frames])
@@ -116,6 +116,14 @@ def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight
         outs = net.forward_frames(plans, feats, index_all[ks], planes_all[ks], hs)
         for (b, _), o in zip(frames, outs):
             hidden[(b, int(demos[b].clause[t]))] = o.hidden[:, 0]
+        yield frames, plans, outs
+
+
+def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float):
+    """The loss over whole demonstrations run recurrently (phase 1: moves, phase 2: stop)."""
+    total, count = torch.zeros(()), 0
+    for frames, _, outs in recurrent_steps(net, demos):
+        t = frames[0][1]
         if phase == 1:
             loss, n = _move_terms(outs, demos, frames, aux_weight)
             total, count = total + loss, count + n
@@ -260,4 +268,5 @@ def load_scene_model(ck: dict) -> SceneNet:
     return net.eval()
 
 
-__all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "load_scene_model", "recurrent_loss", "train_scene"]
+__all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "load_scene_model", "recurrent_loss", "recurrent_steps",
+           "train_scene"]
