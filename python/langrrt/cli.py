@@ -277,6 +277,9 @@ def cmd_diagnose(args) -> int:
           f" (chance {fmt(r['referent_attention_chance'])}; {r['referent_frames']} frames with the patient in view)")
     print(f"gripper accuracy: {fmt(r['gripper_accuracy'])} on {r['gripper_steps']} open/close steps")
     print(f"stop AUC: {fmt(r['stop_auc'])}")
+    for kind, v in r.get("leaf_attention", {}).items():
+        print(f"{kind} leaves on their own objects: {fmt(v['share'])} (chance {fmt(v['chance'])}, {v['ratio']}x; "
+              f"{v['frames']} frames)")
     return 0
 
 

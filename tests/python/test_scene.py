@@ -136,4 +136,6 @@ def test_langrrt_train_on_the_scene_view_records_diagnostics_and_plans(demo_fold
     d = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(out), "--data", str(demo_folders["val"]),
                         "--json"], capture_output=True, text=True)
     assert d.returncode == 0, d.stderr
-    assert json.loads(d.stdout)["n"] > 0
+    diag = json.loads(d.stdout)
+    assert diag["n"] > 0 and set(diag["leaf_attention"]) <= {"noun", "color"} and diag["leaf_attention"]
+    assert all(0 <= v["share"] <= 1 and 0 < v["chance"] < 1 for v in diag["leaf_attention"].values())

@@ -11,7 +11,9 @@ demonstrations: what `langrrt diagnose` prints and training records per epoch.
 - *gripper accuracy*: the most likely gripper command against the demonstrated one, on the steps
   that open or close;
 - *stop AUC*: how often the stop probability ranks a state that completes its clause above one
-  that does not (ties count a half).
+  that does not (ties count a half);
+- *leaf attention* (scene networks): a noun's map on the objects of its shape, a colour's on the
+  objects of its colour (within 0.3 m + 0.15 m of their centres), against chance.
 
 The network runs along each demonstration as the planner runs it: one state at a time, each
 word's hidden state carried forward, fresh hidden states when a clause starts.
@@ -134,17 +136,36 @@ def collect(net: torch.nn.Module, demos: list[Demo]) -> dict:
 def collect_scene(net: torch.nn.Module, demos, batch: int = 32) -> dict:
     """`collect` for the scene-view networks: demonstrations run recurrently, several at a time
     (the whole map is in view, so every frame counts for referent attention)."""
+    from ..language.lexicon import COLORS, NOUNS
     from .scene_train import recurrent_steps
 
     net.eval()
     rows = {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
-            "att_np": [], "att_root": [], "chance": []}
+            "att_np": [], "att_root": [], "chance": [], "leaf": {"noun": [], "color": []}}
     for k0 in range(0, len(demos), batch):
         ds = demos[k0:k0 + batch]
+        specs = [d.world.map_json()["objects"] for d in ds]
         for frames, plans, outs in recurrent_steps(net, ds):
             for (b, t), plan, o in zip(frames, plans, outs):
                 d = ds[b]
                 c = int(d.clause[t])
+                # Leaves: a noun's map on the objects of its shape, a colour's on those of its colour.
+                poses = d.states[t].object_poses
+                for j, key in enumerate(plan.keys):
+                    word = key.split("/")[0]
+                    kind = "noun" if word in NOUNS else "color" if word in COLORS else None
+                    if kind is None:
+                        continue
+                    field = "shape" if kind == "noun" else "color"
+                    mine = [i for i, sp in enumerate(specs[b]) if sp[field] == word and sp["inside"] is None]
+                    if not mine:
+                        continue
+                    cells = d.cells.numpy()
+                    near = np.zeros(len(cells), bool)
+                    for i in mine:
+                        near |= np.hypot(cells[:, 0] - poses[i][0], cells[:, 1] - poses[i][1]) <= NEAR + 0.15
+                    a = o.attention[j][0].numpy()
+                    rows["leaf"][kind].append((float(a[near].sum() / a.sum()), float(near.mean())))
                 rows["stop_score"].append(float(torch.sigmoid(o.stop_logit[0])))
                 rows["stop_label"].append(bool(d.stop[t] > 0.5))
                 if t < d.steps:
@@ -176,7 +197,7 @@ def summarise(rows: dict) -> dict:
     per_verb = {v: round(float(cos[verbs == v].mean()), 4) for v in sorted(set(verbs.tolist())) if v}
     mean = lambda xs: round(float(np.mean(xs)), 4) if len(xs) else None  # noqa: E731
     auc = stop_auc(rows["stop_score"], rows["stop_label"])
-    return {
+    out = {
         "direction_agreement": mean(cos),
         "direction_agreement_per_verb": per_verb,
         "referent_attention": mean(rows["att_np"]),
@@ -188,6 +209,15 @@ def summarise(rows: dict) -> dict:
         "stop_auc": None if auc is None else round(auc, 4),
         "n": int(translating.sum()),
     }
+    if rows.get("leaf"):
+        out["leaf_attention"] = {}
+        for kind, vals in rows["leaf"].items():
+            if vals:
+                share, chance = (float(np.mean(v)) for v in zip(*vals))
+                out["leaf_attention"][kind] = {"share": round(share, 4), "chance": round(chance, 4),
+                                               "ratio": round(share / chance, 2) if chance > 0 else None,
+                                               "frames": len(vals)}
+    return out
 
 
 def diagnose(net: torch.nn.Module, demos: list[Demo]) -> dict:
