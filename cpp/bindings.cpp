@@ -218,6 +218,24 @@ PYBIND11_MODULE(_core, m) {
              const int c = s.objects.at(i).inside;
              return c < 0 ? py::object(py::none()) : py::object(py::int_(c));
            })
+      .def(
+          "scene_key",
+          [](const WorldState& s) {
+            // What the scene view shows: every object's pose, lid and containment, the lids lying
+            // off, the door. Equal keys, equal scene images (the robot is not drawn).
+            std::string key;
+            auto put = [&key](const void* p, size_t n) { key.append(static_cast<const char*>(p), n); };
+            for (const ObjectState& o : s.objects) {
+              put(&o.pose, sizeof(Pose2));
+              const int lid = static_cast<int>(o.lid);
+              put(&lid, sizeof lid);
+              put(&o.inside, sizeof o.inside);
+              if (o.lid == Lid::Off) put(&o.lid_pose, sizeof(Pose2));
+            }
+            key.push_back(s.door_open ? 1 : 0);
+            return py::bytes(key);
+          },
+          "Bytes that differ exactly when the scene view of the state differs (its cache key).")
       .def("copy", [](const WorldState& s) { return s; })
       .def("__copy__", [](const WorldState& s) { return s; })
       .def("__deepcopy__", [](const WorldState& s, py::dict) { return s; })

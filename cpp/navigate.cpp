@@ -13,6 +13,8 @@
 #include <ompl/geometric/PathGeometric.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 
+#include "map_space.h"
+
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 
@@ -126,7 +128,7 @@ struct Checker {
   }
 
   bool valid(const Pose2& pose) const {
-    if (world.poseBlocked(state, pose)) return false;
+    if (world.blockedAt(state, pose, held_rel)) return false;
     if (!clearOf(bodies, robotHull(pose), clearance)) return false;
     if (state.robot.holding >= 0 && !clearOf(bodies, transformed(held_local, pose.compose(held_rel)), clearance))
       return false;
@@ -201,14 +203,7 @@ std::vector<Pose2> navigate(const World& world, const WorldState& state, const N
   for (const Pose2& g : goals)
     if (checker.segment(start, g)) return {start, g};
 
-  auto space = std::make_shared<ob::SE2StateSpace>();
-  ob::RealVectorBounds bounds(2);
-  const AABB& box = world.map().bounds;
-  bounds.setLow(0, box.xmin);
-  bounds.setHigh(0, box.xmax);
-  bounds.setLow(1, box.ymin);
-  bounds.setHigh(1, box.ymax);
-  space->setBounds(bounds);
+  auto space = mapSE2Space(world);
   const std::uint64_t seed = request.seed;
   space->setStateSamplerAllocator(
       [seed](const ob::StateSpace* s) { return std::make_shared<SeededSE2Sampler>(s, seed); });

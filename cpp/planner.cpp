@@ -11,6 +11,7 @@
 #include <ompl/datastructures/NearestNeighborsGNATNoThreadSafety.h>
 
 #include "errors.h"
+#include "map_space.h"
 
 namespace ob = ompl::base;
 
@@ -22,14 +23,7 @@ constexpr double kRadianWeight = 0.2;    // metres a radian of heading counts fo
 constexpr double kOpeningWeight = 0.01;  // and a metre of finger opening (only to tell nodes apart)
 
 ob::SpaceInformationPtr makeSpace(const World& world) {
-  auto se2 = std::make_shared<ob::SE2StateSpace>();
-  ob::RealVectorBounds b(2);
-  const AABB& box = world.map().bounds;
-  b.setLow(0, box.xmin);
-  b.setHigh(0, box.xmax);
-  b.setLow(1, box.ymin);
-  b.setHigh(1, box.ymax);
-  se2->setBounds(b);
+  auto se2 = mapSE2Space(world);
   auto opening = std::make_shared<ob::RealVectorStateSpace>(1);
   opening->setBounds(kMinOpening, kMaxOpening);
   auto space = std::make_shared<ob::CompoundStateSpace>();

@@ -69,13 +69,15 @@ class World {
   /// Whether the robot at `pose`, with the opening, held thing (kept in its grip) and door of `s`,
   /// would be blocked by static geometry or leave the bounds: the test each substep of a move passes.
   bool poseBlocked(const WorldState& s, const Pose2& pose, Outcome* why = nullptr) const;
+  /// poseBlocked with the held thing's pose in the robot frame given (callers that test many
+  /// poses of one state compute it once).
+  bool blockedAt(const WorldState& s, const Pose2& pose, const Pose2& held_rel, Outcome* why = nullptr) const;
   /// Pose of what the robot holds (object or lid); only valid when holding.
   Pose2 heldPose(const WorldState& s) const;
 
  private:
   void validateGeometry(const WorldState& s, const std::string& objects_path, const std::string& robot_path,
                         double object_tolerance, double static_tolerance) const;
-  bool blockedAt(const WorldState& s, const Pose2& pose, const Pose2& held_rel, Outcome* why) const;
   bool openGripper(WorldState& s) const;
   bool closeGripper(WorldState& s) const;
   bool outOfBounds(const Polygon& p) const;

@@ -176,10 +176,14 @@ def cmd_plan(args) -> int:
     return 0
 
 
-def cmd_train(args) -> int:
+def _command_line() -> str:
+    """This run's command, as recorded in training.json."""
     import shlex
-    import sys as _sys
 
+    return "langrrt " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def cmd_train(args) -> int:
     from .models.train import TrainConfig, train
 
     if not Path(args.data).is_dir():
@@ -189,7 +193,7 @@ def cmd_train(args) -> int:
     cfg = TrainConfig(arch=args.arch, epochs_phase1=args.epochs1, epochs_phase2=args.epochs2, batch=args.batch or 8,
                       lr=args.lr, seed=args.seed, limit=args.limit, val_episodes=args.val_episodes,
                       threads=args.threads)
-    command = "langrrt " + " ".join(shlex.quote(a) for a in _sys.argv[1:])
+    command = _command_line()
     try:
         record = train(args.data, args.out, cfg, resume=args.resume, progress=not args.quiet, command=command)
     except FileNotFoundError as e:
@@ -206,9 +210,6 @@ def cmd_train(args) -> int:
 
 
 def _train_scene(args) -> int:
-    import shlex
-    import sys as _sys
-
     from .models.scene_train import SceneTrainConfig, train_scene
 
     if args.val_data and not Path(args.val_data).is_dir():
@@ -216,7 +217,7 @@ def _train_scene(args) -> int:
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
-    command = "langrrt " + " ".join(shlex.quote(a) for a in _sys.argv[1:])
+    command = _command_line()
     try:
         record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
                              progress=not args.quiet, command=command)

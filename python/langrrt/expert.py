@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass, field
 
 from . import _core
+from .language.tree import parse_sexpr
 
 _C = _core.constants()
 _SHAPES = {s["name"]: s for s in _core.shape_table()}
@@ -88,7 +89,9 @@ class Expert:
         idx = self.world.index_of
         self.clauses = [(c["verb"], idx(c["patient"]), None if c.get("destination") is None else idx(c["destination"]))
                         for c in refs["clauses"]]
-        self.prepositions = [self._preposition(s) for s in self._sentences(episode["tree"])]
+        # A sentence's preposition (towards, away_from) is its second child's word, if it has one.
+        self.prepositions = [c.children[1].word if len(c.children) > 1 else None
+                             for c in parse_sexpr(episode["tree"]).clauses]
         s0 = self.world.initial_state()
         self.states = [s0]
         self.moves: list = []
@@ -110,21 +113,6 @@ class Expert:
             return ExpertResult(True, self.moves, self.states)
         except ExpertFailed as e:
             return ExpertResult(False, self.moves, self.states, str(e))
-
-    @staticmethod
-    def _sentences(tree: str) -> list[str]:
-        from .language.tree import parse_sexpr
-
-        t = parse_sexpr(tree)
-        return [str(c) for c in t.clauses]
-
-    @staticmethod
-    def _preposition(sentence: str) -> str | None:
-        if "(towards " in sentence:
-            return "towards"
-        if "(away_from " in sentence:
-            return "away_from"
-        return None
 
     # -- state and moves ---------------------------------------------------------------------
     @property
@@ -198,6 +186,18 @@ class Expert:
             if ok:
                 return
         raise ExpertFailed("the path to the goal kept being blocked")
+
+    def reach(self, options, what: str, first: int = 16):
+        """Navigates to the start pose of one of `options` ((pose, payload) pairs, best first) and
+        returns the payload of the one reached; None when the clause got done on the way."""
+        self.goto([pose for pose, _ in options[:first]], ignore=[])
+        if self._clause_done():
+            return None
+        here = self.state.robot_pose
+        for pose, payload in options[:first]:
+            if math.dist(pose[:2], here[:2]) < 1e-6:
+                return payload
+        raise ExpertFailed(f"navigation ended away from every {what} pose")
 
     # -- geometry ----------------------------------------------------------------------------
     def centre(self, i: int, lid: bool = False) -> tuple[float, float]:
@@ -278,7 +278,7 @@ class Expert:
             self.back_off()
 
     def _approach(self, x: int, dest, prep) -> None:
-        self.release_if_holding_other(None)
+        self.let_go()
         self.goto(self.facing(x, 0.1), ignore=[x])
 
     def _touch(self, x: int, dest, prep) -> None:
@@ -286,7 +286,7 @@ class Expert:
             # Inside a cup, it is out of the fingers' reach until taken out; held, it touches them.
             self.take(x)
             return
-        self.release_if_holding_other(None)
+        self.let_go()
         self.goto(self.facing(x, 0.06), ignore=[])
         if self._clause_done():
             return
@@ -304,7 +304,7 @@ class Expert:
         raise ExpertFailed("could not touch the object")
 
     def _leave(self, x: int, dest, prep) -> None:
-        self.release_if_holding_other(None)
+        self.let_go()
         cx, cy = self.centre(x)
         rx, ry, th = self.state.robot_pose
         a0 = math.atan2(ry - cy, rx - cx)
@@ -316,9 +316,9 @@ class Expert:
                 goals.append((cx + (self.radius(x) + d) * math.cos(a), cy + (self.radius(x) + d) * math.sin(a), _wrap(a)))
         self.goto(goals)
 
-    def release_if_holding_other(self, keep) -> None:
-        h = self.state.holding_index
-        if h is not None and (keep is None or h != keep or self.state.holding_lid):
+    def let_go(self) -> None:
+        """Lets go of whatever is held (and backs away from it)."""
+        if self.state.holding_index is not None:
             self.release()
 
     def back_off(self) -> None:
@@ -361,13 +361,9 @@ class Expert:
                     candidates.append((pre, final, lane))
             if not candidates:
                 raise ExpertFailed("no clear heading at which the object fits between the fingers")
-            self.goto([c[0] for c in candidates[:16]], ignore=[])
-            if self._clause_done():
-                return
-            pose = self.state.robot_pose
-            final = next((c[1] for c in candidates if math.dist(c[0][:2], pose[:2]) < 1e-6), None)
+            final = self.reach([(c[0], c[1]) for c in candidates], "pre-grasp")
             if final is None:
-                raise ExpertFailed("navigation ended away from every pre-grasp pose")
+                return
             self.straight(final, step=0.05)
             if self._clause_done():
                 return
@@ -471,7 +467,7 @@ class Expert:
             raise ExpertFailed("carried the object but the clause is not satisfied")
 
     def _push(self, x: int, dest, prep) -> None:
-        self.release_if_holding_other(None)
+        self.let_go()
         for attempt in range(3):
             self.release()
             targets = self.destinations(x, dest, prep, 0.75)
@@ -496,13 +492,9 @@ class Expert:
                     plans.append((pre, (gx, gy), grip))
             if not plans:
                 raise ExpertFailed("no clear line to push the object along")
-            self.goto([p[0] for p in plans[:12]], ignore=[])
-            if self._clause_done():
-                return
-            pose = self.state.robot_pose
-            chosen = next((p[1:] for p in plans if math.dist(p[0][:2], pose[:2]) < 1e-6), None)
+            chosen = self.reach([(p[0], p[1:]) for p in plans], "pre-push")
             if chosen is None:
-                raise ExpertFailed("navigation ended away from every pre-push pose")
+                return
             (gx, gy), grip = chosen
             if grip == "close" and self.state.opening > _C["min_opening"] + 1e-9 and not self.gripper("close"):
                 continue

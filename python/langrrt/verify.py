@@ -31,16 +31,17 @@ _C = _core.constants()
 
 def verified_episode(split: str, seed: int, index: int, nodes: int = VERIFY_NODES):
     """(episode, expert result) for the first attempt of (split, seed, index) that the expert
-    carries out within `nodes` moves, its path replayed to an oracle success; the episode
+    carries out within `nodes` moves (its path satisfies the oracle); the episode
     records the check. With nodes == 0, no check (and no result)."""
     for attempt in range(MAX_ATTEMPTS):
         ep = generate_episode(split, seed, index, attempt)
         if nodes == 0:
             return ep, None
         world = _core.World(ep["map"])
+        # The expert's states are World.extend's own (a pure function) and its stop test is the
+        # oracle advanced along them: its success is the replayed path's verdict already.
         result = solve(ep, world, seed=VERIFY_SEED, max_moves=nodes)
-        if result.success and _replay(world, _core.Oracle(world, ep["tree"]), world.initial_state(),
-                                      result.moves) is not None:
+        if result.success:
             ep["verified"] = {"planner": "expert", "nodes": nodes, "seed": VERIFY_SEED, "attempt": attempt,
                               "nodes_used": len(result.moves)}
             return ep, result

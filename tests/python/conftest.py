@@ -30,6 +30,15 @@ def room(*objects, **fields):
     return m
 
 
+def replay(world, moves):
+    """The states a sequence of moves gives from the world's start, each move asserted valid."""
+    states = [world.initial_state()]
+    for m in moves:
+        states.append(world.extend(states[-1], tuple(m)))
+        assert states[-1] is not None, f"move {len(states) - 1} is invalid"
+    return states
+
+
 @pytest.fixture
 def make_world():
     def make(*objects, **fields):

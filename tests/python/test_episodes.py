@@ -13,6 +13,7 @@ from langrrt import _core
 from langrrt.language import parse_sexpr
 from langrrt.maps import SPLITS
 from langrrt.scenario import EPISODE_SPLITS, generate_episode
+from conftest import replay
 
 
 @pytest.mark.parametrize("split", list(EPISODE_SPLITS))
@@ -150,10 +151,7 @@ def test_verified_episodes_record_their_check_and_replay(tmp_path):
         world = langrrt.World(ep["map"])
         result = solve(ep, world, seed=v["seed"], max_moves=v["nodes"])
         assert result.success and len(result.moves) == v["nodes_used"]
-        states = [world.initial_state()]
-        for m in result.moves:
-            states.append(world.extend(states[-1], m))
-            assert states[-1] is not None
+        states = replay(world, result.moves)
         assert states == result.states
         assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"]
 
@@ -170,9 +168,6 @@ def test_demonstrations_are_shortened_and_reverified(tmp_path):
         ep = demo["episode"]
         world = langrrt.World(ep["map"])
         assert len(demo["moves"]) <= demo["planned_moves"] and len(demo["states"]) == len(demo["moves"]) + 1
-        states = [world.initial_state()]
-        for m in demo["moves"]:  # every move valid, and the states are what the physics gives
-            states.append(world.extend(states[-1], tuple(m)))
-            assert states[-1] is not None
+        states = replay(world, demo["moves"])  # every move valid, and the states are what the physics gives
         assert [world.state_to_json(s) for s in states] == demo["states"]
         assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"]

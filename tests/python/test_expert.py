@@ -9,7 +9,7 @@ import langrrt
 from langrrt import _core, verify
 from langrrt.expert import solve
 from langrrt.scenario import clause_verbs, generate_episode
-from conftest import obj, room
+from conftest import obj, replay, room
 
 # A ball, a big block (fits the fingers only nearly face-on), a big triangle, a lidded cup, a cart
 # and a house in the 4 x 4 m room; the robot at (1, 2) facing +x.
@@ -33,10 +33,7 @@ def carried_out(ep):
     world = langrrt.World(ep["map"])
     r = solve(ep, world)
     assert r.success, r.reason
-    states = [world.initial_state()]
-    for m in r.moves:
-        states.append(world.extend(states[-1], m))
-        assert states[-1] is not None
+    states = replay(world, r.moves)
     assert states == r.states
     assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"]
     return world, r

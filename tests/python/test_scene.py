@@ -49,10 +49,10 @@ def test_a_cached_scene_gives_the_features_of_a_fresh_run():
     s2 = world.extend(s0, (0.0, 0.0, 0.0, "close"))
     cache = SceneCache(net, world)
     idx = cache.lookup([s0, s1])
-    assert idx.tolist() == [0, 0] and len(cache.features) == 1
+    assert idx.tolist() == [0, 0] and len(cache.index) == 1
     with torch.no_grad():
         fresh = net.cnn(torch.from_numpy(world.observe_scene(s1)[None]))[0]
-    assert torch.equal(cache.stacked()[0], fresh)
+    assert torch.equal(cache.features()[0], fresh)
     moved = world.extend(s0, (0.15, 0.0, 0.0))
     for _ in range(8):
         moved = world.extend(moved, (0.15, 0.0, 0.0)) or moved

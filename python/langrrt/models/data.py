@@ -40,33 +40,46 @@ class Demo:
         return int(self.moves.shape[0])
 
 
-def load_demo(path: str | Path) -> Demo:
+def read_demo(path: str | Path):
+    """(demonstration JSON, its episode, World, states): what every kind of demonstration loads."""
     d = json.loads(Path(path).read_text())
     ep = d["episode"]
     world = _core.World(ep["map"])
-    states = [world.state_from_json(s) for s in d["states"]]
-    oracle = _core.Oracle(world, ep["tree"])
-    clause, stop = [], []
+    return d, ep, world, [world.state_from_json(s) for s in d["states"]]
+
+
+def clause_progress(world, tree: str, states) -> tuple[list[int], list[float]]:
+    """Per state, the clause it works on, and 1 where it completes that clause (the oracle's)."""
+    oracle = _core.Oracle(world, tree)
     p = oracle.start(states[0])
-    for i, s in enumerate(states):
-        if i > 0:
-            before = p.clause
-            p = oracle.advance(p, s)
-            clause.append(before)
-            stop.append(1.0 if p.clause > before else 0.0)
-        else:
-            clause.append(0)
-            stop.append(1.0 if p.clause > 0 else 0.0)
-    tree = parse_sexpr(ep["tree"])
-    patient = np.full((len(states), 3), np.nan, dtype=np.float32)
+    clause, stop = [0], [1.0 if p.clause > 0 else 0.0]
+    for s in states[1:]:
+        before = p.clause
+        p = oracle.advance(p, s)
+        clause.append(before)
+        stop.append(1.0 if p.clause > before else 0.0)
+    return clause, stop
+
+
+def patients(ep: dict, world, states, clause) -> np.ndarray:
+    """(T+1, 3) x, y and radius of the patient of each state's clause, NaN without referents:
+    for the diagnostics only (evaluation reads referents, training never does)."""
+    out = np.full((len(states), 3), np.nan, dtype=np.float32)
     refs = ep.get("referents", {}).get("clauses", [])
     shapes = {t["name"]: t for t in _core.shape_table()}
     for i, s in enumerate(states):
         if clause[i] < len(refs):
             k = world.index_of(refs[clause[i]]["patient"])
             spec = ep["map"]["objects"][k]
-            patient[i, :2] = s.object_poses[k][:2]
-            patient[i, 2] = shapes[spec["shape"]]["radius_" + spec["size"]]
+            out[i] = [*s.object_poses[k][:2], shapes[spec["shape"]]["radius_" + spec["size"]]]
+    return out
+
+
+def load_demo(path: str | Path) -> Demo:
+    d, ep, world, states = read_demo(path)
+    clause, stop = clause_progress(world, ep["tree"], states)
+    tree = parse_sexpr(ep["tree"])
+    patient = patients(ep, world, states, clause)
     moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
     return Demo(
         tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses),
@@ -79,10 +92,11 @@ def load_demo(path: str | Path) -> Demo:
         robot=torch.tensor([s.robot_pose for s in states], dtype=torch.float32), patient=torch.from_numpy(patient))
 
 
-def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False) -> list[Demo]:
+def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False, loader=load_demo) -> list:
+    """Every demonstration file of `folder` (the first `limit`), read by `loader`."""
     from tqdm import tqdm
 
     files = sorted(Path(folder).glob("*.json"))[:limit]
     if not files:
         raise FileNotFoundError(f"{folder}: no demonstration files (*.json)")
-    return [load_demo(f) for f in tqdm(files, desc="demos", disable=not progress, leave=False)]
+    return [loader(f) for f in tqdm(files, desc="demos", disable=not progress, leave=False)]

@@ -92,13 +92,62 @@ def stop_auc(scores, labels) -> float | None:
     return float((ranks[:len(pos)].sum() - len(pos) * (len(pos) + 1) / 2.0) / (len(pos) * len(neg)))
 
 
+def _rows() -> dict:
+    return {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
+            "att_np": [], "att_root": [], "chance": [], "leaf": {"noun": [], "color": []}}
+
+
+def _record(rows: dict, d, t: int, plan, out, cells: np.ndarray | None) -> None:
+    """What one state of demonstration d tells: the proposal against the demonstrated move, the
+    gripper, the stop, and (with the view's cells in world coordinates, when the patient is in
+    view) the patient's phrase's and the root's attention."""
+    c = int(d.clause[t])
+    rows["stop_score"].append(float(torch.sigmoid(out.stop_logit[0])))
+    rows["stop_label"].append(bool(d.stop[t] > 0.5))
+    if t < d.steps:
+        rows["pred"].append(out.mean[0, :2].numpy())
+        rows["move"].append(d.moves[t, :2].numpy())
+        rows["verb"].append(d.verbs[c] if c < len(d.verbs) else "")
+        g = int(d.grips[t])
+        if g != 0:
+            rows["grip_pred"].append(int(out.grip_logits[0].argmax()))
+            rows["grip"].append(g)
+    if cells is not None:
+        p = d.patient[t].tolist()
+        np_node = plan.children[-1][0] if plan.children[-1] else plan.words - 1
+        share, chance = referent_share(out.attention[np_node][0].numpy(), cells, p, p[2])
+        root, _ = referent_share(out.attention[-1][0].numpy(), cells, p, p[2])
+        rows["att_np"].append(share)
+        rows["att_root"].append(root)
+        rows["chance"].append(chance)
+
+
+def _record_leaves(rows: dict, specs: list, poses, cells: np.ndarray, plan, out) -> None:
+    """A noun's map on the objects of its shape, a colour's on the objects of its colour."""
+    from ..language.lexicon import COLORS, NOUNS
+
+    for j, key in enumerate(plan.keys):
+        word = key.split("/")[0]
+        kind = "noun" if word in NOUNS else "color" if word in COLORS else None
+        if kind is None:
+            continue
+        field = "shape" if kind == "noun" else "color"
+        mine = [i for i, sp in enumerate(specs) if sp[field] == word and sp["inside"] is None]
+        if not mine:
+            continue
+        near = np.zeros(len(cells), bool)
+        for i in mine:
+            near |= np.hypot(cells[:, 0] - poses[i][0], cells[:, 1] - poses[i][1]) <= NEAR + 0.15
+        a = out.attention[j][0].numpy()
+        rows["leaf"][kind].append((float(a[near].sum() / a.sum()), float(near.mean())))
+
+
 @torch.no_grad()
 def collect(net: torch.nn.Module, demos: list[Demo]) -> dict:
-    """Run the network along each demonstration; gather what the diagnostics need."""
+    """Run an egocentric network along each demonstration; gather what the diagnostics need."""
     net.eval()
     offsets = cell_offsets()
-    rows = {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
-            "att_np": [], "att_root": [], "chance": []}
+    rows = _rows()
     for d in demos:
         hidden, current = None, -1
         for t in range(d.steps + 1):
@@ -108,83 +157,32 @@ def collect(net: torch.nn.Module, demos: list[Demo]) -> dict:
                 hidden, current = net.initial_hidden(plan, 1), c
             out = net.step(plan, d.images[t:t + 1], d.proprio[t:t + 1], hidden)
             hidden = out.hidden
-            rows["stop_score"].append(float(torch.sigmoid(out.stop_logit[0])))
-            rows["stop_label"].append(bool(d.stop[t] > 0.5))
-            if t < d.steps:
-                rows["pred"].append(out.mean[0, :2].numpy())
-                rows["move"].append(d.moves[t, :2].numpy())
-                rows["verb"].append(d.verbs[c] if c < len(d.verbs) else "")
-                g = int(d.grips[t])
-                if g != 0:
-                    rows["grip_pred"].append(int(out.grip_logits[0].argmax()))
-                    rows["grip"].append(g)
+            cells = None
             if d.patient is not None and d.robot is not None and not math.isnan(float(d.patient[t, 0])):
                 pose = d.robot[t].tolist()
-                p = d.patient[t].tolist()
-                if in_view(pose, p):
+                if in_view(pose, d.patient[t].tolist()):
                     cells = to_world(pose, offsets)
-                    np_node = plan.children[-1][0] if plan.children[-1] else plan.words - 1
-                    share, chance = referent_share(out.attention[np_node][0].numpy(), cells, p, p[2])
-                    root, _ = referent_share(out.attention[-1][0].numpy(), cells, p, p[2])
-                    rows["att_np"].append(share)
-                    rows["att_root"].append(root)
-                    rows["chance"].append(chance)
+            _record(rows, d, t, plan, out, cells)
     return rows
 
 
 @torch.no_grad()
 def collect_scene(net: torch.nn.Module, demos, batch: int = 32) -> dict:
     """`collect` for the scene-view networks: demonstrations run recurrently, several at a time
-    (the whole map is in view, so every frame counts for referent attention)."""
-    from ..language.lexicon import COLORS, NOUNS
+    (the whole map is in view, so every frame counts for referent attention), leaves included."""
     from .scene_train import recurrent_steps
 
     net.eval()
-    rows = {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
-            "att_np": [], "att_root": [], "chance": [], "leaf": {"noun": [], "color": []}}
+    rows = _rows()
     for k0 in range(0, len(demos), batch):
         ds = demos[k0:k0 + batch]
         specs = [d.world.map_json()["objects"] for d in ds]
         for frames, plans, outs in recurrent_steps(net, ds):
             for (b, t), plan, o in zip(frames, plans, outs):
                 d = ds[b]
-                c = int(d.clause[t])
-                # Leaves: a noun's map on the objects of its shape, a colour's on those of its colour.
-                poses = d.states[t].object_poses
-                for j, key in enumerate(plan.keys):
-                    word = key.split("/")[0]
-                    kind = "noun" if word in NOUNS else "color" if word in COLORS else None
-                    if kind is None:
-                        continue
-                    field = "shape" if kind == "noun" else "color"
-                    mine = [i for i, sp in enumerate(specs[b]) if sp[field] == word and sp["inside"] is None]
-                    if not mine:
-                        continue
-                    cells = d.cells.numpy()
-                    near = np.zeros(len(cells), bool)
-                    for i in mine:
-                        near |= np.hypot(cells[:, 0] - poses[i][0], cells[:, 1] - poses[i][1]) <= NEAR + 0.15
-                    a = o.attention[j][0].numpy()
-                    rows["leaf"][kind].append((float(a[near].sum() / a.sum()), float(near.mean())))
-                rows["stop_score"].append(float(torch.sigmoid(o.stop_logit[0])))
-                rows["stop_label"].append(bool(d.stop[t] > 0.5))
-                if t < d.steps:
-                    rows["pred"].append(o.mean[0, :2].numpy())
-                    rows["move"].append(d.moves[t, :2].numpy())
-                    rows["verb"].append(d.verbs[c] if c < len(d.verbs) else "")
-                    g = int(d.grips[t])
-                    if g != 0:
-                        rows["grip_pred"].append(int(o.grip_logits[0].argmax()))
-                        rows["grip"].append(g)
-                p = d.patient[t].tolist()
-                if not math.isnan(p[0]):
-                    cells = d.cells.numpy()
-                    np_node = plan.children[-1][0] if plan.children[-1] else plan.words - 1
-                    share, chance = referent_share(o.attention[np_node][0].numpy(), cells, p, p[2])
-                    root, _ = referent_share(o.attention[-1][0].numpy(), cells, p, p[2])
-                    rows["att_np"].append(share)
-                    rows["att_root"].append(root)
-                    rows["chance"].append(chance)
+                cells = d.cells.numpy()
+                _record_leaves(rows, specs[b], d.states[t].object_poses, cells, plan, o)
+                _record(rows, d, t, plan, o, None if math.isnan(float(d.patient[t, 0])) else cells)
     return rows
 
 

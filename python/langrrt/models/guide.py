@@ -66,13 +66,8 @@ class ModelGuide(_core.Guide):
             grip = torch.softmax(out.grip_logits, 1).tolist()
             for k, i in enumerate(idx):
                 parent, _, move, _, _ = queries[i]
-                q = 1.0
-                if parent is not None:
-                    q = math.exp(min(max(_log_likelihood(parent[2], move), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
-                # The proposal kept in plain floats: a child's q is then a few float operations.
-                state = (clause, out.hidden[:, k].clone(), (mean[k], log_std[k], log_grip[k]))
-                proposal = ([m * b for m, b in zip(mean[k], MOVE_SCALE)], [v * b for v, b in zip(std[k], MOVE_SCALE)], grip[k])
-                answers[i] = (state, stop[k], q, conf[k], proposal)
+                answers[i] = _answer(parent, move, clause, out.hidden[:, k], mean[k], log_std[k], std[k], log_grip[k],
+                                     grip[k], stop[k], conf[k])
         return answers
 
 
@@ -101,18 +96,22 @@ class SceneModelGuide(_core.Guide):
         outs = self.cache.step(plans, states, hidden)
         answers = []
         for (parent, _, move, _, _), c, out in zip(queries, clauses, outs):
-            mean, log_std = out.mean[0].tolist(), out.log_std[0].tolist()
-            log_grip = torch.log_softmax(out.grip_logits[0], 0).tolist()
-            q = 1.0
-            if parent is not None:
-                q = math.exp(min(max(_log_likelihood(parent[2], move), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
-            state = (c, out.hidden[:, 0].clone(), (mean, log_std, log_grip))
-            std = [math.exp(v) for v in log_std]
-            proposal = ([m * b for m, b in zip(mean, MOVE_SCALE)], [v * b for v, b in zip(std, MOVE_SCALE)],
-                        [math.exp(v) for v in log_grip])
-            answers.append((state, float(torch.sigmoid(out.stop_logit[0])), q,
-                            float(confidence_from_spread(out.log_std)[0]), proposal))
+            answers.append(_answer(parent, move, c, out.hidden[:, 0], out.mean[0].tolist(), out.log_std[0].tolist(),
+                                   out.log_std[0].exp().tolist(), torch.log_softmax(out.grip_logits[0], 0).tolist(),
+                                   torch.softmax(out.grip_logits[0], 0).tolist(),
+                                   float(torch.sigmoid(out.stop_logit[0])), float(confidence_from_spread(out.log_std)[0])))
         return answers
+
+
+def _answer(parent, move, clause, hidden, mean, log_std, std, log_grip, grip, stop, conf):
+    """A guide's answer for one node. q is the move's likelihood under the parent's proposal, kept
+    in plain floats in the guide state, so a child's q is a few float operations."""
+    q = 1.0
+    if parent is not None:
+        q = math.exp(min(max(_log_likelihood(parent[2], move), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
+    state = (clause, hidden.clone(), (mean, log_std, log_grip))
+    proposal = ([m * b for m, b in zip(mean, MOVE_SCALE)], [v * b for v, b in zip(std, MOVE_SCALE)], grip)
+    return state, stop, q, conf, proposal
 
 
 def _log_likelihood(proposal, move) -> float:

@@ -2,7 +2,7 @@
 
 The view. Every tree node sees every object: the C++ scene view (`World.observe_scene`: the whole
 map north up at 20 px/m, 256 x 256, without the robot) goes through a light CNN once per
-*arrangement* of objects, lids and door (`scene_key`), so nodes that move nothing reuse their
+*arrangement* of objects, lids and door (`State.scene_key`, C++), so nodes that move nothing reuse their
 parent's features. The robot reaches the network as four planes appended per node: each cell's
 position in the robot's frame (forward, left, in units of 5 m) and the proprioception (opening,
 holding). F is then (C, 32, 32), a cell 0.4 m.
@@ -53,13 +53,6 @@ def cell_world(centre: tuple[float, float], grid: int = GRID, size: int = SCENE_
     c = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0
     xs, ys = np.meshgrid(c * half, -c * half)
     return np.stack([centre[0] + xs.ravel(), centre[1] + ys.ravel()], 1).astype(np.float32)
-
-
-def scene_key(state, objects: int) -> bytes:
-    """What the scene view shows of a state, as bytes: equal keys, equal images."""
-    lids = "".join(state.lid(i)[:2] for i in range(objects))
-    lid_poses = b"".join(np.asarray(state.lid_pose(i)).tobytes() for i in range(objects) if state.lid(i) == "off")
-    return state.object_poses.tobytes() + lid_poses + lids.encode() + bytes([state.door_open])
 
 
 def robot_planes(cells: Tensor, pose: Tensor, proprio: Tensor) -> Tensor:
@@ -286,7 +279,7 @@ def proprio_of(state) -> list[float]:
 
 
 __all__ = ["C_F", "CentroidHead", "GRID", "SCENE_PPM", "SCENE_SIZE", "SceneCache", "SceneCNN", "SceneNet", "SoftWord",
-           "cell_world", "proprio_of", "robot_planes", "scene_key", "scene_world_tensors"]
+           "cell_world", "proprio_of", "robot_planes", "scene_world_tensors"]
 
 
 class SceneCache:
@@ -296,35 +289,31 @@ class SceneCache:
     def __init__(self, net: SceneNet, world: _core.World):
         self.net, self.world = net, world
         self.cells = scene_world_tensors(world)
-        self.objects = len(world.map_json()["objects"])
-        self.index: dict[bytes, int] = {}
-        self.features: list[Tensor] = []
+        self.index: dict[bytes, int] = {}  # arrangement (State.scene_key) -> row of the features
         self.projections: dict = {}  # (word, arrangement) -> the word's scene projection
-        self._buffer: Tensor | None = None  # the features, stacked, with room to grow
+        self._buffer: Tensor | None = None  # the features, one row per arrangement, with room to grow
 
     @torch.no_grad()
     def lookup(self, states) -> Tensor:
-        """Indices into `self.stacked()` for each state, computing new arrangements in one batch."""
-        keys = [scene_key(s, self.objects) for s in states]
-        new = [(k, s) for k, s in zip(keys, states) if k not in self.index]
-        fresh: dict[bytes, object] = dict(new)
+        """Rows of `features()` for each state, new arrangements computed in one batch."""
+        keys = [s.scene_key() for s in states]
+        fresh = {k: s for k, s in zip(keys, states) if k not in self.index}
         if fresh:
             images = torch.from_numpy(np.stack([self.world.observe_scene(s, SCENE_SIZE, SCENE_PPM) for s in fresh.values()]))
             feats = self.net.cnn(images)
-            n = len(self.features)
+            n = len(self.index)
             if self._buffer is None or self._buffer.shape[0] < n + len(feats):  # grow by doubling: no copy per node
                 grown = torch.empty((max(16, 2 * (n + len(feats))),) + tuple(feats.shape[1:]))
                 if self._buffer is not None:
                     grown[:n] = self._buffer[:n]
                 self._buffer = grown
             self._buffer[n:n + len(feats)] = feats
-            for k, f in zip(fresh, feats):
-                self.index[k] = len(self.features)
-                self.features.append(f)
+            for j, k in enumerate(fresh):
+                self.index[k] = n + j
         return torch.tensor([self.index[k] for k in keys])
 
-    def stacked(self) -> Tensor:
-        return self._buffer[:len(self.features)]
+    def features(self) -> Tensor:
+        return self._buffer[:len(self.index)]
 
     @torch.no_grad()
     def step(self, plans, states, hidden) -> list:
@@ -333,4 +322,4 @@ class SceneCache:
         pose = torch.tensor([s.robot_pose for s in states], dtype=torch.float32)
         prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
         planes = robot_planes(self.cells[None].expand(len(states), -1, -1), pose, prop)
-        return self.net.forward_frames(plans, self.stacked(), idx, planes, hidden, self.projections)
+        return self.net.forward_frames(plans, self.features(), idx, planes, hidden, self.projections)

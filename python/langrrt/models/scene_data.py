@@ -4,18 +4,16 @@ would take gigabytes), each distinct arrangement of a batch rendered and run thr
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from .. import _core
 from ..language.tree import parse_sexpr
-from .data import GRIPPER, MOVE_SCALE
+from .data import GRIPPER, MOVE_SCALE, clause_progress, load_demos, patients, read_demo
 from .networks import Plan
-from .scene import GRID, SCENE_PPM, SCENE_SIZE, cell_world, proprio_of, scene_key
+from .scene import GRID, SCENE_PPM, SCENE_SIZE, cell_world, proprio_of
 
 AUX_SIGMA = 0.3  #: metres: the spread of the auxiliary target around where the clause's segment ends
 
@@ -45,25 +43,12 @@ class SceneDemo:
 
 
 def load_scene_demo(path: str | Path) -> SceneDemo:
-    d = json.loads(Path(path).read_text())
-    ep = d["episode"]
-    world = _core.World(ep["map"])
-    states = [world.state_from_json(s) for s in d["states"]]
-    oracle = _core.Oracle(world, ep["tree"])
-    clause, stop = [0], [0.0]
-    p = oracle.start(states[0])
-    if p.clause > 0:
-        stop[0] = 1.0
-    for s in states[1:]:
-        before = p.clause
-        p = oracle.advance(p, s)
-        clause.append(before)
-        stop.append(1.0 if p.clause > before else 0.0)
+    d, ep, world, states = read_demo(path)
+    clause, stop = clause_progress(world, ep["tree"], states)
     tree = parse_sexpr(ep["tree"])
-    n = len(ep["map"]["objects"])
     keys, scene, scene_states = {}, [], []
     for s in states:
-        k = scene_key(s, n)
+        k = s.scene_key()
         if k not in keys:
             keys[k] = len(scene_states)
             scene_states.append(s)
@@ -80,14 +65,7 @@ def load_scene_demo(path: str | Path) -> SceneDemo:
         e = robot[ends.get(c, len(states) - 1), :2]
         w = np.exp(-0.5 * ((cells - e) ** 2).sum(1) / AUX_SIGMA ** 2)
         aux[i] = w / w.sum()
-    shapes = {t["name"]: t for t in _core.shape_table()}
-    refs = ep.get("referents", {}).get("clauses", [])
-    patient = np.full((len(states), 3), np.nan, dtype=np.float32)
-    for i, s in enumerate(states):
-        if clause[i] < len(refs):
-            k = world.index_of(refs[clause[i]]["patient"])
-            spec = ep["map"]["objects"][k]
-            patient[i] = [*s.object_poses[k][:2], shapes[spec["shape"]]["radius_" + spec["size"]]]
+    patient = patients(ep, world, states, clause)
     moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
     return SceneDemo(
         tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses), verbs=tuple(c.word for c in tree.clauses),
@@ -100,12 +78,7 @@ def load_scene_demo(path: str | Path) -> SceneDemo:
 
 
 def load_scene_demos(folder: str | Path, limit: int | None = None, progress: bool = False) -> list[SceneDemo]:
-    from tqdm import tqdm
-
-    files = sorted(Path(folder).glob("*.json"))[:limit]
-    if not files:
-        raise FileNotFoundError(f"{folder}: no demonstration files (*.json)")
-    return [load_scene_demo(f) for f in tqdm(files, desc="demos", disable=not progress, leave=False)]
+    return load_demos(folder, limit, progress, loader=load_scene_demo)
 
 
 def render_scenes(items) -> torch.Tensor:
