@@ -276,7 +276,9 @@ def cmd_diagnose(args) -> int:
           ", ".join(f"{v} {fmt(a)}" for v, a in r["direction_agreement_per_verb"].items()) + ")")
     print(f"referent attention: patient's phrase {fmt(r['referent_attention'])}, root {fmt(r['referent_attention_root'])}"
           f" (chance {fmt(r['referent_attention_chance'])}; {r['referent_frames']} frames with the patient in view)")
-    print(f"gripper accuracy: {fmt(r['gripper_accuracy'])} on {r['gripper_steps']} open/close steps")
+    print(f"gripper accuracy: {fmt(r['gripper_accuracy'])} on {r['gripper_steps']} open/close steps; probability of"
+          f" close {fmt(r['close_probability_at_closes'])} where the demonstration closes,"
+          f" {fmt(r['close_probability_elsewhere'])} elsewhere")
     print(f"stop AUC: {fmt(r['stop_auc'])}")
     for kind, v in r.get("leaf_attention", {}).items():
         print(f"{kind} leaves on their own objects: {fmt(v['share'])} (chance {fmt(v['chance'])}, {v['ratio']}x; "

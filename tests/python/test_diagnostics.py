@@ -65,7 +65,7 @@ def test_langrrt_diagnose_prints_every_figure(tmp_path):
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     for key in ("direction_agreement", "direction_agreement_per_verb", "referent_attention", "referent_attention_root",
-                "gripper_accuracy", "stop_auc", "n"):
+                "gripper_accuracy", "stop_auc", "n", "close_probability_at_closes", "close_probability_elsewhere"):
         assert key in d
     assert -1 <= d["direction_agreement"] <= 1 and d["n"] > 0 and d["demonstrations"] == 4
     bad = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(tmp_path), "--data", str(data)],

@@ -9,7 +9,8 @@ demonstrations: what `langrrt diagnose` prints and training records per epoch.
   would give. The patient comes from the episode's `referents`: evaluation reads them, training
   never does;
 - *gripper accuracy*: the most likely gripper command against the demonstrated one, on the steps
-  that open or close;
+  that open or close; beside it the mean probability of close where the demonstration closes and
+  elsewhere;
 - *stop AUC*: how often the stop probability ranks a state that completes its clause above one
   that does not (ties count a half);
 - *leaf attention* (scene networks): a noun's map on the objects of its shape, a colour's on the
@@ -94,7 +95,8 @@ def stop_auc(scores, labels) -> float | None:
 
 def _rows() -> dict:
     return {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
-            "att_np": [], "att_root": [], "chance": [], "leaf": {"noun": [], "color": []}}
+            "att_np": [], "att_root": [], "chance": [], "leaf": {"noun": [], "color": []},
+            "close_at_close": [], "close_elsewhere": []}
 
 
 def _record(rows: dict, d, t: int, plan, out, cells: np.ndarray | None) -> None:
@@ -112,6 +114,8 @@ def _record(rows: dict, d, t: int, plan, out, cells: np.ndarray | None) -> None:
         if g != 0:
             rows["grip_pred"].append(int(out.grip_logits[0].argmax()))
             rows["grip"].append(g)
+        p_close = float(torch.softmax(out.grip_logits[0], 0)[2])
+        rows["close_at_close" if g == 2 else "close_elsewhere"].append(p_close)
     if cells is not None:
         p = d.patient[t].tolist()
         np_node = plan.children[-1][0] if plan.children[-1] else plan.words - 1
@@ -204,6 +208,8 @@ def summarise(rows: dict) -> dict:
         "referent_frames": len(rows["chance"]),
         "gripper_accuracy": mean(np.array(rows["grip_pred"]) == np.array(rows["grip"])) if rows["grip"] else None,
         "gripper_steps": len(rows["grip"]),
+        "close_probability_at_closes": mean(rows.get("close_at_close", [])),
+        "close_probability_elsewhere": mean(rows.get("close_elsewhere", [])),
         "stop_auc": None if auc is None else round(auc, 4),
         "n": int(translating.sum()),
     }
