@@ -175,8 +175,22 @@ py::dict runPlan(const World& world, const std::string& tree, const py::object& 
     const Verdict v = oracle->judge(replayed);
     r["success"] = v.satisfied && replay_ok;
     r["reason"] = v.reason;
+    // Search against stopping: the first node (in the order built) whose path from the root
+    // completes the command, the oracle carried down the tree (one step per node).
+    std::vector<OracleProgress> progress;
+    progress.reserve(ns.size());
+    py::object first = py::none();
+    for (size_t i = 0; i < ns.size(); ++i) {
+      progress.push_back(i == 0 ? oracle->start(ns[0].world) : oracle->advance(progress[ns[i].parent], ns[i].world));
+      if (progress.back().satisfied) {
+        first = py::int_(i + 1);
+        break;
+      }
+    }
+    r["first_success_nodes"] = first;
   } else {
     r["success"] = py::none();
+    r["first_success_nodes"] = py::none();
   }
   return r;
 }

@@ -186,7 +186,6 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     from .models.scene_data import load_scene_demos
     from .models.scene_train import frames_loss, recurrent_loss
     from .models.train import batch_loss
-    from .planning import plan
     from .scenario import generate_episode
 
     m, world, states, _ = bench_workload()
@@ -219,22 +218,43 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         ep = dict(generate_episode("test-56", 11, 0), tree=tree)
         w = _core.World(ep["map"])
         nodes = 100 if quick else 500
-        base = plan(ep, "rrt", nodes=nodes, seed=0, world=w).seconds
         with torch.no_grad():
-            t_scene = plan(ep, guide=SceneModelGuide(snet.eval(), tree, w), nodes=nodes, seed=0, world=w)
-            t_ego = plan(ep, guide=ModelGuide(enet.eval(), tree), nodes=nodes, seed=0, world=w)
+            scene_times = _timed_plan(ep, SceneModelGuide(snet.eval(), tree, w), nodes, w)
+            ego_times = _timed_plan(ep, ModelGuide(enet.eval(), tree), nodes, w)
     finally:
         torch.set_num_threads(threads)
-    per_node = lambda r: 1000 * (r.seconds - base) / max(r.nodes, 1)  # noqa: E731
+    median = lambda ts: round(1000 * float(np.median(ts)), 3)  # noqa: E731
     return {
         "world_observations_per_s": round(scene_obs, 1),
         "train_steps_per_s": round(frames, 1),
         "train_recurrent_steps_per_s": round(recurrent, 1),
         "train_steps_per_s_egocentric": round(ego, 1),
-        "node_eval_ms": round(per_node(t_scene), 3),
-        "node_eval_ms_egocentric": round(per_node(t_ego), 3),
+        "node_eval_ms": median(scene_times),
+        "node_eval_ms_egocentric": median(ego_times),
+        "node_eval_ms_mean": round(1000 * float(np.mean(scene_times)), 3),
         "scene_workload": {"demonstrations": count, "clause": tree, "nodes": nodes},
     }
+
+
+def _timed_plan(ep: dict, guide, nodes: int, world) -> list[float]:
+    """Plan with `guide`, timing each of its evaluations (one per tree node): seconds per node."""
+    from .planning import plan
+
+    times: list[float] = []
+
+    class Timed(_core.Guide):
+        def __init__(self):
+            super().__init__()
+            self.needs_observation = guide.needs_observation
+
+        def evaluate(self, queries):
+            t0 = time.perf_counter()
+            out = guide.evaluate(queries)
+            times.append(time.perf_counter() - t0)
+            return out
+
+    plan(ep, guide=Timed(), nodes=nodes, seed=0, world=world)
+    return times
 
 
 def format_bench(r: dict) -> str:
@@ -258,7 +278,7 @@ def format_bench(r: dict) -> str:
         f"scene training     {r['train_steps_per_s']:>12,.0f}   real demonstration steps/s, frames (recurrent: "
         f"{r['train_recurrent_steps_per_s']:,.0f}); egocentric network {r['train_steps_per_s_egocentric']:,.0f}"
         f"   x{r['train_steps_per_s'] / max(r['train_steps_per_s_egocentric'], 1e-9):.1f}",
-        f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node, scene network; egocentric {r['node_eval_ms_egocentric']:.3f} ms"
-        f" ({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
+        f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network; "
+        f"egocentric {r['node_eval_ms_egocentric']:.3f} ms ({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
     ]
     return "\n".join(lines)

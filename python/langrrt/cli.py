@@ -216,6 +216,7 @@ def _train_scene(args) -> int:
         raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
+                           grip_weight=args.grip_weight,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     command = _command_line()
     try:
@@ -245,6 +246,24 @@ def cmd_eval(args) -> int:
     if args.plot:
         bar_plot(res, args.plot)
     print(json.dumps(res) if args.json else format_table(res))
+    return 0
+
+
+def cmd_explain(args) -> int:
+    from .explain import explain
+    from .io import load_world
+
+    ep, _ = load_world(args.episode)
+    try:
+        drawn = explain(ep, args.out, model=args.model, nodes=args.nodes, seed=args.seed)
+    except _core.InputError as e:
+        raise UsageError(f"{args.episode}: {e}") from None
+    if args.json:
+        print(json.dumps(drawn))
+    else:
+        verdict = {True: "satisfied", False: "not satisfied", None: "no command"}[drawn["success"]]
+        print(f"ours: {verdict}; {drawn['nodes']} nodes, path of {drawn['steps']} moves; wrote {args.out} "
+              f"({drawn['width']}x{drawn['height']}, {drawn['panels']} panels)")
     return 0
 
 
@@ -370,6 +389,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--epochs-recurrent", type=_seed, default=1, help="scene view: phase 1 epochs with the recurrence")
     t.add_argument("--aux-weight", type=float, default=1.0,
                    help="scene view: weight of the auxiliary loss (root map on where the clause ends; 0: off)")
+    t.add_argument("--grip-weight", type=float, default=1.0,
+                   help="scene view: weight of the gripper term where the demonstration opens or closes (1: the plain likelihood)")
     t.add_argument("--val-data", help="held-out demonstrations: diagnostics after every epoch, and curves.png")
     t.add_argument("--minutes", type=float, default=0.0, help="scene view: time budget of the whole run (0: none)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
@@ -388,6 +409,16 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--plot", help="write a bar plot PNG here")
     ev.add_argument("--json", action="store_true")
     ev.set_defaults(func=cmd_eval)
+
+    xp = sub.add_parser("explain", help="the attention-map figure: each word's map at the start and the returned node, "
+                                         "the tree and the path")
+    xp.add_argument("--episode", required=True)
+    xp.add_argument("--model", help="a scene-view model folder (default: the shipped compositional model)")
+    xp.add_argument("--out", required=True, help="the PNG to write")
+    xp.add_argument("--nodes", type=_positive, default=500)
+    xp.add_argument("--seed", type=_seed, default=1)
+    xp.add_argument("--json", action="store_true")
+    xp.set_defaults(func=cmd_explain)
 
     dg = sub.add_parser("diagnose", help="a model's direction agreement, referent attention, gripper accuracy, stop AUC")
     dg.add_argument("--model", required=True, help="a folder written by langrrt train (model.pt)")

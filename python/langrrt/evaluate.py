@@ -34,12 +34,51 @@ def _job(args):
     from .verify import verified_episode
     from . import _core
 
+    from .language.tree import parse_sexpr
+
     ep, _ = verified_episode(split, seed, index)
     world = _core.World(ep["map"])
-    out = {}
+    out = {"verb": parse_sexpr(ep["tree"]).clauses[0].word}
     for p in planners:
         r = plan(ep, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p))
-        out[p] = bool(r.success)
+        # RNN-Only builds no tree: its path is all it has.
+        out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes}
+    return out
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The 95% Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarise_column(runs: list[dict], planners: list[str]) -> dict:
+    """Per planner: the success rate of the returned path with n and its Wilson interval, how
+    often the tree held a completing node, and the median nodes to the first one on the
+    episodes that both Ours and RRT+Oracle solve (where both ran; otherwise on its own successes)."""
+    both = [k for k, r in enumerate(runs) if all(r[p]["success"] for p in ("ours", "oracle") if p in r)]
+    out = {}
+    for p in planners:
+        wins = sum(r[p]["success"] for r in runs)
+        lo, hi = wilson(wins, len(runs))
+        entry = {"success_rate": round(wins / max(len(runs), 1), 3), "n": len(runs), "successes": wins,
+                 "ci95": [round(lo, 3), round(hi, 3)]}
+        if p != "rnn":
+            firsts = [runs[k][p]["first_success_nodes"] for k in both if runs[k][p]["success"]]
+            firsts = [f for f in firsts if f is not None]
+            entry["tree_success_rate"] = round(sum(r[p]["first_success_nodes"] is not None for r in runs)
+                                               / max(len(runs), 1), 3)
+            entry["median_nodes_to_success"] = float(np.median(firsts)) if firsts else None
+            entry["median_over"] = len(firsts)
+        verbs: dict[str, list[bool]] = {}
+        for r in runs:
+            verbs.setdefault(r.get("verb", ""), []).append(r[p]["success"])
+        entry["per_verb"] = {v: {"success_rate": round(sum(x) / len(x), 3), "n": len(x)} for v, x in sorted(verbs.items())}
+        out[p] = entry
     return out
 
 
@@ -70,50 +109,69 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
                 runs.append(_job(j))
                 bar.update()
         bar.close()
-        for p in planners:
-            results[p][column] = {"success_rate": round(float(np.mean([r[p] for r in runs])), 3), "n": count}
+        for p, entry in summarise_column(runs, planners).items():
+            results[p][column] = entry
     return {"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED, "results": results}
 
 
 def format_table(res: dict) -> str:
+    """The success rates with their 95% intervals and the paper's figure, then how often the tree
+    held a completing node and the median nodes to it."""
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     paper = PAPER[res["experiment"]]
-    lines = [f"{res['experiment']} ({res['nodes']} nodes, episode seed {res['seed']}; paper in brackets)",
-             "planner      " + "".join(f"{c:>18s}" for c in columns)]
+    n = {c: next(iter(res["results"].values()))[c]["n"] for c in columns}
+    lines = [f"{res['experiment']}: {res['nodes']} nodes, episode seed {res['seed']}, plan seed {res['plan_seed']}, "
+             f"n = {', '.join(f'{n[c]} ({c})' for c in columns)}",
+             "success of the returned path [95% Wilson interval] (the paper's figure)",
+             f"{'planner':<12s}" + "".join(f"{c:>24s}" for c in columns)]
     for p, cols in res["results"].items():
-        cells = "".join(f"{cols[c]['success_rate']:>9.2f} ({paper[p][c]:.2f}) n={cols[c]['n']:<3d}"[:18].rjust(18)
-                        for c in columns)
-        lines.append(f"{NAMES[p]:<13s}" + cells)
+        cells = "".join(f"{cols[c]['success_rate']:.3f} [{cols[c]['ci95'][0]:.2f}, {cols[c]['ci95'][1]:.2f}] "
+                        f"({paper[p][c]:.2f})".rjust(24) for c in columns)
+        lines.append(f"{NAMES[p]:<12s}" + cells)
+    lines.append("the tree holds a completing node / median nodes to the first (episodes Ours and RRT+Oracle both solve)")
+    for p, cols in res["results"].items():
+        if "tree_success_rate" not in cols[columns[0]]:
+            continue
+        cells = "".join((f"{cols[c]['tree_success_rate']:.3f} / " + (f"{cols[c]['median_nodes_to_success']:.0f}"
+                         if cols[c]["median_nodes_to_success"] is not None else "-")).rjust(24) for c in columns)
+        lines.append(f"{NAMES[p]:<12s}" + cells)
     return "\n".join(lines)
 
 
 def bar_plot(res: dict, path: str) -> None:
-    """A bar plot PNG: one group per column, one bar per planner (paper's figure as a tick)."""
-    from PIL import Image, ImageDraw
+    """A bar chart PNG (matplotlib): one group per column, one bar per planner with its 95%
+    Wilson interval as a whisker, the paper's figure as a marker."""
+    import io
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io import write_atomic
 
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     planners = list(res["results"])
-    colors = [(90, 90, 200), (200, 120, 40), (40, 160, 80), (120, 120, 120)]
-    w, h, pad, bw = 120 + 60 * len(planners) * len(columns), 320, 40, 40
-    img = Image.new("RGB", (w, h), "white")
-    d = ImageDraw.Draw(img)
-    base = h - pad
-    d.line([(pad, base), (w - 10, base)], fill="black")
-    x = pad + 10
-    for c in columns:
-        d.text((x, base + 8), c, fill="black")
-        for k, p in enumerate(planners):
-            r = res["results"][p][c]["success_rate"]
-            top = base - int(r * (h - 2 * pad))
-            d.rectangle([x, top, x + bw - 8, base], fill=colors[k % len(colors)])
-            ref = PAPER[res["experiment"]][p][c]
-            ry = base - int(ref * (h - 2 * pad))
-            d.line([(x - 2, ry), (x + bw - 6, ry)], fill="black", width=2)
-            x += bw
-        x += 30
+    width = 0.8 / len(planners)
+    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(columns), 3.6))
     for k, p in enumerate(planners):
-        d.rectangle([w - 110, 10 + 16 * k, w - 98, 22 + 16 * k], fill=colors[k % len(colors)])
-        d.text((w - 92, 10 + 16 * k), NAMES[p], fill="black")
-    from .render import save_png
-
-    save_png(path, np.asarray(img))
+        xs = np.arange(len(columns)) + (k - (len(planners) - 1) / 2) * width
+        cols = [res["results"][p][c] for c in columns]
+        rate = np.array([c["success_rate"] for c in cols])
+        err = np.array([[r - c["ci95"][0], c["ci95"][1] - r] for r, c in zip(rate, cols)]).T
+        ax.bar(xs, rate, width * 0.92, yerr=err, capsize=3, label=NAMES[p], color=f"C{k}")
+        ax.plot(xs, [PAPER[res["experiment"]][p][c] for c in columns], "k_", markersize=12, markeredgewidth=2,
+                label="the paper" if k == 0 else None)
+    n = next(iter(res["results"].values()))[columns[0]]["n"]
+    ax.set_xticks(np.arange(len(columns)), columns)
+    ax.set_xlabel("episode split")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{res['experiment']}: {res['nodes']} nodes, episode seed {res['seed']}, K = {n}", fontsize=10)
+    ax.legend(fontsize=7, loc="upper right", ncol=2)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_atomic(Path(path), buf.getvalue())

@@ -33,6 +33,7 @@ class PlanResult:
     states: list = field(repr=False)  #: world states along the path
     tree: list = field(repr=False)  #: edges (x0, y0, x1, y1) of the search tree, for drawing
     reason: str = ""  #: why the oracle is not satisfied, if it is not
+    first_success_nodes: int | None = None  #: nodes built when the tree first held a node completing the command (None: never, or no command)
 
     @property
     def final_state(self):
@@ -42,7 +43,8 @@ class PlanResult:
         return {"success": self.success, "nodes": self.nodes, "iterations": self.iterations,
                 "seconds": round(self.seconds, 4), "stop_prob": self.stop_prob,
                 "path": [list(p) for p in self.path], "moves": [list(m) for m in self.moves],
-                "final_state": world.state_to_json(self.final_state), "reason": self.reason}
+                "final_state": world.state_to_json(self.final_state), "reason": self.reason,
+                "first_success_nodes": self.first_success_nodes}
 
 
 def default_model(planner: str) -> str:
@@ -120,4 +122,5 @@ def _run(world, tree, how, nodes, seed, time_limit, params) -> PlanResult:
                    {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in params.items()})
     return PlanResult(success=r["success"], nodes=r["nodes"], iterations=r["iterations"], seconds=r["seconds"],
                       stop_prob=r["stop_prob"], path=r["path"], moves=r["moves"], states=r["states"],
-                      tree=r["tree"], reason=r["reason"] if r["success"] is not None else "")
+                      tree=r["tree"], reason=r["reason"] if r["success"] is not None else "",
+                      first_success_nodes=r["first_success_nodes"])

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+from PIL import Image
 import pytest
 
 from conftest import obj, room
@@ -104,7 +105,6 @@ def test_png_round_trip_and_pillow_reads_it(tmp_path):
     img = rng.integers(0, 256, (7, 11, 3), dtype=np.uint8)
     data = encode_png(img)
     assert np.array_equal(decode_png(data), img)
-    from PIL import Image
     p = tmp_path / "x.png"
     p.write_bytes(data)
     assert np.array_equal(np.asarray(Image.open(p)), img)
@@ -119,6 +119,10 @@ def test_eval_prints_the_table_and_json(tmp_path):
     assert res["experiment"] == "concepts" and res["nodes"] == 500 and res["seed"] == 5
     assert set(res["results"]["oracle"]) == {"two", "five_six"}
     assert all(v["n"] == 2 and 0 <= v["success_rate"] <= 1 for v in res["results"]["oracle"].values())
-    assert decode_png(plot.read_bytes()).ndim == 3
+    for v in res["results"]["oracle"].values():
+        assert v["ci95"][0] <= v["success_rate"] <= v["ci95"][1] and v["tree_success_rate"] >= v["success_rate"]
+        assert "median_nodes_to_success" in v
+    with Image.open(plot) as im:  # matplotlib writes RGBA
+        assert im.size[0] > 300 and im.size[1] > 200 and np.asarray(im).std() > 10
     r = run("eval", "--experiment", "concepts", "--planners", "astar", "--count", "1")
     assert r.returncode == 2 and "unknown planner 'astar'" in r.stderr

@@ -60,6 +60,22 @@ def test_rrt_oracle_solves_an_easy_episode_and_the_verdict_agrees_with_judge():
         assert s == expected
 
 
+def test_the_tree_reports_when_it_first_held_a_completing_node():
+    # Plain RRT never stops, but its tree reaches the red ball: the first node that completes the
+    # command is the first whose root path the oracle accepts.
+    r = langrrt.plan(EASY, "rrt", nodes=400, seed=0)
+    assert r.success is False and r.first_success_nodes is not None and 1 < r.first_success_nodes <= 400
+    # RRT+Oracle grows the same tree until that node: it returns at the same count.
+    o = langrrt.plan(EASY, "oracle", nodes=400, seed=0)
+    assert o.success and o.first_success_nodes == r.first_success_nodes
+    # Nothing completes an impossible command; a command the start already completes is node 1.
+    assert langrrt.plan(episode(obj(0, "house", 2.0, 2.0, color="red"), tree="(grab (red house))"), "rrt",
+                        nodes=100, seed=0).first_success_nodes is None
+    near = episode(obj(0, "ball", 1.5, 2.0, color="red"), tree="(approach (red ball))")
+    assert langrrt.plan(near, "rrt", nodes=20, seed=0).first_success_nodes == 1
+    assert langrrt.plan({"tree": "", "map": OPEN}, "rrt", nodes=20, seed=0).first_success_nodes is None
+
+
 def test_rrt_oracle_is_honest_on_an_impossible_episode():
     # A house cannot be grabbed: no plan satisfies the command.
     ep = episode(obj(0, "house", 2.0, 2.0, color="red"), tree="(grab (red house))")

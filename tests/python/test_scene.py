@@ -12,7 +12,7 @@ import torch
 import langrrt
 from langrrt.language import parse
 from langrrt.models.networks import Plan
-from langrrt.models.scene import SceneCache, SceneNet, robot_planes, scene_world_tensors
+from langrrt.models.scene import SceneCache, SceneNet
 from conftest import obj, room
 
 
@@ -70,19 +70,18 @@ def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch):
                                                 "approach the blue block near the ball")]
     frames = [(0, 0), (1, 1), (2, 0)]
     feats = net.cnn(torch.from_numpy(np.stack([world.observe_scene(s) for s in states])))
-    cells = scene_world_tensors(world)
+    centres = torch.tensor([world.scene_centre()] * len(states), dtype=torch.float32)
     pose = torch.tensor([states[s].robot_pose for _, s in frames], dtype=torch.float32)
     prop = torch.tensor([[1.0, 0.0]] * 3)
-    planes = robot_planes(cells[None].expand(3, -1, -1), pose, prop)
     hidden = [torch.randn(plans[p].words, 64) * 0.1 for p, _ in frames]
     index = torch.tensor([s for _, s in frames])
 
     def loss_of(outs):
         return sum((o.mean ** 2).sum() + o.stop_logit.sum() + o.attention[-1].max() for o in outs)
 
-    together = net.forward_frames([plans[p] for p, _ in frames], feats, index, planes, hidden)
-    alone = [net.forward_frames([plans[p]], feats, index[k:k + 1], planes[k:k + 1], [hidden[k]])[0]
-             for k, (p, _) in enumerate(frames)]
+    together = list(net.forward_frames([plans[p] for p, _ in frames], feats, centres, index, pose, prop, hidden))
+    alone = [net.forward_frames([plans[p]], feats, centres, index[k:k + 1], pose[k:k + 1], prop[k:k + 1],
+                                [hidden[k]])[0] for k, (p, _) in enumerate(frames)]
     for a, b in zip(together, alone):
         assert torch.allclose(a.mean, b.mean, atol=1e-5) and torch.allclose(a.stop_logit, b.stop_logit, atol=1e-5)
         assert all(torch.allclose(x, y, atol=1e-6) for x, y in zip(a.attention, b.attention))
@@ -93,6 +92,32 @@ def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch):
         assert (x is None) == (y is None)
         if x is not None:
             assert torch.allclose(x, y, atol=1e-4, rtol=1e-3)
+
+
+@pytest.mark.parametrize("arch", ["compositional", "bow"])
+def test_a_tree_node_alone_gives_what_the_batch_gives_and_zero_hidden_states_may_be_shared(arch):
+    # One node at a time (the planner's case: folded projections, stacked GRUs) against a batch
+    # of two; and hidden None (frames training: maps once per command and arrangement) against
+    # explicit zeros.
+    torch.manual_seed(2)
+    net = SceneNet(arch).eval()
+    world = langrrt.World(room(obj(0, "ball", 2.6, 2.0), obj(1, "block", 1.5, 3.0, color="blue")))
+    s0 = world.initial_state()
+    s1 = world.extend(s0, (0.1, 0.05, 0.3))
+    plan = Plan.of(parse("push the red ball towards the blue block").tree)
+    h = torch.randn(plan.words, 64) * 0.3
+    cache = SceneCache(net, world)
+    with torch.no_grad():
+        for hidden in ([h], None):
+            one = cache.step([plan], [s1], hidden)[0]
+            pair = cache.step([plan, plan], [s1, s0], None if hidden is None else [h, h])[0]
+            for a, b in ((one.mean, pair.mean), (one.stop_logit, pair.stop_logit), (one.hidden, pair.hidden),
+                         (one.grip_logits, pair.grip_logits), *zip(one.attention, pair.attention)):
+                assert torch.allclose(a, b, atol=1e-5)
+        zeros = cache.step([plan, plan], [s1, s0], [torch.zeros(plan.words, 64)] * 2)
+        shared = cache.step([plan, plan], [s1, s0], None)
+        assert torch.allclose(zeros.mean, shared.mean, atol=1e-6) and torch.allclose(zeros.hidden, shared.hidden, atol=1e-6)
+        assert not torch.allclose(zeros.mean[0], zeros.mean[1])  # the robot's pose still reaches the head
 
 
 def test_maps_are_distributions_and_a_modifier_starts_from_its_noun():

@@ -66,7 +66,7 @@ class ModelGuide(_core.Guide):
             grip = torch.softmax(out.grip_logits, 1).tolist()
             for k, i in enumerate(idx):
                 parent, _, move, _, _ = queries[i]
-                answers[i] = _answer(parent, move, clause, out.hidden[:, k], mean[k], log_std[k], std[k], log_grip[k],
+                answers[i] = _answer(parent, move, clause, out.hidden[:, k].clone(), mean[k], log_std[k], std[k], log_grip[k],
                                      grip[k], stop[k], conf[k])
         return answers
 
@@ -94,12 +94,18 @@ class SceneModelGuide(_core.Guide):
             clauses.append(c)
             hidden.append(parent[1] if parent is not None and parent[0] == c else torch.zeros(plan.words, 64))
         outs = self.cache.step(plans, states, hidden)
+        # Every number the answers need in one conversion; the rest in plain floats.
+        rows = torch.cat([outs.mean, outs.log_std, outs.grip_logits, outs.stop_logit[:, None]], 1).tolist()
         answers = []
-        for (parent, _, move, _, _), c, out in zip(queries, clauses, outs):
-            answers.append(_answer(parent, move, c, out.hidden[:, 0], out.mean[0].tolist(), out.log_std[0].tolist(),
-                                   out.log_std[0].exp().tolist(), torch.log_softmax(out.grip_logits[0], 0).tolist(),
-                                   torch.softmax(out.grip_logits[0], 0).tolist(),
-                                   float(torch.sigmoid(out.stop_logit[0])), float(confidence_from_spread(out.log_std)[0])))
+        for i, ((parent, _, move, _, _), c, r) in enumerate(zip(queries, clauses, rows)):
+            mean, log_std, logits = r[0:3], r[3:6], r[6:9]
+            std = [math.exp(v) for v in log_std]
+            top = max(logits)
+            norm = top + math.log(sum(math.exp(v - top) for v in logits))
+            log_grip = [v - norm for v in logits]
+            stop = 1.0 / (1.0 + math.exp(-r[9])) if r[9] > -700 else 0.0
+            answers.append(_answer(parent, move, c, outs.frame_hidden(i), mean, log_std, std, log_grip,
+                                   [math.exp(v) for v in log_grip], stop, math.exp(-sum(std) / 3.0)))
         return answers
 
 
@@ -109,7 +115,7 @@ def _answer(parent, move, clause, hidden, mean, log_std, std, log_grip, grip, st
     q = 1.0
     if parent is not None:
         q = math.exp(min(max(_log_likelihood(parent[2], move), LOG_Q_RANGE[0]), LOG_Q_RANGE[1]))
-    state = (clause, hidden.clone(), (mean, log_std, log_grip))
+    state = (clause, hidden, (mean, log_std, log_grip))
     proposal = ([m * b for m, b in zip(mean, MOVE_SCALE)], [v * b for v, b in zip(std, MOVE_SCALE)], grip)
     return state, stop, q, conf, proposal
 

@@ -3,9 +3,10 @@
 The view. Every tree node sees every object: the C++ scene view (`World.observe_scene`: the whole
 map north up at 20 px/m, 256 x 256, without the robot) goes through a light CNN once per
 *arrangement* of objects, lids and door (`State.scene_key`, C++), so nodes that move nothing reuse their
-parent's features. The robot reaches the network as four planes appended per node: each cell's
-position in the robot's frame (forward, left, in units of 5 m) and the proprioception (opening,
-holding). F is then (C, 32, 32), a cell 0.4 m.
+parent's features. F is (32, 32, 32), a cell 0.4 m. The robot reaches every word through its
+GRU's input: where the word's map lies in the robot's frame (forward, left, in units of 5 m; the
+map's centroid, what pooling the frame's coordinate planes under the map gives) and the
+proprioception (opening, holding).
 
 The words. A word module is the paper's: an attention network over F weighted by each child's
 map plus the word's hidden state, and a GRU fed F pooled under its map. The maps are softmax
@@ -19,6 +20,8 @@ then lands on the attention logits directly.
 Batched across trees. `SceneNet.forward_frames` evaluates any number of (plan, features, hidden)
 frames at once: each (word, arity) module runs once per tree level on all its occurrences in the
 batch, so a batch of mixed commands costs a few dozen module calls, not one per word per tree.
+With every hidden state zero (training's frames stage) a map depends only on the command and the
+arrangement, so the maps are computed once per distinct pair, whatever the frames' robot poses.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ SCENE_SIZE = 256  #: scene view pixels a side
 SCENE_PPM = 20.0  #: its scale, px per metre (12.8 m a side)
 GRID = 32  #: F is GRID x GRID (0.4 m a cell)
 C_SCENE = 32  #: learned channels of the scene features
-C_ROBOT = 4  #: per-node planes: cell position in the robot frame (2), opening, holding
+C_ROBOT = 4  #: what a word's GRU reads of the robot: its map's centroid in the robot frame (2), opening, holding
 C_F = C_SCENE + C_ROBOT
 HIDDEN = 64
 ATTENTION = 16
@@ -55,16 +58,15 @@ def cell_world(centre: tuple[float, float], grid: int = GRID, size: int = SCENE_
     return np.stack([centre[0] + xs.ravel(), centre[1] + ys.ravel()], 1).astype(np.float32)
 
 
-def robot_planes(cells: Tensor, pose: Tensor, proprio: Tensor) -> Tensor:
-    """cells (N, G*G, 2) world, pose (N, 3), proprio (N, 2) -> (N, 4, G, G)."""
-    dx = cells[..., 0] - pose[:, None, 0]
-    dy = cells[..., 1] - pose[:, None, 1]
-    c, s = torch.cos(pose[:, 2])[:, None], torch.sin(pose[:, 2])[:, None]
-    fwd, left = (c * dx + s * dy) / COORD_SCALE, (-s * dx + c * dy) / COORD_SCALE
-    n, g2 = fwd.shape
-    g = int(round(math.sqrt(g2)))
-    p = proprio[:, :, None].expand(-1, -1, g2)
-    return torch.cat([fwd[:, None], left[:, None], p], 1).view(n, 4, g, g)
+#: (G*G, 2) each cell's offset from the view's centre (m): a map's cells are its centre plus these.
+CELL_OFFSETS = torch.from_numpy(cell_world((0.0, 0.0)))
+
+
+def robot_frame(points: Tensor, pose: Tensor) -> Tensor:
+    """World points (N, 2), robot poses (N, 3) -> the points in the robot's frame (N, 2): (forward, left) in metres."""
+    dx, dy = points[:, 0] - pose[:, 0], points[:, 1] - pose[:, 1]
+    c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
+    return torch.stack([c * dx + s * dy, -s * dx + c * dy], 1)
 
 
 class SceneCNN(nn.Module):
@@ -78,21 +80,32 @@ class SceneCNN(nn.Module):
         self.mix = nn.Conv2d(C_SCENE, C_SCENE, 3, padding=1)
 
     def forward(self, image: Tensor) -> Tensor:
-        x = (image.permute(0, 3, 1, 2).float() - 128.0) / 64.0
-        x = torch.relu(self.patch(x))
+        # The input's centring, (x - 128) / 64, folded into the first convolution: one pass fewer
+        # over the largest tensor.
+        w = self.patch.weight * (1.0 / 64.0)
+        b = self.patch.bias - 128.0 * w.sum((1, 2, 3))
+        if image.stride(0) != image[0].numel():  # numpy's x[None] has batch stride 0: the convolution's
+            image = image.new_empty(image.shape).copy_(image)  # rounding depends on it, so one layout always
+        x = image.permute(0, 3, 1, 2).float()
+        x = torch.relu(nn.functional.conv2d(x, w, b, stride=4))
         x = torch.relu(self.down(x))
         return torch.relu(self.mix(x))
 
 
 class SoftWord(nn.Module):
-    """A word module with a softmax map. Its 1x1 convolutions over F are linear, so their scene
-    part is computed once per (word, arrangement) (`project`) and their robot-plane part per node
-    (`node`): conv(F * m) = m * (W F) + b for a child's map m."""
+    """A word module with a softmax map: an attention network over the scene features, each
+    child's map and the word's hidden state; a GRU fed the features pooled under its map. Its
+    1x1 convolutions are linear, so their scene part is computed once per (word, arrangement)
+    (`project`): conv(F * m) = m * (W F) + b for a child's map m. The robot enters through the
+    GRU's input (where the attended place lies in the robot's frame, the proprioception) and so
+    through the hidden state, not through the map directly: with the hidden state zero, a map
+    depends on the command and the arrangement alone, and is computed once for all the frames
+    that share them."""
 
     def __init__(self, arity: int):
         super().__init__()
         self.arity = arity
-        self.inputs = nn.Conv2d(C_F, ATTENTION * (1 + arity), 1)  # F itself, then F under each child's map
+        self.inputs = nn.Conv2d(C_SCENE, ATTENTION * (1 + arity), 1)  # F itself, then F under each child's map
         self.from_hidden = nn.Linear(HIDDEN, ATTENTION)
         self.out = nn.Conv2d(ATTENTION, 1, 1)
         self.cell = nn.GRUCell(C_F, HIDDEN)
@@ -102,32 +115,50 @@ class SoftWord(nn.Module):
                     nn.init.orthogonal_(p.data[k * HIDDEN:(k + 1) * HIDDEN])
 
     def project(self, scene: Tensor) -> Tensor:
-        """scene features (U, C_SCENE, G, G) -> their part of every input convolution (U, A(1+arity), G, G)."""
-        return nn.functional.conv2d(scene, self.inputs.weight[:, :C_SCENE])
+        """scene features (U, C_SCENE, G, G) -> their part of every input convolution (U, A(1+arity), G*G)."""
+        u, c, g, _ = scene.shape
+        return torch.matmul(self.inputs.weight.view(-1, c), scene.reshape(u, c, g * g))
 
-    def node(self, projected: Tensor, planes: Tensor, scene: Tensor, child_logmaps: List[Tensor], h: Tensor):
-        """projected (B, A(1+arity), G, G) (this node's arrangement), planes (B, 4, G, G), scene
-        features (B, C_SCENE, G*G), child log-maps [(B, G*G)], h (B, H) -> (log-map (B, G*G), new h)."""
-        b, _, g, _ = projected.shape
-        y = projected + nn.functional.conv2d(planes, self.inputs.weight[:, C_SCENE:], self.inputs.bias)
-        z = y[:, :ATTENTION] + self.from_hidden(h)[:, :, None, None]
+    def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
+        """projected (B, A(1+arity), G*G), child log-maps [(B, G*G)], h (B, H) or None (zero)
+        -> this word's log-map (B, G*G)."""
+        bias = self.inputs.bias[:, None]
+        hb = self.from_hidden.bias if h is None else nn.functional.linear(h, self.from_hidden.weight, self.from_hidden.bias)
+        z = projected[:, :ATTENTION] + (bias[:ATTENTION] + hb[..., None])
         for i in range(self.arity):
-            m = child_logmaps[i].exp().view(b, 1, g, g) * float(g * g)
-            z = z + m * (y[:, ATTENTION * (i + 1):ATTENTION * (i + 2)] - self.inputs.bias[ATTENTION * (i + 1):ATTENTION * (i + 2), None, None]) \
-                + self.inputs.bias[ATTENTION * (i + 1):ATTENTION * (i + 2), None, None]
-        logits = self.out(torch.relu(z)).view(b, g * g)
+            sl = slice(ATTENTION * (i + 1), ATTENTION * (i + 2))
+            m = child_logmaps[i].exp().unsqueeze(1) * float(projected.shape[-1])
+            z = z + m * projected[:, sl] + bias[sl]
+        logits = torch.matmul(self.out.weight.view(1, ATTENTION), torch.relu(z)).squeeze(1) + self.out.bias
         if self.arity > 0:
             logits = logits + child_logmaps[0]
-        logmap = torch.log_softmax(logits, 1)
-        a = logmap.exp()[:, :, None]
-        pooled = torch.cat([torch.bmm(scene, a), torch.bmm(planes.view(b, C_ROBOT, g * g), a)], 1).squeeze(2)
-        return logmap, self.cell(pooled, h)
+        return torch.log_softmax(logits, 1)
 
-    def forward(self, f: Tensor, child_logmaps: List[Tensor], h: Tensor):
-        """f (B, C_F, G, G) -> (log-map, new h): `project` and `node` in one."""
-        b, c, g, _ = f.shape
-        return self.node(self.project(f[:, :C_SCENE]), f[:, C_SCENE:], f[:, :C_SCENE].reshape(b, C_SCENE, g * g),
-                         child_logmaps, h)
+
+    def fold(self, projected: Tensor) -> tuple:
+        """One arrangement's projection (A(1+arity), G*G) -> what `attend_one` reads: the F term
+        with every constant folded in, each child's term, and the weights it applies. Cached per
+        (word, arrangement)."""
+        a = ATTENTION
+        bias = self.inputs.bias[:, None]
+        base = projected[:a] + bias[:a] + self.from_hidden.bias[:, None]
+        for i in range(self.arity):
+            base = base + bias[a * (i + 1):a * (i + 2)]
+        kids = tuple(projected[a * (i + 1):a * (i + 2)] for i in range(self.arity))
+        return base, kids, self.out.weight.view(1, a), self.from_hidden.weight, torch.ones(projected.shape[-1])
+
+    def attend_one(self, folded: tuple, child_maps: List[Tensor], child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
+        """`attend` for one node from its folded projection: its children's maps and log-maps
+        [(1, G*G)], h (1, H) or None -> (1, G*G). The same map in a third of the operations (the
+        output convolution's bias is left out: a softmax does not see a constant)."""
+        base, kids, out_w, w_h, ones = folded
+        z = base if h is None else torch.addr(base, torch.mv(w_h, h[0]), ones)
+        for m, p in zip(child_maps, kids):
+            z = torch.addcmul(z, m, p, value=float(m.shape[-1]))
+        logits = out_w @ torch.relu(z)
+        if self.arity > 0:
+            logits = logits + child_logmaps[0]
+        return torch.log_softmax(logits, 1)
 
 
 class CentroidHead(nn.Module):
@@ -145,21 +176,99 @@ class CentroidHead(nn.Module):
             self.linear.weight[0:2].zero_()
             self.linear.bias[0:2] = 0.0
 
-    def forward(self, h: Tensor, logmap: Tensor, planes: Tensor):
-        """planes (B, 4, G, G): the robot-frame coordinates are planes 0 and 1."""
-        b = h.shape[0]
-        a = logmap.exp()
-        fwd = (a * planes[:, 0].reshape(b, -1)).sum(1) * COORD_SCALE
-        left = (a * planes[:, 1].reshape(b, -1)).sum(1) * COORD_SCALE
+    def forward(self, h: Tensor, centroid: Tensor, proprio: Tensor):
+        """h (B, H), the root map's centroid in the robot frame (B, 2) metres, proprio (B, 2)."""
+        fwd, left = centroid[:, 0], centroid[:, 1]
         dist = torch.sqrt(fwd * fwd + left * left + STEP * STEP)
         ux, uy = fwd / dist, left / dist
         angle = torch.atan2(left, fwd)
-        proprio = planes[:, 2:4, 0, 0]  # opening, holding: constant planes
         y = self.linear(torch.cat([h, ux[:, None], uy[:, None], dist[:, None] / COORD_SCALE, angle[:, None] / math.pi,
                                    proprio], 1))
         gain = y[:, 10]
         mean = torch.stack([gain * ux + y[:, 0], gain * uy + y[:, 1], y[:, 2]], 1)
         return mean, y[:, 3:6].clamp(-5.0, 2.0), y[:, 6:9], y[:, 9]
+
+
+class _PlanInfo:
+    """What forward_frames needs of a plan, computed once: each word's height in the tree, its module."""
+
+    __slots__ = ("heights", "children", "modules")
+
+    def __init__(self, plan: Plan, compositional: bool, modules: list):
+        self.modules = modules  #: each word's module
+        self.children = plan.children if compositional else tuple(() for _ in plan.keys)
+        heights: list[int] = []
+        for kids in self.children:
+            heights.append(0 if not kids else 1 + max(heights[k] for k in kids))
+        self.heights = heights
+
+
+def _gru(cell: nn.GRUCell, x: Tensor, h: Tensor | None) -> Tensor:
+    """cell(x, h) without the module call's overhead (one tree node costs a few dozen such calls)."""
+    if h is None:
+        h = x.new_zeros(x.shape[0], cell.hidden_size)
+    return torch.gru_cell(x, h, cell.weight_ih, cell.weight_hh, cell.bias_ih, cell.bias_hh)
+
+
+def _gather(scene_features: Tensor, rows, idx: List[int]) -> Tensor:
+    """scene_features[idx]; from `rows` (scene_features unbound, when the caller keeps them: many
+    calls on one batch's features) so that the backward pass touches only the rows used, not a
+    zero-filled copy of all of them per call."""
+    if rows is None:
+        return scene_features.index_select(0, torch.tensor(idx))
+    return torch.stack([rows[u] for u in idx])
+
+
+def _stack_cells(cells: List[nn.GRUCell]) -> tuple:
+    """The GRU weights of a plan's words, stacked (for `_stacked_gru`, at inference)."""
+    return (torch.stack([c.weight_ih for c in cells]), torch.stack([c.weight_hh for c in cells]),
+            torch.stack([c.bias_ih for c in cells])[:, :, None], torch.stack([c.bias_hh for c in cells])[:, :, None])
+
+
+def _stacked_gru(stacked: tuple, x: Tensor, h: Tensor | None) -> Tensor:
+    """Every word's GRU cell of one node at once: x (w, C_F), h (w, H) or None -> (w, H)."""
+    w_ih, w_hh, b_ih, b_hh = stacked
+    gi = torch.baddbmm(b_ih, w_ih, x[:, :, None]).squeeze(2)
+    gh = (b_hh if h is None else torch.baddbmm(b_hh, w_hh, h[:, :, None])).squeeze(2)
+    hid = gi.shape[1] // 3
+    r, z = torch.sigmoid(gi[:, :2 * hid] + gh[:, :2 * hid]).chunk(2, 1)
+    n = torch.tanh(gi[:, 2 * hid:] + r * gh[:, 2 * hid:])
+    return (1.0 - z) * n if h is None else n + z * (h - n)
+
+
+class FrameOutputs:
+    """forward_frames' result, batched: the proposal of every frame (mean, log_std, grip_logits,
+    stop_logit: (N, ...)), every word's new hidden state, and the maps. `output(i)` is frame i's
+    Output; `root_logmaps()` the roots' log-maps (N, G*G)."""
+
+    def __init__(self, mean, log_std, grip_logits, stop_logit, hidden, node_offsets, words, logmaps, node_map):
+        self.mean, self.log_std, self.grip_logits, self.stop_logit = mean, log_std, grip_logits, stop_logit
+        self.hidden = hidden  #: (nodes, H): frame i's words at node_offsets[i] ...
+        self.node_offsets, self.words = node_offsets, words
+        self.logmaps = logmaps  #: (context nodes, G*G)
+        self.node_map = node_map  #: frame node -> its context node's row in logmaps
+
+    def __len__(self) -> int:
+        return len(self.words)
+
+    def frame_hidden(self, i: int) -> Tensor:
+        o = self.node_offsets[i]
+        return self.hidden[o:o + self.words[i]]
+
+    def root_logmaps(self) -> Tensor:
+        roots = [o + w - 1 for o, w in zip(self.node_offsets, self.words)]
+        return self.logmaps[self.node_map[roots]]
+
+    def output(self, i: int) -> Output:
+        o, w = self.node_offsets[i], self.words[i]
+        maps = self.logmaps[self.node_map[o:o + w]].exp()
+        return Output(self.mean[i:i + 1], self.log_std[i:i + 1], self.grip_logits[i:i + 1], self.stop_logit[i:i + 1],
+                      self.hidden[o:o + w, None], [m[None] for m in maps.unbind(0)])
+
+    def __iter__(self):
+        return (self.output(i) for i in range(len(self)))
+
+    __getitem__ = output
 
 
 class SceneNet(nn.Module):
@@ -180,6 +289,7 @@ class SceneNet(nn.Module):
             self.heads = nn.ModuleDict({w: CentroidHead() for w in words})
         else:
             raise ValueError(f"arch: unknown architecture {arch!r} (expected compositional, bow)")
+        self._plans: dict = {}
 
     def initial_hidden(self, plan: Plan, batch: int) -> Tensor:
         return torch.zeros(plan.words, batch, HIDDEN)
@@ -187,86 +297,212 @@ class SceneNet(nn.Module):
     def _module(self, key: str) -> nn.Module:
         return self.words[key.replace("/", "_")] if self.arch == "compositional" else self.words[key.split("/")[0]]
 
-    def forward_frames(self, plans: Sequence[Plan], scene_features: Tensor, feature_index: Tensor, planes: Tensor,
-                       hidden: List[Tensor], projections: dict | None = None) -> List[Output]:
-        """plans[i] on frame i: scene features (S, C, G, G) picked by feature_index (N,), robot
-        planes (N, 4, G, G), hidden[i] (words_i, H). Returns one Output per frame (batch 1).
-        `projections`, at inference, caches each (word, arrangement)'s scene projection across calls."""
-        n = len(plans)
-        g = scene_features.shape[-1]
-        planes = planes.detach()  # inputs: no gradient to carry back through the gathers below
-        # Global node list: (frame, position in plan), its level (height) and module key.
-        nodes, level = [], []
-        offsets = []
-        for i, p in enumerate(plans):
-            offsets.append(len(nodes))
-            heights = []
-            for j, key in enumerate(p.keys):
-                kids = p.children[j] if self.arch == "compositional" else ()
-                heights.append(0 if not kids else 1 + max(heights[k] for k in kids))
-                nodes.append((i, j, key, kids))
-                level.append(heights[-1])
-        logmaps: List[Tensor | None] = [None] * len(nodes)
-        new_h: List[Tensor | None] = [None] * len(nodes)
-        for lv in range(max(level) + 1 if level else 0):
-            groups: dict[str, list[int]] = {}
-            for k, (i, j, key, kids) in enumerate(nodes):
-                if level[k] == lv:
-                    groups.setdefault(key, []).append(k)
-            for key, ks in groups.items():
-                frames = torch.tensor([nodes[k][0] for k in ks])
-                arity = len(nodes[ks[0]][3])
-                child = [torch.stack([logmaps[offsets[nodes[k][0]] + nodes[k][3][c]] for k in ks]) for c in range(arity)]
-                h = torch.stack([hidden[nodes[k][0]][nodes[k][1]] for k in ks])
-                module = self._module(key)
-                # The scene features of these nodes' arrangements, gathered once: the convolutions'
-                # scene part runs once per arrangement, the pooling reads them per node.
-                scenes, where = torch.unique(feature_index[frames], return_inverse=True)
-                sf = scene_features.index_select(0, scenes)
-                if projections is None:
-                    projected = module.project(sf)
-                else:
-                    cached = projections.setdefault(key, {})
-                    missing = [i for i, u in enumerate(scenes.tolist()) if u not in cached]
-                    if missing:
-                        fresh = module.project(sf[missing])
-                        for i, f_ in zip(missing, fresh):
-                            cached[int(scenes[i])] = f_
-                    projected = torch.stack([cached[u] for u in scenes.tolist()])
-                lm, hh = module.node(projected.index_select(0, where), planes[frames],
-                                     sf.view(len(scenes), C_SCENE, g * g).index_select(0, where), child, h)
-                for k, l, hn in zip(ks, lm.unbind(0), hh.unbind(0)):
-                    logmaps[k], new_h[k] = l, hn
-        outs = []
+    def _info(self, plan: Plan) -> _PlanInfo:
+        info = self._plans.get(plan)
+        if info is None:
+            info = self._plans[plan] = _PlanInfo(plan, self.arch == "compositional", [self._module(k) for k in plan.keys])
+        return info
+
+    def _forward_one(self, plan: Plan, scene_features: Tensor, scene_centres: Tensor, scene: int, pose: Tensor,
+                     proprio: Tensor, hidden: Tensor | None, projections: dict | None) -> FrameOutputs:
+        """forward_frames on one frame (what a tree node costs): the same computation with none
+        of the batch's bookkeeping."""
+        info = self._info(plan)
+        rows = None if projections is None else projections.get("rows")
+        feats = scene_features[scene] if rows is None else rows[scene]
+        c, g, _ = feats.shape
+        logmaps: list[Tensor] = []
+        probs: list[Tensor] = []
+        for j, key in enumerate(plan.keys):
+            module = info.modules[j]
+            kids = info.children[j]
+            h = None if hidden is None else hidden[j:j + 1]
+            if projections is None:
+                lm = module.attend(module.project(feats[None]), [logmaps[k] for k in kids], h)
+            else:
+                cached = projections.setdefault((key, "folded"), {})
+                folded = cached.get(scene)
+                if folded is None:
+                    folded = cached[scene] = module.fold(module.project(feats[None])[0])
+                lm = module.attend_one(folded, [probs[k] for k in kids], [logmaps[k] for k in kids], h)
+            logmaps.append(lm)
+            probs.append(lm.exp())
+        maps = torch.cat(logmaps)
+        w = len(logmaps)
+        a = torch.cat(probs)
+        x0, y0, th = pose[0].tolist()
+        cs, sn = math.cos(th), math.sin(th)
+        # The maps' centroids in the robot's frame: (world - robot position) rotated by -heading.
+        rel = (a @ CELL_OFFSETS + (scene_centres[scene] - pose[0, :2])) @ torch.tensor([[cs, -sn], [sn, cs]])
+        x = torch.cat([a @ feats.view(c, g * g).T, rel / COORD_SCALE, proprio.expand(w, 2)], 1)
+        if projections is None:
+            new_h = torch.cat([_gru(info.modules[j].cell, x[j:j + 1], None if hidden is None else hidden[j:j + 1])
+                               for j in range(w)])
+        else:
+            stacked = projections.get(("gru", plan))
+            if stacked is None:
+                stacked = projections[("gru", plan)] = _stack_cells([m.cell for m in info.modules])
+            new_h = _stacked_gru(stacked, x, hidden)
+        index = torch.arange(w)
         if self.arch == "compositional":
-            roots = [offsets[i] + plans[i].words - 1 for i in range(n)]
-            mean, log_std, grip, stop = self.head(torch.stack([new_h[k] for k in roots]),
-                                                  torch.stack([logmaps[k] for k in roots]), planes)
-            for i in range(n):
-                o = offsets[i]
-                w = plans[i].words
-                outs.append(Output(mean[i:i + 1], log_std[i:i + 1], grip[i:i + 1], stop[i:i + 1],
-                                   torch.stack(new_h[o:o + w])[:, None], [logmaps[o + j].exp()[None] for j in range(w)]))
-            return outs
+            mean, log_std, grip, stop = self.head(new_h[-1:], rel[-1:], proprio)
+            return FrameOutputs(mean, log_std, grip, stop, new_h, [0], [w], maps, index)
+        parts = [self.heads[key.split("/")[0]](new_h[j:j + 1], rel[j:j + 1], proprio) for j, key in enumerate(plan.keys)]
+        mean, log_std, grip, stop = (torch.cat(t) for t in zip(*parts))
+        prec = torch.exp(-2.0 * log_std)
+        tot = prec.sum(0, keepdim=True)
+        return FrameOutputs((prec * mean).sum(0, keepdim=True) / tot, -0.5 * torch.log(tot), grip.sum(0, keepdim=True),
+                            stop.sum(0, keepdim=True), new_h, [0], [w], maps, index)
+
+    def forward_frames(self, plans: Sequence[Plan], scene_features: Tensor, scene_centres: Tensor,
+                       feature_index: Tensor, pose: Tensor, proprio: Tensor, hidden: List[Tensor] | None,
+                       projections: dict | None = None, roots_only: bool = False) -> FrameOutputs:
+        """plans[i] on frame i: scene features (S, C, G, G) and their views' centres (S, 2) picked
+        by feature_index (N,), the robot's pose (N, 3) and proprioception (N, 2), hidden[i]
+        (words_i, H), or None for every hidden state zero. `projections`, at inference, caches
+        each (word, arrangement)'s scene projection across calls. `roots_only` (compositional):
+        the output holds each frame's root alone (its hidden state and map), what a loss on the
+        proposal needs; the other words' GRUs are not run.
+
+        First the maps, level by level, once per *context*: a frame, or with hidden None a
+        distinct (plan, arrangement), which all its frames share. Then, per frame, each word's GRU
+        (one call per module) and the heads."""
+        n, g2 = len(plans), scene_features.shape[-1] * scene_features.shape[-2]
+        rows = None if projections is None else projections.get("rows")
+        if n == 1 and not roots_only:
+            return self._forward_one(plans[0], scene_features, scene_centres, int(feature_index[0]), pose, proprio,
+                                     None if hidden is None else hidden[0], projections)
+        fi = feature_index.tolist()
+        if hidden is None:
+            ids: dict = {}
+            ctx_of = [ids.setdefault((p, s), len(ids)) for p, s in zip(plans, fi)]
+            contexts = list(ids)
+        else:
+            ctx_of, contexts = list(range(n)), list(zip(plans, fi))
+        infos = [self._info(p) for p, _ in contexts]
+        ctx_offsets = np.cumsum([0] + [p.words for p, _ in contexts]).tolist()
+        h_all = torch.cat(hidden) if hidden is not None else None  # frame nodes = context nodes here
+        # The maps, level by level; each (word, arity) module once per level on all its nodes.
+        groups: dict[tuple[int, str], list[int]] = {}
+        node_scene: list[int] = []
+        for c, ((p, s), info) in enumerate(zip(contexts, infos)):
+            for j, key in enumerate(p.keys):
+                groups.setdefault((info.heights[j], key), []).append(ctx_offsets[c] + j)
+                node_scene.append(s)
+        node_ctx = np.repeat(np.arange(len(contexts)), [p.words for p, _ in contexts]).tolist()
+        maps: List[Tensor | None] = [None] * ctx_offsets[-1]
+        order = sorted(groups.items(), key=lambda kv: kv[0][0])
+        uniqs, wheres = [], []
+        for _, ks in order:
+            scenes: dict[int, int] = {}
+            wheres.append([scenes.setdefault(node_scene[k], len(scenes)) for k in ks])
+            uniqs.append(list(scenes))
+        if projections is None:  # every group's arrangements gathered at once, then split (cheap to differentiate)
+            chunks = _gather(scene_features, None, [u for us in uniqs for u in us]).split(
+                [len(us) for us in uniqs])
+        for gi, ((lv, key), ks) in enumerate(order):
+            module = self._module(key)
+            uniq, where = uniqs[gi], wheres[gi]
+            if projections is None:
+                projected = module.project(chunks[gi])
+            else:
+                cached = projections.setdefault(key, {})
+                missing = [u for u in uniq if u not in cached]
+                if missing:
+                    fresh = module.project(_gather(scene_features, rows, missing))
+                    for u, f_ in zip(missing, fresh.unbind(0)):
+                        cached[u] = f_
+                projected = torch.stack([cached[u] for u in uniq])
+            if len(uniq) == 1:
+                projected = projected.expand(len(ks), -1, -1)
+            elif len(uniq) < len(ks):  # some nodes share an arrangement (otherwise `where` is the identity)
+                projected = projected.index_select(0, torch.tensor(where))
+            info_kids = [infos[node_ctx[k]].children[k - ctx_offsets[node_ctx[k]]] for k in ks]
+            child = [torch.stack([maps[ctx_offsets[node_ctx[k]] + kids[i]] for k, kids in zip(ks, info_kids)])
+                     for i in range(module.arity)]
+            h = None if h_all is None else h_all.index_select(0, torch.tensor(ks))
+            for k, m in zip(ks, module.attend(projected, child, h).unbind(0)):
+                maps[k] = m
+        logmaps = torch.stack(maps)
+        a = logmaps.exp()
+        ns = torch.tensor(node_scene)
+        # What each context node's map pools: the scene features under it (one product per
+        # arrangement, not a gathered copy of its features per node), and where it lies.
+        by_scene: dict[int, list[int]] = {}
+        for k, u in enumerate(node_scene):
+            by_scene.setdefault(u, []).append(k)
+        c_s = scene_features.shape[1]
+        if len(by_scene) == 1:
+            one = scene_features[node_scene[0]] if rows is None else rows[node_scene[0]]
+            pooled_ctx = a @ one.reshape(c_s, g2).T
+        else:  # one batched product: each arrangement's maps padded to the most any has
+            width = max(len(ks) for ks in by_scene.values())
+            pad = np.full((len(by_scene), width), len(node_scene))  # the index of an appended zero map
+            slot = np.empty(len(node_scene), dtype=np.int64)
+            for r, ks in enumerate(by_scene.values()):
+                pad[r, :len(ks)] = ks
+                slot[ks] = r * width + np.arange(len(ks))
+            a_pad = torch.cat([a, a.new_zeros(1, g2)]).index_select(0, torch.from_numpy(pad.ravel()))
+            sf_used = _gather(scene_features, rows, list(by_scene)).flatten(2)
+            pooled = torch.bmm(a_pad.view(len(by_scene), width, g2), sf_used.transpose(1, 2))
+            pooled_ctx = pooled.reshape(-1, c_s).index_select(0, torch.from_numpy(slot))
+        centroid_ctx = a @ CELL_OFFSETS + scene_centres.index_select(0, ns)
+        # Per frame node (with roots_only, the roots alone: the other words' new hidden states
+        # would be computed for nothing when the frame's hidden states are not carried on).
+        roots_only = roots_only and self.arch == "compositional"
+        words = [1 if roots_only else p.words for p in plans]
+        node_offsets = np.cumsum([0] + words).tolist()
+        frame_of = np.repeat(np.arange(n), words)
+        first = [p.words - 1 if roots_only else 0 for p in plans]
+        node_map = torch.from_numpy(np.concatenate([ctx_offsets[ctx_of[i]] + f + np.arange(w)
+                                                    for i, (w, f) in enumerate(zip(words, first))]))
+        frame_t = torch.from_numpy(frame_of)
+        rel = robot_frame(centroid_ctx.index_select(0, node_map), pose.index_select(0, frame_t))
+        prop = proprio.index_select(0, frame_t)
+        x = torch.cat([pooled_ctx.index_select(0, node_map), rel / COORD_SCALE, prop], 1)
+        h_prev = h_all if h_all is not None else torch.zeros(len(frame_of), HIDDEN)
+        by_key: dict[str, list[int]] = {}
+        k = 0
+        for p in plans:
+            for key in (p.keys[-1:] if roots_only else p.keys):
+                by_key.setdefault(key, []).append(k)
+                k += 1
+        if len(by_key) == 1:
+            new_h = self._module(next(iter(by_key))).cell(x, h_prev)
+        else:
+            parts, order = [], []
+            for key, ks in by_key.items():
+                idx = torch.tensor(ks)
+                parts.append(_gru(self._module(key).cell, x.index_select(0, idx),
+                                  h_prev.index_select(0, idx) if hidden is not None else None))
+                order.extend(ks)
+            new_h = torch.cat(parts).index_select(0, torch.argsort(torch.tensor(order)))
+        if self.arch == "compositional":
+            roots = torch.tensor([o + w - 1 for o, w in zip(node_offsets, words)])
+            mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio)
+            return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
         # BoW: each word's own head, combined as a product of experts per frame.
+        res = [None] * 4
+        order = []
         by_word: dict[str, list[int]] = {}
-        for k, (i, j, key, _) in enumerate(nodes):
-            by_word.setdefault(key.split("/")[0], []).append(k)
-        res: List = [None] * len(nodes)
+        k = 0
+        for p in plans:
+            for key in p.keys:
+                by_word.setdefault(key.split("/")[0], []).append(k)
+                k += 1
+        chunks = []
         for word, ks in by_word.items():
-            fr = torch.tensor([nodes[k][0] for k in ks])
-            r = self.heads[word](torch.stack([new_h[k] for k in ks]), torch.stack([logmaps[k] for k in ks]), planes[fr])
-            for k, parts in zip(ks, zip(*(t.unbind(0) for t in r))):
-                res[k] = parts
-        for i in range(n):
-            o, w = offsets[i], plans[i].words
-            mean, log_std, grip, stop = zip(*res[o:o + w])
-            prec = torch.exp(-2.0 * torch.stack(log_std))
-            m = (prec * torch.stack(mean)).sum(0) / prec.sum(0)
-            outs.append(Output(m[None], (-0.5 * torch.log(prec.sum(0)))[None], torch.stack(grip).sum(0)[None],
-                               torch.stack(stop).sum(0)[None], torch.stack(new_h[o:o + w])[:, None],
-                               [logmaps[o + j].exp()[None] for j in range(w)]))
-        return outs
+            idx = torch.tensor(ks)
+            chunks.append(self.heads[word](new_h[idx], rel[idx], prop[idx]))
+            order.extend(ks)
+        inv = torch.argsort(torch.tensor(order))
+        res = [torch.cat([c[j] for c in chunks])[inv] for j in range(4)]
+        prec = torch.exp(-2.0 * res[1])
+        tot = torch.zeros(n, 3).index_add(0, frame_t, prec)
+        mean = torch.zeros(n, 3).index_add(0, frame_t, prec * res[0]) / tot
+        grip = torch.zeros(n, 3).index_add(0, frame_t, res[2])
+        stop = torch.zeros(n).index_add(0, frame_t, res[3])
+        return FrameOutputs(mean, -0.5 * torch.log(tot), grip, stop, new_h, node_offsets, words, logmaps, node_map)
 
 
 def scene_world_tensors(world: _core.World) -> Tensor:
@@ -279,7 +515,7 @@ def proprio_of(state) -> list[float]:
 
 
 __all__ = ["C_F", "CentroidHead", "GRID", "SCENE_PPM", "SCENE_SIZE", "SceneCache", "SceneCNN", "SceneNet", "SoftWord",
-           "cell_world", "proprio_of", "robot_planes", "scene_world_tensors"]
+           "FrameOutputs", "cell_world", "proprio_of", "robot_frame", "scene_world_tensors"]
 
 
 class SceneCache:
@@ -288,7 +524,7 @@ class SceneCache:
 
     def __init__(self, net: SceneNet, world: _core.World):
         self.net, self.world = net, world
-        self.cells = scene_world_tensors(world)
+        self.centre = torch.tensor([world.scene_centre(SCENE_SIZE, SCENE_PPM)], dtype=torch.float32)
         self.index: dict[bytes, int] = {}  # arrangement (State.scene_key) -> row of the features
         self.projections: dict = {}  # (word, arrangement) -> the word's scene projection
         self._buffer: Tensor | None = None  # the features, one row per arrangement, with room to grow
@@ -316,10 +552,11 @@ class SceneCache:
         return self._buffer[:len(self.index)]
 
     @torch.no_grad()
-    def step(self, plans, states, hidden) -> list:
-        """The network on (plan, state, hidden) triples: one Output each."""
+    def step(self, plans, states, hidden) -> "FrameOutputs":
+        """The network on (plan, state, hidden) triples."""
         idx = self.lookup(states)
         pose = torch.tensor([s.robot_pose for s in states], dtype=torch.float32)
         prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
-        planes = robot_planes(self.cells[None].expand(len(states), -1, -1), pose, prop)
-        return self.net.forward_frames(plans, self.features(), idx, planes, hidden, self.projections)
+        feats = self.features()
+        return self.net.forward_frames(plans, feats, self.centre.expand(len(feats), 2), idx, pose, prop, hidden,
+                                       self.projections)

@@ -34,6 +34,7 @@ class SceneDemo:
     scene: torch.Tensor  #: (T+1,) index of each state's arrangement in `scene_states`
     scene_states: list  #: one state per distinct arrangement
     cells: torch.Tensor  #: (G*G, 2) world position of the grid's cells
+    centre: torch.Tensor  #: (2,) the scene view's centre in the world
     aux: torch.Tensor  #: (T+1, G*G) target distribution: where the state's clause segment ends
     patient: torch.Tensor  #: (T+1, 3) patient x, y, radius (evaluation only)
 
@@ -53,7 +54,8 @@ def load_scene_demo(path: str | Path) -> SceneDemo:
             keys[k] = len(scene_states)
             scene_states.append(s)
         scene.append(keys[k])
-    cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
+    centre = world.scene_centre(SCENE_SIZE, SCENE_PPM)
+    cells = cell_world(centre, GRID)
     robot = np.array([s.robot_pose for s in states], dtype=np.float32)
     # Where each clause's segment ends (the first state completing it; the last state otherwise).
     ends = {}
@@ -74,6 +76,7 @@ def load_scene_demo(path: str | Path) -> SceneDemo:
         clause=torch.tensor(clause, dtype=torch.long), stop=torch.tensor(stop, dtype=torch.float32),
         robot=torch.from_numpy(robot), proprio=torch.tensor([proprio_of(s) for s in states], dtype=torch.float32),
         scene=torch.tensor(scene, dtype=torch.long), scene_states=scene_states, cells=torch.from_numpy(cells),
+        centre=torch.tensor(centre, dtype=torch.float32),
         aux=torch.from_numpy(aux), patient=torch.from_numpy(patient))
 
 

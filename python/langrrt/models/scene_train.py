@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from ..io import write_atomic
 from .modules import move_log_likelihood
-from .scene import SceneNet, robot_planes
+from .scene import SceneNet
 from .scene_data import SceneDemo, load_scene_demos, render_scenes
 
 
@@ -47,6 +47,7 @@ class SceneTrainConfig:
     stop_lr: float = 1e-2  #: phase 2's learning rate (only the heads' stop outputs learn)
     lr: float = 2e-3
     aux_weight: float = 1.0  #: the auxiliary loss's weight (0: off)
+    grip_weight: float = 1.0  #: weight of the gripper term on the steps that open or close (1: the plain likelihood)
     clip: float = 20.0  #: gradient norm clip
     seed: int = 0
     limit: int | None = None
@@ -56,79 +57,87 @@ class SceneTrainConfig:
 
 
 def _features(net: SceneNet, demos: list[SceneDemo], frames: list[tuple[int, int]]):
-    """Scene features of the distinct arrangements, each frame's index into them, its planes."""
-    keys, items, index = {}, [], []
+    """Scene features of the frames' distinct arrangements, their views' centres, each frame's
+    index into them, its robot pose and proprioception."""
+    keys, items, index, centres = {}, [], [], []
     for b, t in frames:
         k = (b, int(demos[b].scene[t]))
         if k not in keys:
             keys[k] = len(items)
             items.append((demos[b].world, demos[b].scene_states[k[1]]))
+            centres.append(demos[b].centre)
         index.append(keys[k])
     feats = net.cnn(render_scenes(items))
-    cells = torch.stack([demos[b].cells for b, _ in frames])
     pose = torch.stack([demos[b].robot[t] for b, t in frames])
     prop = torch.stack([demos[b].proprio[t] for b, t in frames])
-    return feats, torch.tensor(index), robot_planes(cells, pose, prop)
+    return feats, torch.stack(centres), torch.tensor(index), pose, prop
 
 
 def _plan(d: SceneDemo, t: int):
     return d.plans[min(int(d.clause[t]), len(d.plans) - 1)]
 
 
-def _move_terms(outs, demos, frames, aux_weight):
-    moving = [k for k, (b, t) in enumerate(frames) if t < demos[b].steps]
+def _move_terms(outs, demos, frames, aux_weight, grip_weight=1.0):
+    """The negative log-likelihood of the demonstrated moves (the gripper's term weighted by
+    `grip_weight` where the demonstration opens or closes: 7% of the steps, which a plain
+    likelihood lets the head ignore), plus the auxiliary term; and the number of moves."""
+    moving = torch.tensor([k for k, (b, t) in enumerate(frames) if t < demos[b].steps], dtype=torch.long)
     loss = torch.zeros(())
-    if moving:
-        mean = torch.cat([outs[k].mean for k in moving])
-        log_std = torch.cat([outs[k].log_std for k in moving])
-        grip_l = torch.cat([outs[k].grip_logits for k in moving])
-        move = torch.stack([demos[frames[k][0]].moves[frames[k][1]] for k in moving])
-        grip = torch.stack([demos[frames[k][0]].grips[frames[k][1]] for k in moving])
-        loss = -move_log_likelihood(mean, log_std, grip_l, move, grip).sum()
+    if len(moving):
+        move = torch.stack([demos[frames[k][0]].moves[frames[k][1]] for k in moving.tolist()])
+        grip = torch.stack([demos[frames[k][0]].grips[frames[k][1]] for k in moving.tolist()])
+        logits = outs.grip_logits[moving]
+        loss = -move_log_likelihood(outs.mean[moving], outs.log_std[moving], logits, move, grip).sum()
+        if grip_weight != 1.0:
+            changes = grip != 0
+            if changes.any():
+                log_p = torch.log_softmax(logits[changes], 1).gather(1, grip[changes][:, None])
+                loss = loss - (grip_weight - 1.0) * log_p.sum()
     if aux_weight > 0:
-        root = torch.cat([outs[k].attention[-1] for k in range(len(frames))]).clamp_min(1e-12).log()
         target = torch.stack([demos[b].aux[t] for b, t in frames])
-        loss = loss - aux_weight * (target * root).sum()
+        loss = loss - aux_weight * (target * outs.root_logmaps().clamp_min(-27.6)).sum()
     return loss, len(moving)
 
 
-def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float):
+def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float, grip_weight: float = 1.0):
+    """Every frame of the demonstrations at once, each word's hidden state zero."""
     frames = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
-    feats, index, planes = _features(net, demos, frames)
+    feats, centres, index, pose, prop = _features(net, demos, frames)
     plans = [_plan(demos[b], t) for b, t in frames]
-    hidden = [torch.zeros(p.words, 64) for p in plans]
-    outs = net.forward_frames(plans, feats, index, planes, hidden)
-    return _move_terms(outs, demos, frames, aux_weight)
+    outs = net.forward_frames(plans, feats, centres, index, pose, prop, None, roots_only=True)
+    return _move_terms(outs, demos, frames, aux_weight, grip_weight)
 
 
 def recurrent_steps(net: SceneNet, demos: list[SceneDemo]):
     """Whole demonstrations step by step, each word's hidden state carried (fresh when a clause
     starts), as the planner carries it along a branch: yields (frames, plans, outputs) per step."""
     frames_all = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
-    feats, index_all, planes_all = _features(net, demos, frames_all)
+    feats, centres, index_all, pose_all, prop_all = _features(net, demos, frames_all)
     pos = {f: k for k, f in enumerate(frames_all)}
     hidden: dict[tuple[int, int], torch.Tensor] = {}
+    # Each (word, arrangement)'s scene projection, once for all the steps; the features as rows.
+    projections: dict = {"rows": feats.unbind(0)}
     for t in range(max(d.steps for d in demos) + 1):
         frames = [(b, t) for b, d in enumerate(demos) if t <= d.steps]
         ks = torch.tensor([pos[f] for f in frames])
         plans = [_plan(demos[b], t) for b, _ in frames]
         hs = [hidden.get((b, int(demos[b].clause[t])), torch.zeros(p.words, 64)) for (b, _), p in zip(frames, plans)]
-        outs = net.forward_frames(plans, feats, index_all[ks], planes_all[ks], hs)
-        for (b, _), o in zip(frames, outs):
-            hidden[(b, int(demos[b].clause[t]))] = o.hidden[:, 0]
+        outs = net.forward_frames(plans, feats, centres, index_all[ks], pose_all[ks], prop_all[ks], hs, projections)
+        for i, (b, _) in enumerate(frames):
+            hidden[(b, int(demos[b].clause[t]))] = outs.frame_hidden(i)
         yield frames, plans, outs
 
 
-def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float):
+def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float, grip_weight: float = 1.0):
     """The loss over whole demonstrations run recurrently (phase 1: moves, phase 2: stop)."""
     total, count = torch.zeros(()), 0
     for frames, _, outs in recurrent_steps(net, demos):
         t = frames[0][1]
         if phase == 1:
-            loss, n = _move_terms(outs, demos, frames, aux_weight)
+            loss, n = _move_terms(outs, demos, frames, aux_weight, grip_weight)
             total, count = total + loss, count + n
         else:
-            logits = torch.cat([o.stop_logit for o in outs])
+            logits = outs.stop_logit
             target = torch.stack([demos[b].stop[t] for b, _ in frames])
             total = total + nn.functional.binary_cross_entropy_with_logits(logits, target, reduction="sum")
             count += len(frames)
@@ -186,6 +195,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         opt.load_state_dict(ck["optim"])
         torch.set_rng_state(ck["torch_rng"])
         record = json.loads(ck["record"])
+        record.setdefault("resumed", []).append({"command": command, "config": asdict(cfg), "at": [STAGES[stage], epoch]})
     plan_epochs = [cfg.epochs_frames, cfg.epochs_recurrent, cfg.epochs_stop]
     while stage < len(STAGES):
         name = STAGES[stage]
@@ -198,9 +208,9 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             for k, b in enumerate(bar):
                 batch = [demos[i] for i in b]
                 if name == "frames":
-                    loss, n = frames_loss(net, batch, cfg.aux_weight)
+                    loss, n = frames_loss(net, batch, cfg.aux_weight, cfg.grip_weight)
                 else:
-                    loss, n = recurrent_loss(net, batch, 1 if name == "recurrent" else 2, cfg.aux_weight)
+                    loss, n = recurrent_loss(net, batch, 1 if name == "recurrent" else 2, cfg.aux_weight, cfg.grip_weight)
                 opt.zero_grad()
                 (loss / max(n, 1)).backward()
                 nn.utils.clip_grad_norm_([p for p in net.parameters() if p.requires_grad], cfg.clip)
