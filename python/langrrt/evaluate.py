@@ -123,17 +123,17 @@ def format_table(res: dict) -> str:
     lines = [f"{res['experiment']}: {res['nodes']} nodes, episode seed {res['seed']}, plan seed {res['plan_seed']}, "
              f"n = {', '.join(f'{n[c]} ({c})' for c in columns)}",
              "success of the returned path [95% Wilson interval] (the paper's figure)",
-             f"{'planner':<12s}" + "".join(f"{c:>24s}" for c in columns)]
+             f"{'planner':<12s}" + "".join(f"{c:>28s}" for c in columns)]
     for p, cols in res["results"].items():
         cells = "".join(f"{cols[c]['success_rate']:.3f} [{cols[c]['ci95'][0]:.2f}, {cols[c]['ci95'][1]:.2f}] "
-                        f"({paper[p][c]:.2f})".rjust(24) for c in columns)
+                        f"({paper[p][c]:.2f})".rjust(28) for c in columns)
         lines.append(f"{NAMES[p]:<12s}" + cells)
     lines.append("the tree holds a completing node / median nodes to the first (episodes Ours and RRT+Oracle both solve)")
     for p, cols in res["results"].items():
         if "tree_success_rate" not in cols[columns[0]]:
             continue
         cells = "".join((f"{cols[c]['tree_success_rate']:.3f} / " + (f"{cols[c]['median_nodes_to_success']:.0f}"
-                         if cols[c]["median_nodes_to_success"] is not None else "-")).rjust(24) for c in columns)
+                         if cols[c]["median_nodes_to_success"] is not None else "-")).rjust(28) for c in columns)
         lines.append(f"{NAMES[p]:<12s}" + cells)
     return "\n".join(lines)
 
