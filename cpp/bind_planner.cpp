@@ -87,7 +87,8 @@ class PyGuideTrampoline : public PyGuideBase {
 py::tuple poseTuple(const Pose2& p) { return py::make_tuple(p.x, p.y, p.theta); }
 
 py::dict runPlan(const World& world, const std::string& tree, const py::object& guide_arg, int nodes,
-                 std::uint64_t seed, double time_limit, py::dict params, int selection_draws) {
+                 std::uint64_t seed, double time_limit, py::dict params, int selection_draws,
+                 const std::vector<int>& budgets) {
   if (nodes < 1 || nodes > 1000000) throw InputError("nodes: expected 1 to 1000000");
   const WorldState start = world.initialState();
   std::unique_ptr<Oracle> oracle;
@@ -182,15 +183,18 @@ py::dict runPlan(const World& world, const std::string& tree, const py::object& 
     py::object first = py::none();
     for (size_t i = 0; i < ns.size(); ++i) {
       progress.push_back(i == 0 ? oracle->start(ns[0].world) : oracle->advance(progress[ns[i].parent], ns[i].world));
-      if (progress.back().satisfied) {
-        first = py::int_(i + 1);
-        break;
-      }
+      if (progress.back().satisfied && first.is_none()) first = py::int_(i + 1);
     }
     r["first_success_nodes"] = first;
+    // Success had the budget been smaller: the node the planner would have returned from its
+    // first b nodes (the tree grows the same way up to there), judged as above.
+    py::list at;
+    for (int b : budgets) at.append(progress[planner.bestNodeWithin(b)].satisfied && replay_ok);
+    r["success_at"] = at;
   } else {
     r["success"] = py::none();
     r["first_success_nodes"] = py::none();
+    r["success_at"] = py::list();
   }
   return r;
 }
@@ -209,7 +213,9 @@ void bindPlanner(py::module_& m) {
 
   m.def("plan", &runPlan, py::arg("world"), py::arg("tree"), py::arg("guide") = "oracle", py::arg("nodes") = 500,
         py::arg("seed") = 0, py::arg("time_limit") = 0.0, py::arg("params") = py::dict(), py::arg("selection_draws") = 0,
-        "Runs LangRRT; tree may be '' for plain RRT. Returns a dict (see langrrt.plan).");
+        py::arg("budgets") = std::vector<int>{},
+        "Runs LangRRT; tree may be '' for plain RRT. Returns a dict (see langrrt.plan); success_at[k] is\n"
+        "whether the path returned from the first budgets[k] nodes would have completed the command.");
   m.def(
       "bench_planner_overhead",
       [](int nodes) {

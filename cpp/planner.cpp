@@ -267,15 +267,16 @@ std::vector<int> LangRRT::selectionCounts(int draws) {
   return counts;
 }
 
-int LangRRT::bestNode() const {
+int LangRRT::bestNodeWithin(int n) const {
   // The deepest clause first, then the highest stop probability, then the earliest node. The
   // start is the answer only when it completes the command: an empty path is never a guess (a
   // learned guide may rate the start highest when it rates everything low).
+  const size_t count = std::min(nodes_.size(), static_cast<size_t>(std::max(n, 1)));
   const Node& root = nodes_[0];
-  if (nodes_.size() == 1 || (root.clause == clauses_ - 1 && root.guide.stop >= stop_threshold_)) return 0;
+  if (count == 1 || (root.clause == clauses_ - 1 && root.guide.stop >= stop_threshold_)) return 0;
   int best = 1;
   double best_score = -1.0;
-  for (size_t i = 1; i < nodes_.size(); ++i) {
+  for (size_t i = 1; i < count; ++i) {
     const double score = nodes_[i].clause + std::clamp(nodes_[i].guide.stop, 0.0, 1.0);
     if (score > best_score) best_score = score, best = static_cast<int>(i);
   }

@@ -59,7 +59,9 @@ class LangRRT : public ompl::base::Planner {
   /// Nodes in the order they were added (the root first).
   const std::vector<Node>& nodes() const { return nodes_; }
   /// Index of the node returned: the one most likely to complete the command (the start only if it does).
-  int bestNode() const;
+  int bestNode() const { return bestNodeWithin(static_cast<int>(nodes_.size())); }
+  /// The node bestNode() would have returned had the tree stopped at its first `n` nodes.
+  int bestNodeWithin(int n) const;
   /// Indices from the root to `node`.
   std::vector<int> pathTo(int node) const;
 

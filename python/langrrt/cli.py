@@ -234,17 +234,27 @@ def _train_scene(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from .evaluate import bar_plot, format_table, run_eval
+    from .evaluate import bar_plot, budget_plot, format_table, run_eval
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
+    budgets = None
+    if args.budgets:
+        try:
+            budgets = [int(b) for b in args.budgets.split(",") if b.strip()]
+        except ValueError:
+            raise UsageError(f"--budgets: expected node counts separated by commas, got {args.budgets!r}") from None
+    if args.budget_plot and not budgets:
+        raise UsageError("--budget-plot: needs --budgets")
     try:
         res = run_eval(args.experiment, planners, args.nodes, args.count, args.seed, args.workers, models,
-                       progress=not args.json)
+                       progress=not args.json, budgets=budgets)
     except ValueError as e:
         raise UsageError(str(e)) from None
     if args.plot:
         bar_plot(res, args.plot)
+    if args.budget_plot:
+        budget_plot(res, args.budget_plot)
     print(json.dumps(res) if args.json else format_table(res))
     return 0
 
@@ -406,7 +416,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--workers", type=_positive, default=1)
     ev.add_argument("--model", help="model folder for ours and rnn (default: export/default)")
     ev.add_argument("--bow-model", help="model folder for bow (default: export/default-bow)")
-    ev.add_argument("--plot", help="write a bar plot PNG here")
+    ev.add_argument("--plot", help="write a bar chart PNG here")
+    ev.add_argument("--budgets", help="node budgets, e.g. 50,100,200,500,1000,2000: one run at the largest, the success "
+                                      "at each recorded (the table's budget among them)")
+    ev.add_argument("--budget-plot", help="write the success-against-budget PNG here (needs --budgets)")
     ev.add_argument("--json", action="store_true")
     ev.set_defaults(func=cmd_eval)
 

@@ -29,7 +29,7 @@ EVAL_PLAN_SEED = 1  #: the planner seed of every run (the episodes were verified
 
 
 def _job(args):
-    split, seed, index, planners, nodes, models = args
+    split, seed, index, planners, nodes, models, budgets = args
     from .planning import plan
     from .verify import verified_episode
     from . import _core
@@ -40,6 +40,13 @@ def _job(args):
     world = _core.World(ep["map"])
     out = {"verb": parse_sexpr(ep["tree"]).clauses[0].word}
     for p in planners:
+        if budgets:  # one run at the largest budget; the smaller ones (the table's included) from its bookkeeping
+            r = plan(ep, p, nodes=max(budgets), seed=EVAL_PLAN_SEED, world=world, model=models.get(p), budgets=budgets)
+            at = dict(zip(budgets, r.success_at))
+            first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
+            out[p] = {"success": bool(at[nodes]), "first_success_nodes": None if p == "rnn" else first,
+                      "success_at": [bool(v) for v in r.success_at]}
+            continue
         r = plan(ep, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p))
         # RNN-Only builds no tree: its path is all it has.
         out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes}
@@ -83,7 +90,10 @@ def summarise_column(runs: list[dict], planners: list[str]) -> dict:
 
 
 def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int, seed: int, workers: int = 1,
-             models: dict | None = None, progress: bool = True) -> dict:
+             models: dict | None = None, progress: bool = True, budgets: list[int] | None = None) -> dict:
+    """Every planner on the same `count` episodes per column. With `budgets`, each plan runs once
+    at the largest and the success it would have had at every budget is recorded as well
+    (`budget_curve` per column), the table's budget among them."""
     from tqdm import tqdm
 
     if experiment not in EXPERIMENTS:
@@ -94,9 +104,12 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
     spec = EXPERIMENTS[experiment]
     nodes = nodes or spec["nodes"]
     models = models or {}
+    budgets = sorted(set(budgets) | {nodes}) if budgets else []
+    if budgets and budgets[0] < 1:
+        raise ValueError("budgets: node budgets must be at least 1")
     results = {p: {} for p in planners}
     for column, split in spec["columns"].items():
-        jobs = [(split, seed, i, planners, nodes, models) for i in range(count)]
+        jobs = [(split, seed, i, planners, nodes, models, budgets) for i in range(count)]
         bar = tqdm(total=count, desc=f"{experiment} {column}", disable=not progress, leave=False)
         runs = []
         if workers > 1:
@@ -110,8 +123,52 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
                 bar.update()
         bar.close()
         for p, entry in summarise_column(runs, planners).items():
+            if budgets:
+                entry["budget_curve"] = {"budgets": budgets, "success_rate": [
+                    round(sum(r[p]["success_at"][k] for r in runs) / len(runs), 3) for k in range(len(budgets))]}
             results[p][column] = entry
-    return {"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED, "results": results}
+    out = {"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED, "results": results}
+    if budgets:
+        out["budgets"] = budgets
+    return out
+
+
+def budget_plot(res: dict, path: str) -> None:
+    """Success against node budget (matplotlib): one panel per column, one line per planner, the
+    95% Wilson interval as a band; from one run at the largest budget."""
+    import io
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io import write_atomic
+
+    columns = list(EXPERIMENTS[res["experiment"]]["columns"])
+    fig, axes = plt.subplots(1, len(columns), figsize=(3.4 * len(columns), 3.2), sharey=True, squeeze=False)
+    for ax, c in zip(axes[0], columns):
+        for k, (p, cols) in enumerate(res["results"].items()):
+            curve = cols[c]["budget_curve"]
+            n = cols[c]["n"]
+            rates = np.array(curve["success_rate"])
+            lo, hi = zip(*(wilson(int(round(r * n)), n) for r in rates))
+            ax.plot(curve["budgets"], rates, "o-", color=f"C{k}", label=NAMES[p], markersize=3)
+            ax.fill_between(curve["budgets"], lo, hi, color=f"C{k}", alpha=0.15)
+        ax.set_xscale("log")
+        ax.set_xlabel("node budget")
+        ax.set_title(c, fontsize=9)
+        ax.set_ylim(0, 1)
+    axes[0][0].set_ylabel("success rate")
+    axes[0][-1].legend(fontsize=7, loc="upper left")
+    n = next(iter(res["results"].values()))[columns[0]]["n"]
+    fig.suptitle(f"{res['experiment']}: success against node budget, episode seed {res['seed']}, K = {n}", fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_atomic(Path(path), buf.getvalue())
 
 
 def format_table(res: dict) -> str:

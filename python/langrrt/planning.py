@@ -34,6 +34,7 @@ class PlanResult:
     tree: list = field(repr=False)  #: edges (x0, y0, x1, y1) of the search tree, for drawing
     reason: str = ""  #: why the oracle is not satisfied, if it is not
     first_success_nodes: int | None = None  #: nodes built when the tree first held a node completing the command (None: never, or no command)
+    success_at: list = field(default_factory=list)  #: per budget asked for: would the path returned from the first b nodes have succeeded
 
     @property
     def final_state(self):
@@ -77,9 +78,12 @@ def load_cached(folder: str):
 
 
 def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0, guide: _core.Guide | None = None,
-         world: _core.World | None = None, time_limit: float = 0.0, model: str | None = None, **params) -> PlanResult:
+         world: _core.World | None = None, time_limit: float = 0.0, model: str | None = None,
+         budgets: tuple = (), **params) -> PlanResult:
     """Plans for `episode` (a dict with "map" and "tree"). `params` set the planner's tunables
-    (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early)."""
+    (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early).
+    `budgets` (node counts): `success_at` says for each whether the path the planner would have
+    returned from its first that many nodes completes the command (the tree grows the same way)."""
     world = world or _core.World(episode["map"])
     tree = episode.get("tree") or ""
     if guide is None and planner not in PLANNERS:
@@ -94,14 +98,14 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0
         torch.set_num_threads(1)
         try:
             return _plan_with_model(episode, planner, nodes, seed, world, time_limit,
-                                    load_cached(model or default_model(planner)), params)
+                                    load_cached(model or default_model(planner)), params, budgets)
         finally:
             torch.set_num_threads(threads)
     how = guide if guide is not None else planner
-    return _run(world, tree, how, nodes, seed, time_limit, params)
+    return _run(world, tree, how, nodes, seed, time_limit, params, budgets)
 
 
-def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params) -> PlanResult:
+def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params, budgets=()) -> PlanResult:
     if planner == "rnn":
         from .models.rollout import greedy_rollout
 
@@ -109,18 +113,20 @@ def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, para
         path = [s.robot_pose + (s.opening,) for s in r["states"]]
         return PlanResult(success=r["success"], nodes=len(r["states"]), iterations=len(r["moves"]),
                           seconds=r["seconds"], stop_prob=r["stop_prob"], path=path, moves=r["moves"],
-                          states=r["states"], tree=[], reason=r["reason"])
+                          states=r["states"], tree=[], reason=r["reason"],
+                          success_at=[r["success"]] * len(budgets))  # no tree: the budget changes nothing
     from .models.guide import ModelGuide, SceneModelGuide
 
     guide = SceneModelGuide(net, episode["tree"], world) if getattr(net, "view", "") == "scene" \
         else ModelGuide(net, episode["tree"])
-    return _run(world, episode["tree"], guide, nodes, seed, time_limit, params)
+    return _run(world, episode["tree"], guide, nodes, seed, time_limit, params, budgets)
 
 
-def _run(world, tree, how, nodes, seed, time_limit, params) -> PlanResult:
+def _run(world, tree, how, nodes, seed, time_limit, params, budgets=()) -> PlanResult:
     r = _core.plan(world, tree, how, int(nodes), int(seed), float(time_limit),
-                   {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in params.items()})
+                   {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in params.items()},
+                   budgets=[int(b) for b in budgets])
     return PlanResult(success=r["success"], nodes=r["nodes"], iterations=r["iterations"], seconds=r["seconds"],
                       stop_prob=r["stop_prob"], path=r["path"], moves=r["moves"], states=r["states"],
                       tree=r["tree"], reason=r["reason"] if r["success"] is not None else "",
-                      first_success_nodes=r["first_success_nodes"])
+                      first_success_nodes=r["first_success_nodes"], success_at=list(r["success_at"]))

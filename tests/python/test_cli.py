@@ -124,5 +124,18 @@ def test_eval_prints_the_table_and_json(tmp_path):
         assert "median_nodes_to_success" in v
     with Image.open(plot) as im:  # matplotlib writes RGBA
         assert im.size[0] > 300 and im.size[1] > 200 and np.asarray(im).std() > 10
+    curve = tmp_path / "budgets.png"
+    r = run("eval", "--experiment", "concepts", "--planners", "oracle", "--count", "2", "--seed", "5",
+            "--budgets", "50,100", "--budget-plot", str(curve), "--json")
+    assert r.returncode == 0, r.stderr
+    cur = json.loads(r.stdout)
+    assert cur["budgets"] == [50, 100, 500]
+    for c, v in cur["results"]["oracle"].items():
+        rates = v["budget_curve"]["success_rate"]
+        assert rates == sorted(rates)  # RRT+Oracle only gains with a larger budget
+        assert rates[-1] == v["success_rate"]
+    assert res["results"]["oracle"]["two"]["success_rate"] == cur["results"]["oracle"]["two"]["success_rate"]
+    with Image.open(curve) as im:
+        assert im.size[0] > 300
     r = run("eval", "--experiment", "concepts", "--planners", "astar", "--count", "1")
     assert r.returncode == 2 and "unknown planner 'astar'" in r.stderr

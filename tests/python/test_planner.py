@@ -76,6 +76,28 @@ def test_the_tree_reports_when_it_first_held_a_completing_node():
     assert langrrt.plan({"tree": "", "map": OPEN}, "rrt", nodes=20, seed=0).first_success_nodes is None
 
 
+def test_success_at_smaller_budgets_is_what_smaller_runs_return():
+    # One run at the largest budget tells what each smaller run would have returned: the tree grows
+    # the same way up to there. A guide with an uneven stop probability makes the returned node
+    # move as the tree grows.
+    class Uneven(langrrt.Guide):
+        def evaluate(self, queries):
+            out = []
+            for parent, _, move, _, state in queries:
+                x, y, _ = state.robot_pose
+                out.append((None, 0.5 + 0.5 * math.sin(3 * x) * math.cos(2 * y), 1.0, 0.0, None))
+            return out
+
+    budgets = [1, 20, 60, 150, 300]
+    for how in ("oracle", Uneven()):
+        kw = {"guide": how} if not isinstance(how, str) else {"planner": how}
+        big = langrrt.plan(EASY, nodes=300, seed=3, budgets=budgets, **kw)
+        alone = [langrrt.plan(EASY, nodes=b, seed=3, **kw).success for b in budgets]
+        assert big.success_at == alone and big.success_at[-1] == big.success
+    o = langrrt.plan(EASY, "oracle", nodes=300, seed=3, budgets=budgets)
+    assert o.success_at == [o.first_success_nodes is not None and o.first_success_nodes <= b for b in budgets]
+
+
 def test_rrt_oracle_is_honest_on_an_impossible_episode():
     # A house cannot be grabbed: no plan satisfies the command.
     ep = episode(obj(0, "house", 2.0, 2.0, color="red"), tree="(grab (red house))")
