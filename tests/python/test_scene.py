@@ -164,3 +164,14 @@ def test_langrrt_train_on_the_scene_view_records_diagnostics_and_plans(demo_fold
     diag = json.loads(d.stdout)
     assert diag["n"] > 0 and set(diag["leaf_attention"]) <= {"noun", "color"} and diag["leaf_attention"]
     assert all(0 <= v["share"] <= 1 and 0 < v["chance"] < 1 for v in diag["leaf_attention"].values())
+
+
+def test_a_time_budget_ends_each_stage_when_its_share_is_spent(demo_folders, tmp_path):
+    from langrrt.models.scene_train import SceneTrainConfig, train_scene
+
+    # A budget far below one batch's time: each stage runs one batch, once, however many epochs
+    # were asked for (not an epoch of one batch per epoch asked).
+    cfg = SceneTrainConfig(epochs_frames=4, epochs_recurrent=3, epochs_stop=3, minutes=1e-4, threads=1)
+    rec = train_scene(demo_folders["train"], tmp_path / "m", cfg, progress=False)
+    assert [e["stage"] for e in rec["epochs"]] == ["frames", "recurrent", "stop"]
+    assert (tmp_path / "m" / "model.pt").exists()

@@ -229,6 +229,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             if val:
                 entry["diagnostics"] = diagnose(net, val)
             record["epochs"].append(entry)
+            if cfg.minutes and elapsed > 60 * cfg.minutes * (stage + 1) / len(STAGES):
+                epoch = plan_epochs[stage]  # the stage's time is spent: no more (one-batch) epochs of it
             _save(ckpt, {"model": net.state_dict(), "optim": opt.state_dict(), "stage": stage, "epoch": epoch,
                          "elapsed": elapsed, "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
         stage, epoch = stage + 1, 0
