@@ -259,6 +259,21 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from .export import export_model
+
+    try:
+        manifest = export_model(args.model, args.out)
+    except _core.InputError as e:
+        raise UsageError(str(e)) from None
+    if args.json:
+        print(json.dumps(manifest))
+    else:
+        print(f"wrote {args.out}: {manifest['architecture']}, {len(manifest['lexicon'])} word modules, "
+              f"TorchScript (torch {manifest['torch_version']})")
+    return 0
+
+
 def cmd_explain(args) -> int:
     from .explain import explain
     from .io import load_world
@@ -422,6 +437,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--budget-plot", help="write the success-against-budget PNG here (needs --budgets)")
     ev.add_argument("--json", action="store_true")
     ev.set_defaults(func=cmd_eval)
+
+    xe = sub.add_parser("export", help="the lexicon as TorchScript (one file per module) and a manifest.json")
+    xe.add_argument("--model", required=True, help="a scene-view model folder (model.pt)")
+    xe.add_argument("--out", required=True, help="the export folder to write (replaced whole, atomically)")
+    xe.add_argument("--json", action="store_true")
+    xe.set_defaults(func=cmd_export)
 
     xp = sub.add_parser("explain", help="the attention-map figure: each word's map at the start and the returned node, "
                                          "the tree and the path")

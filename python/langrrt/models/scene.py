@@ -27,7 +27,7 @@ arrangement, so the maps are computed once per distinct pair, whatever the frame
 from __future__ import annotations
 
 import math
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 import torch
@@ -82,8 +82,10 @@ class SceneCNN(nn.Module):
     def forward(self, image: Tensor) -> Tensor:
         # The input's centring, (x - 128) / 64, folded into the first convolution: one pass fewer
         # over the largest tensor.
+        bias = self.patch.bias
+        assert bias is not None  # (for TorchScript)
         w = self.patch.weight * (1.0 / 64.0)
-        b = self.patch.bias - 128.0 * w.sum((1, 2, 3))
+        b = bias - 128.0 * w.sum((1, 2, 3))
         if image.stride(0) != image[0].numel():  # numpy's x[None] has batch stride 0: the convolution's
             image = image.new_empty(image.shape).copy_(image)  # rounding depends on it, so one layout always
         x = image.permute(0, 3, 1, 2).float()
@@ -105,6 +107,7 @@ class SoftWord(nn.Module):
     def __init__(self, arity: int):
         super().__init__()
         self.arity = arity
+        self.att = ATTENTION  #: attention channels (an attribute: TorchScript reads no globals)
         self.inputs = nn.Conv2d(C_SCENE, ATTENTION * (1 + arity), 1)  # F itself, then F under each child's map
         self.from_hidden = nn.Linear(HIDDEN, ATTENTION)
         self.out = nn.Conv2d(ATTENTION, 1, 1)
@@ -114,27 +117,36 @@ class SoftWord(nn.Module):
                 for k in range(3):
                     nn.init.orthogonal_(p.data[k * HIDDEN:(k + 1) * HIDDEN])
 
+    @torch.jit.export
     def project(self, scene: Tensor) -> Tensor:
         """scene features (U, C_SCENE, G, G) -> their part of every input convolution (U, A(1+arity), G*G)."""
         u, c, g, _ = scene.shape
         return torch.matmul(self.inputs.weight.view(-1, c), scene.reshape(u, c, g * g))
 
-    def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
+    @torch.jit.export
+    def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:
         """projected (B, A(1+arity), G*G), child log-maps [(B, G*G)], h (B, H) or None (zero)
         -> this word's log-map (B, G*G)."""
-        bias = self.inputs.bias[:, None]
+        in_bias, out_bias = self.inputs.bias, self.out.bias
+        assert in_bias is not None and out_bias is not None  # (for TorchScript: convolutions with biases)
+        bias = in_bias.unsqueeze(1)
         hb = self.from_hidden.bias if h is None else nn.functional.linear(h, self.from_hidden.weight, self.from_hidden.bias)
-        z = projected[:, :ATTENTION] + (bias[:ATTENTION] + hb[..., None])
+        z = projected[:, :self.att] + (bias[:self.att] + hb.unsqueeze(-1))
         for i in range(self.arity):
-            sl = slice(ATTENTION * (i + 1), ATTENTION * (i + 2))
+            lo, hi = self.att * (i + 1), self.att * (i + 2)
             m = child_logmaps[i].exp().unsqueeze(1) * float(projected.shape[-1])
-            z = z + m * projected[:, sl] + bias[sl]
-        logits = torch.matmul(self.out.weight.view(1, ATTENTION), torch.relu(z)).squeeze(1) + self.out.bias
+            z = z + m * projected[:, lo:hi] + bias[lo:hi]
+        logits = torch.matmul(self.out.weight.view(1, self.att), torch.relu(z)).squeeze(1) + out_bias
         if self.arity > 0:
             logits = logits + child_logmaps[0]
         return torch.log_softmax(logits, 1)
 
+    @torch.jit.export
+    def gru(self, x: Tensor, h: Tensor) -> Tensor:
+        """The word's GRU cell: pooled input (B, C_F), h (B, H) -> new h."""
+        return torch.gru_cell(x, h, self.cell.weight_ih, self.cell.weight_hh, self.cell.bias_ih, self.cell.bias_hh)
 
+    @torch.jit.ignore
     def fold(self, projected: Tensor) -> tuple:
         """One arrangement's projection (A(1+arity), G*G) -> what `attend_one` reads: the F term
         with every constant folded in, each child's term, and the weights it applies. Cached per
@@ -147,6 +159,7 @@ class SoftWord(nn.Module):
         kids = tuple(projected[a * (i + 1):a * (i + 2)] for i in range(self.arity))
         return base, kids, self.out.weight.view(1, a), self.from_hidden.weight, torch.ones(projected.shape[-1])
 
+    @torch.jit.ignore
     def attend_one(self, folded: tuple, child_maps: List[Tensor], child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
         """`attend` for one node from its folded projection: its children's maps and log-maps
         [(1, G*G)], h (1, H) or None -> (1, G*G). The same map in a third of the operations (the
@@ -169,6 +182,7 @@ class CentroidHead(nn.Module):
 
     def __init__(self):
         super().__init__()
+        self.step, self.coord_scale = float(STEP), COORD_SCALE  # attributes: TorchScript reads no globals
         self.linear = nn.Linear(HIDDEN + 6, 11)
         with torch.no_grad():
             self.linear.weight[10].zero_()
@@ -179,11 +193,11 @@ class CentroidHead(nn.Module):
     def forward(self, h: Tensor, centroid: Tensor, proprio: Tensor):
         """h (B, H), the root map's centroid in the robot frame (B, 2) metres, proprio (B, 2)."""
         fwd, left = centroid[:, 0], centroid[:, 1]
-        dist = torch.sqrt(fwd * fwd + left * left + STEP * STEP)
+        dist = torch.sqrt(fwd * fwd + left * left + self.step * self.step)
         ux, uy = fwd / dist, left / dist
         angle = torch.atan2(left, fwd)
-        y = self.linear(torch.cat([h, ux[:, None], uy[:, None], dist[:, None] / COORD_SCALE, angle[:, None] / math.pi,
-                                   proprio], 1))
+        y = self.linear(torch.cat([h, ux.unsqueeze(1), uy.unsqueeze(1), dist.unsqueeze(1) / self.coord_scale,
+                                   angle.unsqueeze(1) / math.pi, proprio], 1))
         gain = y[:, 10]
         mean = torch.stack([gain * ux + y[:, 0], gain * uy + y[:, 1], y[:, 2]], 1)
         return mean, y[:, 3:6].clamp(-5.0, 2.0), y[:, 6:9], y[:, 9]

@@ -1,0 +1,138 @@
+"""`langrrt export`: the lexicon as TorchScript, for a planner without Python (DESIGN §6).
+
+One TorchScript file per module, the same modules as in training (scripted, not traced, so every
+method keeps its control flow):
+
+- `cnn.pt`: the shared CNN, scene view (B, 256, 256, 3) uint8 -> features (B, 32, 32, 32);
+- `words/<word>_<arity>.pt`: each word module, with `project(features)` (its convolutions' scene
+  part), `attend(projected, child_log_maps, hidden or None)` (its log-map) and `gru(x, hidden)`;
+- `head.pt` (compositional) or `heads/<word>.pt` (BoW): the proposal head,
+  `forward(hidden, centroid_in_robot_frame, proprioception)` -> (mean, log_std, grip_logits, stop_logit).
+
+`manifest.json` says how to put them together: the format version, the architecture, the lexicon
+(word, arity, file), the observation (the scene view's size, scale and frame), the grid, the
+hidden and attention sizes, the move scale, the stop threshold, and the torch version. The export
+is written to a temporary folder beside `out` and renamed into place: a failed export leaves
+nothing half-written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import warnings
+from pathlib import Path
+
+import torch
+
+from . import _core
+from .models.data import MOVE_SCALE
+
+FORMAT_VERSION = 1
+
+
+_JIT_DEPRECATED = r"`torch\.jit\.\w+` is deprecated"
+
+
+def save_script(module: torch.nn.Module, path: Path) -> None:
+    """torch.jit.script + torch.jit.save, their deprecation warnings (torch 2.13 points to
+    torch.export) silenced: TorchScript is what libtorch's C++ loader reads, the project's fixed shape."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
+        torch.jit.save(torch.jit.script(module), str(path))
+
+
+def load_script(path: str | os.PathLike):
+    """torch.jit.load, its deprecation warning silenced (see save_script)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
+        return torch.jit.load(str(path))
+
+
+def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
+    """Export the scene-view model in folder `model` to folder `out`; returns the manifest."""
+    from .models.scene import (ATTENTION, C_ROBOT, C_SCENE, CELL_OFFSETS, COORD_SCALE, GRID, HIDDEN, SCENE_PPM,
+                               SCENE_SIZE, SceneNet)
+    from .models.train import load_model
+    from .planning import DEFAULTS
+
+    try:
+        net = load_model(model)
+    except FileNotFoundError as e:
+        raise _core.InputError(f"model: {e}") from None
+    if not isinstance(net, SceneNet):
+        raise _core.InputError(f"model: {model} is not a scene-view model (only those export)")
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        net.eval()
+        lexicon = []
+        (tmp / "words").mkdir()
+        save_script(net.cnn, tmp / "cnn.pt")
+        for key, module in net.words.items():
+            word, arity = (key.rsplit("_", 1)[0], int(key.rsplit("_", 1)[1])) if net.arch == "compositional" else (key, 0)
+            name = f"words/{word}_{arity}.pt"
+            save_script(module, tmp / name)
+            entry = {"word": word, "arity": arity, "file": name}
+            lexicon.append(entry)
+        heads = {}
+        if net.arch == "compositional":
+            save_script(net.head, tmp / "head.pt")
+            heads = {"file": "head.pt"}
+        else:
+            (tmp / "heads").mkdir()
+            for word, head in net.heads.items():
+                save_script(head, tmp / f"heads/{word}.pt")
+            heads = {"files": {w: f"heads/{w}.pt" for w in net.heads}}
+        manifest = {
+            "format_version": FORMAT_VERSION,
+            "architecture": net.arch,
+            "lexicon": lexicon,
+            "heads": heads,
+            "observation": {"view": "scene", "size": SCENE_SIZE, "px_per_m": SCENE_PPM,
+                            "frame": "the whole map, north up, centred on World.scene_centre, without the robot"},
+            "grid": GRID, "cell_offsets_m": [float(CELL_OFFSETS[0, 0]), float(CELL_OFFSETS[0, 1])],
+            "scene_channels": C_SCENE, "robot_inputs": C_ROBOT, "hidden": HIDDEN, "attention": ATTENTION,
+            "coord_scale": COORD_SCALE, "move_scale": list(MOVE_SCALE),
+            "stop_threshold": float(DEFAULTS["stop_threshold"]),
+            "torch_version": torch.__version__,
+            "source_model": str(model),
+        }
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+        old = None
+        if out.exists():
+            old = out.parent / f".{out.name}.old.{os.getpid()}"
+            out.rename(old)
+        tmp.rename(out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        return manifest
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def load_export(folder: str | os.PathLike) -> dict:
+    """The manifest of an export, checked: InputError naming the file and what is wrong."""
+    folder = Path(folder)
+    path = folder / "manifest.json"
+    try:
+        manifest = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise _core.InputError(f"{path}: missing (not an export folder?)") from None
+    except json.JSONDecodeError as e:
+        raise _core.InputError(f"{path}: not JSON ({e.msg} at line {e.lineno})") from None
+    if not isinstance(manifest, dict):
+        raise _core.InputError(f"{path}: expected an object")
+    if manifest.get("format_version") != FORMAT_VERSION:
+        raise _core.InputError(f"{path}: format_version {manifest.get('format_version')!r}, expected {FORMAT_VERSION}")
+    for entry in manifest.get("lexicon", []):
+        if not (folder / entry["file"]).exists():
+            raise _core.InputError(f"{folder / entry['file']}: missing word module {entry['word']}/{entry['arity']}")
+    return manifest
+
+
+__all__ = ["FORMAT_VERSION", "export_model", "load_export", "load_script", "save_script"]

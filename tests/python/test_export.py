@@ -1,0 +1,98 @@
+"""`langrrt export`: TorchScript modules that compute what the trained ones compute, a manifest,
+atomic writing, and clear errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+import langrrt
+import langrrt.export as export
+from langrrt.export import FORMAT_VERSION, export_model, load_export, load_script
+from langrrt.models.train import load_model
+
+DEFAULT = Path(__file__).resolve().parents[2] / "export" / "default"
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    out = tmp_path_factory.mktemp("exp") / "default"
+    return out, export_model(DEFAULT, out)
+
+
+def test_the_manifest_describes_the_lexicon_and_the_view(exported):
+    out, manifest = exported
+    assert manifest == json.loads((out / "manifest.json").read_text()) == load_export(out)
+    assert manifest["format_version"] == FORMAT_VERSION and manifest["architecture"] == "compositional"
+    assert manifest["observation"]["size"] == 256 and manifest["observation"]["px_per_m"] == 20.0
+    assert manifest["grid"] == 32 and manifest["hidden"] == 64 and manifest["torch_version"] == torch.__version__
+    words = {(e["word"], e["arity"]) for e in manifest["lexicon"]}
+    assert {("grab", 1), ("ball", 0), ("push", 2), ("on_the_left_of", 2)} <= words
+    assert all((out / e["file"]).exists() for e in manifest["lexicon"]) and (out / "head.pt").exists()
+
+
+def test_every_exported_module_computes_what_the_trained_one_does(exported):
+    out, manifest = exported
+    net = load_model(DEFAULT)
+    torch.manual_seed(0)
+    image = torch.randint(0, 256, (2, 256, 256, 3), dtype=torch.uint8)
+    with torch.no_grad():
+        feats = net.cnn(image)
+        assert torch.allclose(load_script(out / "cnn.pt")(image), feats, atol=1e-5)
+        h = torch.randn(2, 64)
+        for e in manifest["lexicon"]:
+            mine, theirs = net.words[f"{e['word']}_{e['arity']}"], load_script(out / e["file"])
+            p = mine.project(feats)
+            assert torch.allclose(theirs.project(feats), p, atol=1e-5)
+            kids = [torch.log_softmax(torch.randn(2, 1024), 1) for _ in range(e["arity"])]
+            for hidden in (h, None):
+                assert torch.allclose(theirs.attend(p, kids, hidden), mine.attend(p, kids, hidden), atol=1e-5)
+            x = torch.randn(2, 36)
+            assert torch.allclose(theirs.gru(x, h), mine.cell(x, h), atol=1e-6)
+        head = load_script(out / "head.pt")
+        args = (torch.randn(3, 64), torch.randn(3, 2), torch.rand(3, 2))
+        assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(head(*args), net.head(*args)))
+
+
+def test_a_failed_export_leaves_nothing_and_the_old_export_stands(exported, tmp_path, monkeypatch):
+    out = tmp_path / "x"
+    export_model(DEFAULT, out)
+    before = (out / "manifest.json").read_text()
+    calls = []
+
+    def failing_save(module, path):
+        calls.append(path)
+        if len(calls) == 5:
+            raise OSError("disk full")
+        return real(module, path)
+
+    real = export.save_script
+    monkeypatch.setattr(export, "save_script", failing_save)
+    with pytest.raises(OSError, match="disk full"):
+        export_model(DEFAULT, out)
+    assert (out / "manifest.json").read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]  # no temporary folder left behind
+
+
+def test_bad_exports_and_models_are_named(exported, tmp_path):
+    out, _ = exported
+    with pytest.raises(langrrt.InputError, match="manifest.json: missing"):
+        load_export(tmp_path)
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "manifest.json").write_text(json.dumps({"format_version": 99, "lexicon": []}))
+    with pytest.raises(langrrt.InputError, match="format_version 99, expected 1"):
+        load_export(bad)
+    (bad / "manifest.json").write_text(json.dumps({"format_version": 1, "lexicon": [
+        {"word": "grab", "arity": 1, "file": "words/grab_1.pt"}]}))
+    with pytest.raises(langrrt.InputError, match="missing word module grab/1"):
+        load_export(bad)
+    (bad / "manifest.json").write_text("{")
+    with pytest.raises(langrrt.InputError, match="not JSON"):
+        load_export(bad)
+    r = subprocess.run([sys.executable, "-m", "langrrt", "export", "--model", str(tmp_path / "none"), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True)
+    assert r.returncode == 2 and "no model.pt" in r.stderr and not (tmp_path / "o").exists()
