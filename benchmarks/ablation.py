@@ -56,9 +56,11 @@ def _job(args):
     from langrrt.planning import default_model, load_cached
     from langrrt.verify import verified_episode
 
+    from langrrt.language.tree import parse_sexpr
+
     ep, _ = verified_episode(split, seed, index)
     world = _core.World(ep["map"])
-    out = {}
+    out = {"verb": parse_sexpr(ep["tree"]).clauses[0].word}
     for name in ("oracle", "rrt"):
         r = langrrt.plan(ep, name, nodes=nodes, seed=1, world=world)
         out[name] = (bool(r.success), r.first_success_nodes is not None)
@@ -90,9 +92,13 @@ def main(argv=None) -> int:
         with ProcessPoolExecutor(max_workers=a.workers) as pool:
             runs = list(pool.map(_job, jobs))
         for r in rows:
+            verbs: dict = {}
+            for x in runs:
+                verbs.setdefault(x["verb"], []).append(x[r][0])
             results[r][column] = {"success_rate": round(sum(x[r][0] for x in runs) / len(runs), 3),
                                   "tree_success_rate": round(sum(x[r][1] for x in runs) / len(runs), 3),
-                                  "n": len(runs)}
+                                  "n": len(runs),
+                                  "per_verb": {v: round(sum(o) / len(o), 3) for v, o in sorted(verbs.items())}}
     print(f"episode seed {a.seed}, {a.nodes} nodes, plan seed 1; success (tree success)")
     for r in rows:
         print(f"{r:16s}" + "".join(f"  {c}: {v['success_rate']:.3f} ({v['tree_success_rate']:.3f})"

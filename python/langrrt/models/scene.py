@@ -496,7 +496,6 @@ class SceneNet(nn.Module):
             mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio)
             return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
         # BoW: each word's own head, combined as a product of experts per frame.
-        res = [None] * 4
         order = []
         by_word: dict[str, list[int]] = {}
         k = 0
@@ -519,17 +518,12 @@ class SceneNet(nn.Module):
         return FrameOutputs(mean, -0.5 * torch.log(tot), grip, stop, new_h, node_offsets, words, logmaps, node_map)
 
 
-def scene_world_tensors(world: _core.World) -> Tensor:
-    """(G*G, 2) world positions of the scene grid's cells for this map."""
-    return torch.from_numpy(cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM)))
-
-
 def proprio_of(state) -> list[float]:
     return [state.opening / _MAX_OPENING, 0.0 if state.holding_index is None else 1.0]
 
 
 __all__ = ["C_F", "CentroidHead", "GRID", "SCENE_PPM", "SCENE_SIZE", "SceneCache", "SceneCNN", "SceneNet", "SoftWord",
-           "FrameOutputs", "cell_world", "proprio_of", "robot_frame", "scene_world_tensors"]
+           "FrameOutputs", "cell_world", "proprio_of", "robot_frame"]
 
 
 class SceneCache:
