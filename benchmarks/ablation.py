@@ -50,7 +50,11 @@ def _wrapped(inner, variant: str):
 
 def _job(args):
     split, seed, index, models, nodes = args
+    import torch
+
     import langrrt
+
+    torch.set_num_threads(1)  # two workers on two cores: more threads only spin-wait
     from langrrt import _core
     from langrrt.models.guide import SceneModelGuide
     from langrrt.planning import default_model, load_cached

@@ -175,3 +175,12 @@ def test_a_time_budget_ends_each_stage_when_its_share_is_spent(demo_folders, tmp
     rec = train_scene(demo_folders["train"], tmp_path / "m", cfg, progress=False)
     assert [e["stage"] for e in rec["epochs"]] == ["frames", "recurrent", "stop"]
     assert (tmp_path / "m" / "model.pt").exists()
+
+
+def test_the_frames_targets_gathered_whole_are_the_frame_by_frame_ones(demo_folders):
+    from langrrt.models.scene_data import load_scene_demos
+    from langrrt.models.scene_train import _targets
+
+    demos = load_scene_demos(demo_folders["train"])
+    frames = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
+    assert all(torch.equal(x, y) for x, y in zip(_targets(demos), _targets(demos, frames)))

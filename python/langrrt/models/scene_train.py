@@ -56,36 +56,49 @@ class SceneTrainConfig:
     minutes: float = 0.0  #: stop the current stage's epoch after this many minutes in all (0: no limit)
 
 
-def _features(net: SceneNet, demos: list[SceneDemo], frames: list[tuple[int, int]]):
-    """Scene features of the frames' distinct arrangements, their views' centres, each frame's
-    index into them, its robot pose and proprioception."""
-    keys, items, index, centres = {}, [], [], []
-    for b, t in frames:
-        k = (b, int(demos[b].scene[t]))
-        if k not in keys:
-            keys[k] = len(items)
-            items.append((demos[b].world, demos[b].scene_states[k[1]]))
-            centres.append(demos[b].centre)
-        index.append(keys[k])
+def _features(net: SceneNet, demos: list[SceneDemo]):
+    """For every frame of `demos` in order (demonstration by demonstration, t = 0..T): the scene
+    features of their distinct arrangements, the views' centres, each frame's index into them,
+    its robot pose and proprioception."""
+    items, centres, index = [], [], []
+    for d in demos:
+        index.append(d.scene + len(items))
+        items.extend((d.world, s) for s in d.scene_states)
+        centres.extend([d.centre] * len(d.scene_states))
     feats = net.cnn(render_scenes(items))
-    pose = torch.stack([demos[b].robot[t] for b, t in frames])
-    prop = torch.stack([demos[b].proprio[t] for b, t in frames])
-    return feats, torch.stack(centres), torch.tensor(index), pose, prop
+    return (feats, torch.stack(centres), torch.cat(index), torch.cat([d.robot for d in demos]),
+            torch.cat([d.proprio for d in demos]))
 
 
 def _plan(d: SceneDemo, t: int):
     return d.plans[min(int(d.clause[t]), len(d.plans) - 1)]
 
 
-def _move_terms(outs, demos, frames, aux_weight, grip_weight=1.0):
+def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
+    """What the frames' loss compares against: the positions (in `frames`) of the frames that
+    move, their moves and gripper commands, every frame's auxiliary target. frames None: every
+    frame of every demonstration, in order (gathered by concatenation)."""
+    if frames is None:
+        moving, k = [], 0
+        for d in demos:
+            moving.append(torch.arange(k, k + d.steps))
+            k += d.steps + 1
+        return (torch.cat(moving), torch.cat([d.moves for d in demos]), torch.cat([d.grips for d in demos]),
+                torch.cat([d.aux for d in demos]))
+    moving = [k for k, (b, t) in enumerate(frames) if t < demos[b].steps]
+    return (torch.tensor(moving, dtype=torch.long),
+            torch.stack([demos[frames[k][0]].moves[frames[k][1]] for k in moving]) if moving else None,
+            torch.stack([demos[frames[k][0]].grips[frames[k][1]] for k in moving]) if moving else None,
+            torch.stack([demos[b].aux[t] for b, t in frames]))
+
+
+def _move_terms(outs, targets, aux_weight, grip_weight=1.0):
     """The negative log-likelihood of the demonstrated moves (the gripper's term weighted by
     `grip_weight` where the demonstration opens or closes: 7% of the steps, which a plain
     likelihood lets the head ignore), plus the auxiliary term; and the number of moves."""
-    moving = torch.tensor([k for k, (b, t) in enumerate(frames) if t < demos[b].steps], dtype=torch.long)
+    moving, move, grip, aux = targets
     loss = torch.zeros(())
     if len(moving):
-        move = torch.stack([demos[frames[k][0]].moves[frames[k][1]] for k in moving.tolist()])
-        grip = torch.stack([demos[frames[k][0]].grips[frames[k][1]] for k in moving.tolist()])
         logits = outs.grip_logits[moving]
         loss = -move_log_likelihood(outs.mean[moving], outs.log_std[moving], logits, move, grip).sum()
         if grip_weight != 1.0:
@@ -94,25 +107,23 @@ def _move_terms(outs, demos, frames, aux_weight, grip_weight=1.0):
                 log_p = torch.log_softmax(logits[changes], 1).gather(1, grip[changes][:, None])
                 loss = loss - (grip_weight - 1.0) * log_p.sum()
     if aux_weight > 0:
-        target = torch.stack([demos[b].aux[t] for b, t in frames])
-        loss = loss - aux_weight * (target * outs.root_logmaps().clamp_min(-27.6)).sum()
+        loss = loss - aux_weight * (aux * outs.root_logmaps().clamp_min(-27.6)).sum()
     return loss, len(moving)
 
 
 def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float, grip_weight: float = 1.0):
     """Every frame of the demonstrations at once, each word's hidden state zero."""
-    frames = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
-    feats, centres, index, pose, prop = _features(net, demos, frames)
-    plans = [_plan(demos[b], t) for b, t in frames]
+    feats, centres, index, pose, prop = _features(net, demos)
+    plans = [_plan(d, t) for d in demos for t in range(d.steps + 1)]
     outs = net.forward_frames(plans, feats, centres, index, pose, prop, None, roots_only=True)
-    return _move_terms(outs, demos, frames, aux_weight, grip_weight)
+    return _move_terms(outs, _targets(demos), aux_weight, grip_weight)
 
 
 def recurrent_steps(net: SceneNet, demos: list[SceneDemo]):
     """Whole demonstrations step by step, each word's hidden state carried (fresh when a clause
     starts), as the planner carries it along a branch: yields (frames, plans, outputs) per step."""
     frames_all = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
-    feats, centres, index_all, pose_all, prop_all = _features(net, demos, frames_all)
+    feats, centres, index_all, pose_all, prop_all = _features(net, demos)
     pos = {f: k for k, f in enumerate(frames_all)}
     hidden: dict[tuple[int, int], torch.Tensor] = {}
     # Each (word, arrangement)'s scene projection, once for all the steps; the features as rows.
@@ -134,7 +145,7 @@ def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight
     for frames, _, outs in recurrent_steps(net, demos):
         t = frames[0][1]
         if phase == 1:
-            loss, n = _move_terms(outs, demos, frames, aux_weight, grip_weight)
+            loss, n = _move_terms(outs, _targets(demos, frames), aux_weight, grip_weight)
             total, count = total + loss, count + n
         else:
             logits = outs.stop_logit
