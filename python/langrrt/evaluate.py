@@ -136,15 +136,12 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
 def budget_plot(res: dict, path: str) -> None:
     """Success against node budget (matplotlib): one panel per column, one line per planner, the
     95% Wilson interval as a band; from one run at the largest budget."""
-    import io
-    from pathlib import Path
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .io import write_atomic
+    from .render import save_figure
 
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     fig, axes = plt.subplots(1, len(columns), figsize=(3.4 * len(columns), 3.2), sharey=True, squeeze=False)
@@ -165,10 +162,7 @@ def budget_plot(res: dict, path: str) -> None:
     n = next(iter(res["results"].values()))[columns[0]]["n"]
     fig.suptitle(f"{res['experiment']}: success against node budget, episode seed {res['seed']}, K = {n}", fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_atomic(Path(path), buf.getvalue())
+    save_figure(fig, path)
 
 
 def format_table(res: dict) -> str:
@@ -198,15 +192,12 @@ def format_table(res: dict) -> str:
 def bar_plot(res: dict, path: str) -> None:
     """A bar chart PNG (matplotlib): one group per column, one bar per planner with its 95%
     Wilson interval as a whisker, the paper's figure as a marker."""
-    import io
-    from pathlib import Path
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .io import write_atomic
+    from .render import save_figure
 
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     planners = list(res["results"])
@@ -228,7 +219,4 @@ def bar_plot(res: dict, path: str) -> None:
     ax.set_title(f"{res['experiment']}: {res['nodes']} nodes, episode seed {res['seed']}, K = {n}", fontsize=10)
     ax.legend(fontsize=7, loc="upper right", ncol=2)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_atomic(Path(path), buf.getvalue())
+    save_figure(fig, path)

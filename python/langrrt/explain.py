@@ -11,7 +11,6 @@ probability passed the threshold.
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +18,6 @@ import numpy as np
 import torch
 
 from . import _core
-from .io import write_atomic
 from .language.tree import parse_sexpr
 from .models.networks import Plan
 
@@ -34,12 +32,12 @@ class Snapshot:
     words: list  #: the words, in the plan's order
     maps: list  #: each word's attention map (G, G)
     stop: float  #: stop probability
-    scene: np.ndarray  #: the scene view (H, W, 3) at that node
+    state: object  #: the world state at that node
 
 
 def along_path(net, episode: dict, world: _core.World, states: list, threshold: float) -> list[Snapshot]:
     """The network along `states` (a path from the start), as the guide ran it."""
-    from .models.scene import GRID, SCENE_PPM, SCENE_SIZE, SceneCache
+    from .models.scene import GRID, SceneCache
 
     clauses = parse_sexpr(episode["tree"]).clauses
     plans = [Plan.of(c) for c in clauses]
@@ -51,8 +49,7 @@ def along_path(net, episode: dict, world: _core.World, states: list, threshold: 
             o = cache.step([plan], [s], None if hidden is None else [hidden])[0]
             stop = float(torch.sigmoid(o.stop_logit[0]))
             out.append(Snapshot(t, clause, plan, [k.split("/")[0] for k in plan.keys],
-                                [a[0].view(GRID, GRID).numpy() for a in o.attention], stop,
-                                world.observe_scene(s, SCENE_SIZE, SCENE_PPM)))
+                                [a[0].view(GRID, GRID).numpy() for a in o.attention], stop, s))
             hidden = o.hidden[:, 0]
             if stop >= threshold and clause < len(plans) - 1:  # the child starts the next clause afresh
                 clause, hidden = clause + 1, None
@@ -78,16 +75,18 @@ def tree_layout(plan: Plan) -> list[tuple[float, int]]:
     return [(c, d) for c, d in zip(col, depth)]
 
 
-def figure(episode: dict, world: _core.World, result, snapshots: list[Snapshot], title: str, path: str | Path) -> dict:
+def figure(world: _core.World, result, snapshots: list[Snapshot], title: str, path: str | Path) -> dict:
     """Draw and write the PNG; returns its size and panel count."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .render import render_state
+    from .models.scene import SCENE_PPM, SCENE_SIZE
+    from .render import render_state, save_figure
 
     shown = [snapshots[0], snapshots[-1]] if len(snapshots) > 1 else [snapshots[0]]
+    scenes = [world.observe_scene(s.state, SCENE_SIZE, SCENE_PPM) for s in shown]  # what the network saw there
     layouts = [tree_layout(s.plan) for s in shown]
     cols = [int(max(c for c, _ in lay)) + 1 for lay in layouts]
     rows = [max(r for _, r in lay) + 1 for lay in layouts]
@@ -96,8 +95,8 @@ def figure(episode: dict, world: _core.World, result, snapshots: list[Snapshot],
     height = 3.4 + max(rows) * (panel + 0.25) + 0.4
     fig = plt.figure(figsize=(width, height))
     top = 3.4 / height
-    half = 256 / 2 / 20.0
-    cx, cy = world.scene_centre()
+    half = SCENE_SIZE / 2 / SCENE_PPM
+    cx, cy = world.scene_centre(SCENE_SIZE, SCENE_PPM)
     extent = (cx - half, cx + half, cy - half, cy + half)
     xmin, ymin, xmax, ymax = world.bounds
 
@@ -111,10 +110,10 @@ def figure(episode: dict, world: _core.World, result, snapshots: list[Snapshot],
     ax.set_title(f"tree ({result.nodes} nodes) and path ({len(result.moves)} moves)", fontsize=8)
     ax.axis("off")
     panels = 1
-    for k, s in enumerate(shown):
+    for k, (s, scene) in enumerate(zip(shown, scenes)):
         ax = fig.add_axes((0.35 + 0.33 * k, 1 - top + 0.02, 0.3, top - 0.1))
-        ax.imshow(s.scene, extent=extent)
-        x, y, th = (result.states[s.step].robot_pose if s.step < len(result.states) else (0, 0, 0))
+        ax.imshow(scene, extent=extent)
+        x, y, th = s.state.robot_pose
         ax.plot([x], [y], "o", color="k", markersize=4)
         ax.arrow(x, y, 0.4 * np.cos(th), 0.4 * np.sin(th), color="k", width=0.03)
         ax.set_title(("start" if s.step == 0 else f"returned node (step {s.step})") + f": stop {s.stop:.2f}", fontsize=8)
@@ -122,7 +121,7 @@ def figure(episode: dict, world: _core.World, result, snapshots: list[Snapshot],
         panels += 1
     # Below: each word's map over the scene, laid out like the tree.
     x0 = 0.01
-    for s, lay, c, r in zip(shown, layouts, cols, rows):
+    for s, scene, lay, c in zip(shown, scenes, layouts, cols):
         block_w = c * panel / width
         fig.text(x0, 1 - top - 0.01, ("at the start" if s.step == 0 else "at the returned node")
                  + f", clause {s.clause + 1}", fontsize=9, va="top")
@@ -130,18 +129,15 @@ def figure(episode: dict, world: _core.World, result, snapshots: list[Snapshot],
             col, row = lay[j]
             pw, ph = panel / width, panel / height
             ax = fig.add_axes((x0 + col * pw, 1 - top - 0.03 - (row + 1) * (ph + 0.25 / height), pw * 0.95, ph * 0.95))
-            ax.imshow(s.scene, extent=extent)
+            ax.imshow(scene, extent=extent)
             ax.imshow(amap, extent=extent, cmap="magma", alpha=0.65, interpolation="nearest")
             ax.set_title(f"{word}  (peak {amap.max() * amap.size:.0f}x uniform)", fontsize=7)
             crop(ax)
             panels += 1
         x0 += block_w + 0.4 / width
     fig.suptitle(title, fontsize=9, y=0.995)
-    buf = io.BytesIO()
     dpi = 80
-    fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
-    write_atomic(Path(path), buf.getvalue())
+    save_figure(fig, path, dpi)
     return {"width": int(round(width * dpi)), "height": int(round(height * dpi)), "panels": panels}
 
 
@@ -160,7 +156,7 @@ def explain(episode: dict, out: str | Path, model: str | None = None, nodes: int
     snaps = along_path(net, episode, world, result.states, float(DEFAULTS.get("stop_threshold", 0.5)))
     verdict = {True: "success", False: "failure", None: "no verdict"}[result.success]
     title = f"{episode.get('command') or episode['tree']}  —  {verdict}" + (f": {result.reason}" if result.reason else "")
-    drawn = figure(episode, world, result, snaps, title, out)
+    drawn = figure(world, result, snaps, title, out)
     drawn.update({"success": result.success, "nodes": result.nodes, "steps": len(result.moves),
                   "words": [s.words for s in (snaps[0], snaps[-1])]})
     return drawn

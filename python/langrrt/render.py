@@ -46,3 +46,15 @@ def side_by_side(images: Sequence[np.ndarray], gap: int = 8) -> np.ndarray:
 
 def save_png(path: str | os.PathLike, image: np.ndarray) -> None:
     write_atomic(path, encode_png(image))
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int = 90) -> None:
+    """Write a matplotlib figure as PNG, atomically, and close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())

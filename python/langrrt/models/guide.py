@@ -17,7 +17,7 @@ import torch
 from .. import _core
 from ..language.tree import parse_sexpr
 from .data import MOVE_SCALE
-from .modules import confidence_from_spread
+from .modules import confidence_from_spread, confidence_of
 from .networks import Plan
 
 _GRIP = {"keep": 0, "open": 1, "close": 2}
@@ -105,7 +105,7 @@ class SceneModelGuide(_core.Guide):
             log_grip = [v - norm for v in logits]
             stop = 1.0 / (1.0 + math.exp(-r[9])) if r[9] > -700 else 0.0
             answers.append(_answer(parent, move, c, outs.frame_hidden(i), mean, log_std, std, log_grip,
-                                   [math.exp(v) for v in log_grip], stop, math.exp(-sum(std) / 3.0)))
+                                   [math.exp(v) for v in log_grip], stop, confidence_of(std)))
         return answers
 
 

@@ -20,6 +20,8 @@
 
 from __future__ import annotations
 
+import math
+
 from typing import List, Tuple
 
 import torch
@@ -124,3 +126,8 @@ def move_log_likelihood(mean: Tensor, log_std: Tensor, grip_logits: Tensor, move
 def confidence_from_spread(log_std: Tensor) -> Tensor:
     """Confidence in [0, 1]: 1 for a sharp proposal, about 0.37 at the prior spread (std 1)."""
     return torch.exp(-log_std.exp().mean(1))
+
+
+def confidence_of(std: list) -> float:
+    """confidence_from_spread for one proposal's standard deviations, in plain floats."""
+    return math.exp(-sum(std) / len(std))

@@ -279,10 +279,9 @@ def learning_curves(record: dict, path: str | Path) -> None:
     ax[1].set_title("referent attention")
     fig.suptitle(f"{record['config']['arch']} on the scene view: {record['demonstrations']} demonstrations")
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_atomic(Path(path), buf.getvalue())
+    from ..render import save_figure
+
+    save_figure(fig, path)
 
 
 def load_scene_model(ck: dict) -> SceneNet:
