@@ -198,6 +198,10 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     torch.manual_seed(0)
 
     def rate(step, batches) -> float:
+        # Steady state, as a training run sees it: one pass over the batches first (oneDNN builds
+        # its convolution kernels per input shape on first sight).
+        for b in batches:
+            step(b)[0].backward()
         done, t0, k = 0, time.perf_counter(), 0
         while time.perf_counter() - t0 < (0.3 if quick else 4 * seconds) or done == 0:
             loss, n = step(batches[k % len(batches)])

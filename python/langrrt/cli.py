@@ -216,7 +216,7 @@ def _train_scene(args) -> int:
         raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
-                           grip_weight=args.grip_weight,
+                           grip_weight=args.grip_weight, cnn_precision=args.cnn_precision,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     command = _command_line()
     try:
@@ -416,6 +416,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scene view: weight of the auxiliary loss (root map on where the clause ends; 0: off)")
     t.add_argument("--grip-weight", type=float, default=1.0,
                    help="scene view: weight of the gripper term where the demonstration opens or closes (1: the plain likelihood)")
+    t.add_argument("--cnn-precision", choices=["auto", "bf16", "fp32"], default="auto",
+                   help="scene view: the CNN's precision in training (auto: bfloat16 where the CPU runs it natively; "
+                        "inference is always float32)")
     t.add_argument("--val-data", help="held-out demonstrations: diagnostics after every epoch, and curves.png")
     t.add_argument("--minutes", type=float, default=0.0, help="scene view: time budget of the whole run (0: none)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")

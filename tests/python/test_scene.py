@@ -184,3 +184,23 @@ def test_the_frames_targets_gathered_whole_are_the_frame_by_frame_ones(demo_fold
     demos = load_scene_demos(demo_folders["train"])
     frames = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
     assert all(torch.equal(x, y) for x, y in zip(_targets(demos), _targets(demos, frames)))
+
+
+def test_bfloat16_training_features_are_close_to_float32_and_the_precision_is_checked(demo_folders):
+    from langrrt.models.scene_data import load_scene_demos
+    from langrrt.models.scene_train import _features, cnn_bf16, frames_loss
+
+    assert cnn_bf16("bf16") and not cnn_bf16("fp32")
+    with pytest.raises(ValueError, match="cnn precision"):
+        cnn_bf16("fp16")
+    demos = load_scene_demos(demo_folders["train"])[:4]
+    torch.manual_seed(0)
+    net = SceneNet()
+    f32, f16 = _features(net, demos, "fp32")[0], _features(net, demos, "bf16")[0]
+    assert f16.dtype == torch.float32  # everything after the CNN stays float32
+    assert (f16 - f32).abs().max() < 0.05 * f32.abs().max()
+    l32, n32 = frames_loss(net, demos, 1.0, 1.0, "fp32")
+    l16, n16 = frames_loss(net, demos, 1.0, 1.0, "bf16")
+    assert n32 == n16 and abs(l16.item() - l32.item()) < 0.02 * abs(l32.item())
+    l16.backward()
+    assert net.cnn.patch.weight.grad is not None and net.cnn.patch.weight.grad.dtype == torch.float32

@@ -88,7 +88,7 @@ class SceneCNN(nn.Module):
         b = bias - 128.0 * w.sum((1, 2, 3))
         if image.stride(0) != image[0].numel():  # numpy's x[None] has batch stride 0: the convolution's
             image = image.new_empty(image.shape).copy_(image)  # rounding depends on it, so one layout always
-        x = image.permute(0, 3, 1, 2).float()
+        x = image.float().permute(0, 3, 1, 2)  # converted in its own layout (a third faster than permuted)
         x = torch.relu(nn.functional.conv2d(x, w, b, stride=4))
         x = torch.relu(self.down(x))
         return torch.relu(self.mix(x))

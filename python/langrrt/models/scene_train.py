@@ -54,18 +54,43 @@ class SceneTrainConfig:
     val_limit: int = 200  #: held-out demonstrations for the diagnostics
     threads: int = 2
     minutes: float = 0.0  #: stop the current stage's epoch after this many minutes in all (0: no limit)
+    cnn_precision: str = "auto"  #: the CNN's precision in training: auto (bfloat16 where the CPU has it), bf16, fp32
 
 
-def _features(net: SceneNet, demos: list[SceneDemo]):
+def bf16_supported() -> bool:
+    """Whether this CPU runs bfloat16 convolutions natively (AVX512-BF16 or AMX): where it does
+    not, bfloat16 is emulated and slower than float32."""
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
+def cnn_bf16(precision: str) -> bool:
+    """Training's CNN precision, 'auto' (bfloat16 where the CPU has it), 'bf16' or 'fp32'."""
+    if precision not in ("auto", "bf16", "fp32"):
+        raise ValueError(f"cnn precision: expected auto, bf16 or fp32, not {precision!r}")
+    return precision == "bf16" or (precision == "auto" and bf16_supported())
+
+
+def _features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"):
     """For every frame of `demos` in order (demonstration by demonstration, t = 0..T): the scene
     features of their distinct arrangements, the views' centres, each frame's index into them,
-    its robot pose and proprioception."""
+    its robot pose and proprioception. With bfloat16 (mixed precision: float32 weights, bfloat16
+    convolutions; on AMX half the CNN's time, a third of a frames step) the features are cast
+    back to float32: everything after the CNN, and inference, stays float32."""
     items, centres, index = [], [], []
     for d in demos:
         index.append(d.scene + len(items))
         items.extend((d.world, s) for s in d.scene_states)
         centres.extend([d.centre] * len(d.scene_states))
-    feats = net.cnn(render_scenes(items))
+    images = render_scenes(items)
+    if cnn_bf16(precision):
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            feats = net.cnn(images)
+        feats = feats.float()
+    else:
+        feats = net.cnn(images)
     return (feats, torch.stack(centres), torch.cat(index), torch.cat([d.robot for d in demos]),
             torch.cat([d.proprio for d in demos]))
 
@@ -111,19 +136,20 @@ def _move_terms(outs, targets, aux_weight, grip_weight=1.0):
     return loss, len(moving)
 
 
-def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float, grip_weight: float = 1.0):
+def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float, grip_weight: float = 1.0,
+                precision: str = "auto"):
     """Every frame of the demonstrations at once, each word's hidden state zero."""
-    feats, centres, index, pose, prop = _features(net, demos)
+    feats, centres, index, pose, prop = _features(net, demos, precision)
     plans = [_plan(d, t) for d in demos for t in range(d.steps + 1)]
     outs = net.forward_frames(plans, feats, centres, index, pose, prop, None, roots_only=True)
     return _move_terms(outs, _targets(demos), aux_weight, grip_weight)
 
 
-def recurrent_steps(net: SceneNet, demos: list[SceneDemo]):
+def recurrent_steps(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"):
     """Whole demonstrations step by step, each word's hidden state carried (fresh when a clause
     starts), as the planner carries it along a branch: yields (frames, plans, outputs) per step."""
     frames_all = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
-    feats, centres, index_all, pose_all, prop_all = _features(net, demos)
+    feats, centres, index_all, pose_all, prop_all = _features(net, demos, precision)
     pos = {f: k for k, f in enumerate(frames_all)}
     hidden: dict[tuple[int, int], torch.Tensor] = {}
     # Each (word, arrangement)'s scene projection, once for all the steps; the features as rows.
@@ -139,10 +165,11 @@ def recurrent_steps(net: SceneNet, demos: list[SceneDemo]):
         yield frames, plans, outs
 
 
-def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float, grip_weight: float = 1.0):
+def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float, grip_weight: float = 1.0,
+                   precision: str = "auto"):
     """The loss over whole demonstrations run recurrently (phase 1: moves, phase 2: stop)."""
     total, count = torch.zeros(()), 0
-    for frames, _, outs in recurrent_steps(net, demos):
+    for frames, _, outs in recurrent_steps(net, demos, precision):
         t = frames[0][1]
         if phase == 1:
             loss, n = _move_terms(outs, _targets(demos, frames), aux_weight, grip_weight)
@@ -195,7 +222,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     random.seed(cfg.seed)
     net = SceneNet(cfg.arch)
     record = {"command": command, "data": str(data), "val_data": str(val_data or ""), "demonstrations": len(demos),
-              "config": asdict(cfg), "epochs": [], "view": "scene"}
+              "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision)}
     stage, epoch, elapsed = 0, 0, 0.0
     opt = _optimiser(net, False, cfg.lr)
     if resume and ckpt.exists():
@@ -219,9 +246,10 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             for k, b in enumerate(bar):
                 batch = [demos[i] for i in b]
                 if name == "frames":
-                    loss, n = frames_loss(net, batch, cfg.aux_weight, cfg.grip_weight)
+                    loss, n = frames_loss(net, batch, cfg.aux_weight, cfg.grip_weight, cfg.cnn_precision)
                 else:
-                    loss, n = recurrent_loss(net, batch, 1 if name == "recurrent" else 2, cfg.aux_weight, cfg.grip_weight)
+                    loss, n = recurrent_loss(net, batch, 1 if name == "recurrent" else 2, cfg.aux_weight, cfg.grip_weight,
+                                             cfg.cnn_precision)
                 opt.zero_grad()
                 (loss / max(n, 1)).backward()
                 nn.utils.clip_grad_norm_([p for p in net.parameters() if p.requires_grad], cfg.clip)
