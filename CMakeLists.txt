@@ -15,34 +15,91 @@ find_package(fcl REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(ompl REQUIRED)
 
-# The core: everything that runs once per tree node.
-add_library(langrrt_core STATIC
-  cpp/geometry.cpp
-  cpp/shapes.cpp
-  cpp/robot.cpp
-  cpp/map.cpp
-  cpp/collision.cpp
-  cpp/world.cpp
-  cpp/physics.cpp
-  cpp/canvas.cpp
-  cpp/render.cpp
-  cpp/bench.cpp
-  cpp/command.cpp
-  cpp/oracle.cpp
-  cpp/planner.cpp
-  cpp/navigate.cpp
+# The core, in three libraries that follow cpp/'s folders; none depends on libtorch.
+# The world and its physics: maps, geometry, collision (FCL), Box2D, the renders.
+add_library(langrrt_world STATIC
+  cpp/world/geometry.cpp
+  cpp/world/shapes.cpp
+  cpp/world/robot.cpp
+  cpp/world/map.cpp
+  cpp/world/collision.cpp
+  cpp/world/world.cpp
+  cpp/world/physics.cpp
+  cpp/world/canvas.cpp
+  cpp/world/render.cpp
 )
-target_include_directories(langrrt_core PUBLIC cpp ${OMPL_INCLUDE_DIRS})
-target_link_libraries(langrrt_core PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json ${OMPL_LIBRARIES})
-target_compile_options(langrrt_core PRIVATE -Wall -Wextra -O2)
+target_include_directories(langrrt_world PUBLIC cpp)
+target_link_libraries(langrrt_world PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json)
+# The language side: command trees and the oracle that judges them.
+add_library(langrrt_language STATIC
+  cpp/language/command.cpp
+  cpp/language/oracle.cpp
+)
+target_link_libraries(langrrt_language PUBLIC langrrt_world)
+# The planner and its guides (OMPL), the expert's navigation, the benchmarks' loops.
+add_library(langrrt_planner STATIC
+  cpp/planner/planner.cpp
+  cpp/planner/run.cpp
+  cpp/planner/navigate.cpp
+  cpp/planner/bench.cpp
+)
+target_include_directories(langrrt_planner PUBLIC ${OMPL_INCLUDE_DIRS})
+target_link_libraries(langrrt_planner PUBLIC langrrt_language ${OMPL_LIBRARIES})
+foreach(lib langrrt_world langrrt_language langrrt_planner)
+  target_compile_options(${lib} PRIVATE -Wall -Wextra -O2)
+endforeach()
+add_library(langrrt_core INTERFACE)
+target_link_libraries(langrrt_core INTERFACE langrrt_planner)
 
-# The Python extension (never linked against torch).
 if(SKBUILD)
   set(PYBIND11_FINDPYTHON ON)
+  find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core cpp/bindings.cpp cpp/bind_planner.cpp)
+endif()
+
+# libtorch, from the torch wheel in the Python environment (its CMake prefix): the TorchScript
+# guide and the tools that use it. Nothing else links it.
+option(LANGRRT_WITH_TORCH "Build the TorchScript guide, langrrt._torch and langrrt-plan (libtorch from the torch wheel)" ON)
+if(LANGRRT_WITH_TORCH)
+  if(NOT Torch_DIR)
+    if(NOT SKBUILD)
+      find_package(Python COMPONENTS Interpreter REQUIRED)
+    endif()
+    execute_process(COMMAND ${Python_EXECUTABLE} -c "import torch.utils; print(torch.utils.cmake_prefix_path)"
+                    OUTPUT_VARIABLE TORCH_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE torch_found)
+    if(NOT torch_found EQUAL 0)
+      message(FATAL_ERROR "LANGRRT_WITH_TORCH: torch is not importable by ${Python_EXECUTABLE} (pip install torch==2.13.0, "
+                          "or configure with -DLANGRRT_WITH_TORCH=OFF)")
+    endif()
+    list(APPEND CMAKE_PREFIX_PATH ${TORCH_PREFIX})
+  endif()
+  find_package(Torch REQUIRED CONFIG)
+  get_filename_component(TORCH_LIB_DIR "${TORCH_LIBRARY}" DIRECTORY)
+  add_library(langrrt_torchscript STATIC
+    cpp/torchscript/lexicon.cpp
+    cpp/torchscript/torch_guide.cpp
+  )
+  target_link_libraries(langrrt_torchscript PUBLIC langrrt_planner ${TORCH_LIBRARIES})
+  target_compile_options(langrrt_torchscript PRIVATE -Wall -O2)
+  add_executable(langrrt-plan cpp/tools/langrrt_plan.cpp)
+  find_package(PNG REQUIRED)
+  target_link_libraries(langrrt-plan PRIVATE langrrt_torchscript PNG::PNG)
+  # An RPATH into the wheel's lib/: no separate libtorch, no LD_LIBRARY_PATH.
+  set_target_properties(langrrt-plan PROPERTIES BUILD_RPATH "${TORCH_LIB_DIR}" INSTALL_RPATH "${TORCH_LIB_DIR}")
+endif()
+
+# The Python extensions: _core (never linked against torch) and _torch (the TorchScript guide).
+if(SKBUILD)
+  pybind11_add_module(_core cpp/python/bindings.cpp cpp/python/bind_planner.cpp)
   target_link_libraries(_core PRIVATE langrrt_core)
   install(TARGETS _core DESTINATION langrrt)
+  if(LANGRRT_WITH_TORCH)
+    pybind11_add_module(_torch cpp/python/bind_torch.cpp)
+    target_link_libraries(_torch PRIVATE langrrt_torchscript)
+    set_target_properties(_torch PROPERTIES BUILD_RPATH "${TORCH_LIB_DIR}" INSTALL_RPATH "${TORCH_LIB_DIR}")
+    install(TARGETS _torch DESTINATION langrrt)
+    install(TARGETS langrrt-plan DESTINATION "${SKBUILD_SCRIPTS_DIR}")
+  endif()
 endif()
 
 if(LANGRRT_BUILD_TESTS)

@@ -2,6 +2,7 @@
 # make demo:  setup + the main job on bundled defaults
 # make test:  setup + pytest + the C++ tests (ctest)
 # make bench: setup + the speed benchmark
+# make regress / make regress-bless: the regression suite; rewrite its goldens
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -13,7 +14,7 @@ BUILD := build/py
 # Debian 12 packages: the toolchain, the C++ libraries, and WordNet's data.
 APT_PACKAGES := build-essential cmake python3-dev python3-venv \
   libbox2d-dev libfcl-dev libompl-dev libeigen3-dev nlohmann-json3-dev libgtest-dev \
-  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev \
+  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libpng-dev \
   wordnet-base wordnet-sense-index
 
 # Python packages; torch pinned to the CPU build (an unpinned torch pulls a CUDA build of GBs).
@@ -22,11 +23,18 @@ PY_PACKAGES := torch==2.13.0 numpy nltk tqdm pytest hypothesis box2d==2.3.10 pil
 
 DEPS_STAMP := $(VENV)/.deps-stamp
 PKG_STAMP := $(VENV)/.package-stamp
-CORE_SOURCES := $(wildcard cpp/*.cpp cpp/*.h tests/cpp/*.cpp tests/cpp/*.h) CMakeLists.txt pyproject.toml
+CORE_SOURCES := $(wildcard cpp/*/*.cpp cpp/*/*.h tests/cpp/*.cpp tests/cpp/*.h) CMakeLists.txt pyproject.toml
 
-.PHONY: setup apt demo test bench clean
+# The shipped models' TorchScript exports (for langrrt-plan and the C++ guide), rebuilt from the
+# weights whenever they or the code that scripts them change; kept out of git.
+EXPORTS := export/default/torchscript/manifest.json export/default-bow/torchscript/manifest.json
 
-setup: apt $(PKG_STAMP)
+.PHONY: setup apt demo test bench clean regress regress-bless
+
+setup: apt $(PKG_STAMP) $(EXPORTS)
+
+export/%/torchscript/manifest.json: export/%/model.pt $(PKG_STAMP) python/langrrt/export.py python/langrrt/models/scene.py
+	$(VENV)/bin/langrrt export --model export/$* > /dev/null
 
 apt:
 	@missing=""; for p in $(APT_PACKAGES); do \
@@ -62,6 +70,14 @@ test: setup
 
 bench: setup
 	$(VENV)/bin/langrrt bench
+
+# The scripted regression suite (tests/regression): a table of what changed, exit 1 if anything did.
+regress: setup
+	$(PY) -m langrrt.regress
+
+# After an intended change: rewrite the goldens and print which outcomes moved.
+regress-bless: setup
+	$(PY) -m langrrt.regress --bless
 
 clean:
 	rm -rf build out $(VENV)

@@ -114,7 +114,8 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
 
     training = round(steps_per_second(seconds=0.5 if quick else 5.0), 1)
     scene = bench_scene(seconds, quick)
-    return {**planner, **scene, "training_steps_per_s": training,
+    cpp = bench_torchscript(quick)
+    return {**planner, **scene, **cpp, "training_steps_per_s": training,
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -240,6 +241,45 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     }
 
 
+def bench_torchscript(quick: bool = False) -> dict:
+    """A 500-node plan with the default model through the C++ TorchScript guide (langrrt._torch,
+    what langrrt-plan runs) against the Python guide, on the same episodes and one core: seconds
+    per plan (median, mean, most) and the ratio of the medians. Empty if the export or _torch is missing."""
+    import torch
+
+    from .export import fresh_export
+    from .planning import default_model, plan, torch_available
+    from .scenario import generate_episode
+
+    try:
+        model = default_model("ours")
+    except _core.InputError:
+        return {}
+    if not torch_available() or fresh_export(model) is None:
+        return {}
+    eps = [generate_episode("test", 13, i) for i in range(2 if quick else 12)]
+    nodes = 100 if quick else 500
+    threads = torch.get_num_threads()
+    times: dict[str, list[float]] = {"torchscript": [], "python": []}
+    try:
+        torch.set_num_threads(1)
+        for ep in eps:
+            world = _core.World(ep["map"])
+            for path in times:  # the whole plan, guide construction and scene features included
+                t0 = time.perf_counter()
+                r = plan(ep, "ours", nodes=nodes, seed=0, world=world, guide_path=path)
+                times[path].append(time.perf_counter() - t0)
+                assert r.guide == path
+    finally:
+        torch.set_num_threads(threads)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    return {"plan_cpp_s": round(med["torchscript"], 4), "plan_python_s": round(med["python"], 4),
+            "plan_cpp_speedup": round(med["python"] / med["torchscript"], 2),
+            "plan_cpp_s_mean": round(float(np.mean(times["torchscript"])), 4),
+            "plan_cpp_s_max": round(float(np.max(times["torchscript"])), 4),
+            "plan_workload": {"episodes": len(eps), "split": "test", "seed": 13, "nodes": nodes, "threads": 1}}
+
+
 def _timed_plan(ep: dict, guide, nodes: int, world) -> list[float]:
     """Plan with `guide`, timing each of its evaluations (one per tree node): seconds per node."""
     from .planning import plan
@@ -285,4 +325,9 @@ def format_bench(r: dict) -> str:
         f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network; "
         f"egocentric {r['node_eval_ms_egocentric']:.3f} ms ({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
     ]
+    if "plan_cpp_s" in r:
+        w = r["plan_workload"]
+        lines.append(f"500-node plan      {r['plan_cpp_s']:>12.3f} s median, C++ TorchScript guide (mean {r['plan_cpp_s_mean']:.3f}, "
+                     f"most {r['plan_cpp_s_max']:.3f}); Python guide {r['plan_python_s']:.3f} s   x{r['plan_cpp_speedup']}"
+                     f"   ({w['episodes']} {w['split']} episodes, seed {w['seed']}, {w['nodes']} nodes, one thread)")
     return "\n".join(lines)

@@ -154,7 +154,8 @@ def cmd_plan(args) -> int:
     if args.planner != "rrt" and not ep.get("tree"):
         raise UsageError(f"{args.episode}: tree: the {args.planner} planner needs an episode with a command")
     try:
-        result = plan(ep, args.planner, nodes=args.nodes, seed=args.seed, world=world, model=args.model)
+        result = plan(ep, args.planner, nodes=args.nodes, seed=args.seed, world=world, model=args.model,
+                      guide_path=args.guide)
     except _core.InputError as e:
         raise UsageError(f"{args.episode}: {e}") from None
     out = result.to_json(world)
@@ -260,8 +261,9 @@ def cmd_eval(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import export_model
+    from .export import export_dir, export_model
 
+    args.out = args.out or str(export_dir(args.model))
     try:
         manifest = export_model(args.model, args.out)
     except _core.InputError as e:
@@ -390,6 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--model", help="a folder written by langrrt train (default: the shipped model)")
     pl.add_argument("--nodes", type=_positive, default=500)
     pl.add_argument("--seed", type=_seed, default=0)
+    pl.add_argument("--guide", choices=["auto", "torchscript", "python"], default="auto",
+                    help="ours, bow: the C++ TorchScript guide (needs an export: langrrt export --model M), the Python "
+                         "guide, or auto (torchscript when the model has a fresh export, the default)")
     pl.add_argument("--json", action="store_true")
     pl.add_argument("--out", help="write the result JSON here")
     pl.add_argument("--render", help="write a PNG of the map, the search tree and the path")
@@ -443,7 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     xe = sub.add_parser("export", help="the lexicon as TorchScript (one file per module) and a manifest.json")
     xe.add_argument("--model", required=True, help="a scene-view model folder (model.pt)")
-    xe.add_argument("--out", required=True, help="the export folder to write (replaced whole, atomically)")
+    xe.add_argument("--out", help="the export folder to write (replaced whole, atomically; default MODEL/torchscript, "
+                                  "where langrrt plan and eval find it)")
     xe.add_argument("--json", action="store_true")
     xe.set_defaults(func=cmd_export)
 

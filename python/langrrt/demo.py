@@ -21,6 +21,30 @@ def _summary(name: str, r) -> str:
     return f"{name}: {verdict}; {r.nodes} nodes in {r.seconds * 1000:.0f} ms; the path has {len(r.moves)} moves"
 
 
+def _standalone(ep: dict, model: str, nodes: int, out: Path) -> None:
+    """The same plan through `langrrt-plan`, the C++ planner with no Python at run time."""
+    import json
+    import shutil
+    import subprocess
+    import sys
+
+    from .export import fresh_export
+    from .io import write_atomic
+
+    exe = Path(sys.executable).with_name("langrrt-plan")
+    exe = str(exe) if exe.exists() else shutil.which("langrrt-plan")
+    export = fresh_export(model)
+    if exe is None or export is None:
+        print("langrrt-plan: not built, or no export of the default model (make setup builds both)")
+        return
+    episode = out.with_name(out.stem + "-episode.json")
+    write_atomic(episode, (json.dumps(ep) + "\n").encode())
+    r = subprocess.run([exe, "--episode", str(episode), "--model", str(export), "--nodes", str(nodes), "--seed", "0"],
+                       capture_output=True, text=True)
+    line = (r.stdout or r.stderr).strip().splitlines()
+    print(f"langrrt-plan (C++ and libtorch, no Python): {line[0] if line else 'exit ' + str(r.returncode)}")
+
+
 def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) -> int:
     for index in range(200):
         ep = generate_episode("test-2", seed, index)
@@ -42,8 +66,9 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) 
             print("ours: no default model under export/default (train one: see the README)")
         if model:
             ours = plan(ep, "ours", nodes=nodes, seed=0, world=world, model=model)
-            print(_summary("ours (the compositional network as guide)", ours))
+            print(_summary(f"ours (the compositional network as guide, {ours.guide} guide)", ours))
             panels.append(render_state(world, tree=ours.tree, paths=[ours.path]))
+            _standalone(ep, model, nodes, Path(out))
         save_png(out, side_by_side(panels))
         print(f"wrote {out} (the search trees and chosen paths: RRT+Oracle" + (", then ours)" if model else ")"))
         return 0

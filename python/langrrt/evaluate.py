@@ -45,11 +45,12 @@ def _job(args):
             at = dict(zip(budgets, r.success_at))
             first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
             out[p] = {"success": bool(at[nodes]), "first_success_nodes": None if p == "rnn" else first,
-                      "success_at": [bool(v) for v in r.success_at]}
+                      "success_at": [bool(v) for v in r.success_at], "guide": r.guide}
             continue
         r = plan(ep, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p))
         # RNN-Only builds no tree: its path is all it has.
-        out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes}
+        out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes,
+                  "guide": r.guide}
     return out
 
 
@@ -73,6 +74,7 @@ def summarise_column(runs: list[dict], planners: list[str]) -> dict:
         wins = sum(r[p]["success"] for r in runs)
         lo, hi = wilson(wins, len(runs))
         entry = {"success_rate": round(wins / max(len(runs), 1), 3), "n": len(runs), "successes": wins,
+                 "guide": ",".join(sorted({r[p].get("guide", "") for r in runs} - {""})) or None,
                  "ci95": [round(lo, 3), round(hi, 3)]}
         if p != "rnn":
             firsts = [runs[k][p]["first_success_nodes"] for k in both if runs[k][p]["success"]]

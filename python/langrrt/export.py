@@ -18,6 +18,7 @@ nothing half-written.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -100,6 +101,7 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
             "stop_threshold": float(DEFAULTS["stop_threshold"]),
             "torch_version": torch.__version__,
             "source_model": str(model),
+            "source_sha256": model_digest(model),
         }
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
         old = None
@@ -113,6 +115,27 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def model_digest(model: str | os.PathLike) -> str:
+    """sha256 of a model folder's weights: an export records it, so a retrained model is never
+    planned with the export of its predecessor."""
+    return hashlib.sha256((Path(model) / "model.pt").read_bytes()).hexdigest()
+
+
+def export_dir(model: str | os.PathLike) -> Path:
+    """Where `langrrt export --model M` writes by default, and where planning looks: M/torchscript."""
+    return Path(model) / "torchscript"
+
+
+def fresh_export(model: str | os.PathLike) -> Path | None:
+    """The export folder of `model` if there is one written from these very weights, else None."""
+    folder = export_dir(model)
+    try:
+        manifest = json.loads((folder / "manifest.json").read_text())
+        return folder if manifest.get("source_sha256") == model_digest(model) else None
+    except (OSError, ValueError):
+        return None
 
 
 def load_export(folder: str | os.PathLike) -> dict:
@@ -135,4 +158,5 @@ def load_export(folder: str | os.PathLike) -> dict:
     return manifest
 
 
-__all__ = ["FORMAT_VERSION", "export_model", "load_export", "load_script", "save_script"]
+__all__ = ["FORMAT_VERSION", "export_dir", "export_model", "fresh_export", "load_export", "load_script", "model_digest",
+           "save_script"]

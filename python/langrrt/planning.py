@@ -15,6 +15,10 @@ from dataclasses import dataclass, field
 from . import _core
 
 PLANNERS = ("rrt", "oracle", "ours", "bow", "rnn")
+#: How a network guides: "torchscript" (the exported lexicon in C++, langrrt._torch: no Python per
+#: node), "python" (the PyTorch modules through a Python guide: development, the parity tests),
+#: "auto" (torchscript when the model has a fresh export, MODEL/torchscript, else python).
+GUIDE_PATHS = ("auto", "torchscript", "python")
 #: Where the shipped default models live (export/default: compositional; export/default-bow: BoW).
 DEFAULT_MODELS = {"ours": "default", "rnn": "default", "bow": "default-bow"}
 #: Defaults of the planner's tunables (declared as OMPL parameters on LangRRT).
@@ -35,6 +39,7 @@ class PlanResult:
     reason: str = ""  #: why the oracle is not satisfied, if it is not
     first_success_nodes: int | None = None  #: nodes built when the tree first held a node completing the command (None: never, or no command)
     success_at: list = field(default_factory=list)  #: per budget asked for: would the path returned from the first b nodes have succeeded
+    guide: str = ""  #: how the network guided: "torchscript" or "python" ("" without a network)
 
     @property
     def final_state(self):
@@ -45,7 +50,7 @@ class PlanResult:
                 "seconds": round(self.seconds, 4), "stop_prob": self.stop_prob,
                 "path": [list(p) for p in self.path], "moves": [list(m) for m in self.moves],
                 "final_state": world.state_to_json(self.final_state), "reason": self.reason,
-                "first_success_nodes": self.first_success_nodes}
+                "first_success_nodes": self.first_success_nodes, "guide": self.guide or None}
 
 
 def default_model(planner: str) -> str:
@@ -79,17 +84,20 @@ def load_cached(folder: str):
 
 def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0, guide: _core.Guide | None = None,
          world: _core.World | None = None, time_limit: float = 0.0, model: str | None = None,
-         budgets: tuple = (), **params) -> PlanResult:
+         budgets: tuple = (), guide_path: str = "auto", **params) -> PlanResult:
     """Plans for `episode` (a dict with "map" and "tree"). `params` set the planner's tunables
     (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early).
     `budgets` (node counts): `success_at` says for each whether the path the planner would have
-    returned from its first that many nodes completes the command (the tree grows the same way)."""
+    returned from its first that many nodes completes the command (the tree grows the same way).
+    `guide_path` (ours, bow): see GUIDE_PATHS."""
     world = world or _core.World(episode["map"])
     tree = episode.get("tree") or ""
     if guide is None and planner not in PLANNERS:
         raise _core.InputError(f"planner: unknown planner {planner!r} (expected {', '.join(PLANNERS)}, or a guide)")
     if guide is None and planner != "rrt" and not tree:
         raise _core.InputError(f"planner: the {planner} planner needs an episode with a command (tree)")
+    if guide_path not in GUIDE_PATHS:
+        raise _core.InputError(f"guide: unknown path {guide_path!r} (expected {', '.join(GUIDE_PATHS)})")
     if guide is None and planner in ("ours", "bow", "rnn"):
         import torch
 
@@ -97,12 +105,52 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0
         threads = torch.get_num_threads()
         torch.set_num_threads(1)
         try:
-            return _plan_with_model(episode, planner, nodes, seed, world, time_limit,
-                                    load_cached(model or default_model(planner)), params, budgets)
+            folder = model or default_model(planner)
+            if planner != "rnn":
+                fast = _torch_guide(folder, episode["tree"], world, guide_path)
+                if fast is not None:
+                    r = _run(world, episode["tree"], fast, nodes, seed, time_limit, params, budgets)
+                    r.guide = "torchscript"
+                    return r
+            return _plan_with_model(episode, planner, nodes, seed, world, time_limit, load_cached(folder), params,
+                                    budgets)
         finally:
             torch.set_num_threads(threads)
     how = guide if guide is not None else planner
     return _run(world, tree, how, nodes, seed, time_limit, params, budgets)
+
+
+_LEXICONS: dict = {}
+
+
+def torch_available() -> bool:
+    """Whether the C++ TorchScript guide (langrrt._torch) was built."""
+    try:
+        from . import _torch  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _torch_guide(folder: str, tree: str, world, guide_path: str):
+    """The C++ TorchScript guide for `folder`'s export, or None where the Python guide is to run."""
+    if guide_path == "python":
+        return None
+    from .export import export_dir, fresh_export
+
+    export = fresh_export(folder)
+    if export is None or not torch_available():
+        if guide_path == "torchscript":
+            why = "langrrt._torch was not built" if not torch_available() else \
+                f"no export of these weights at {export_dir(folder)} (run: langrrt export --model {folder})"
+            raise _core.InputError(f"guide: torchscript: {why}")
+        return None
+    from . import _torch
+
+    key = str(export)
+    if key not in _LEXICONS:
+        _LEXICONS[key] = _torch.Lexicon(key)
+    return _torch.TorchGuide(_LEXICONS[key], world, tree)
 
 
 def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params, budgets=()) -> PlanResult:
@@ -119,7 +167,9 @@ def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, para
 
     guide = SceneModelGuide(net, episode["tree"], world) if getattr(net, "view", "") == "scene" \
         else ModelGuide(net, episode["tree"])
-    return _run(world, episode["tree"], guide, nodes, seed, time_limit, params, budgets)
+    r = _run(world, episode["tree"], guide, nodes, seed, time_limit, params, budgets)
+    r.guide = "python"
+    return r
 
 
 def _run(world, tree, how, nodes, seed, time_limit, params, budgets=()) -> PlanResult:

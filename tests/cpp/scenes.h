@@ -3,8 +3,8 @@
 
 #include <string>
 
-#include "map.h"
-#include "world.h"
+#include "world/map.h"
+#include "world/world.h"
 
 namespace langrrt::test {
 

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include "geometry.h"
-#include "shapes.h"
+#include "world/geometry.h"
+#include "world/shapes.h"
 
 using namespace langrrt;
 

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "errors.h"
+#include "world/errors.h"
 #include "scenes.h"
 
 using namespace langrrt;

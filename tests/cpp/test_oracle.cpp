@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include "errors.h"
-#include "oracle.h"
+#include "world/errors.h"
+#include "language/oracle.h"
 #include "scenes.h"
 
 using namespace langrrt;

@@ -2,7 +2,7 @@
 
 #include <ompl/base/PlannerData.h>
 
-#include "planner.h"
+#include "planner/planner.h"
 #include "scenes.h"
 
 using namespace langrrt;

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "render.h"
+#include "world/render.h"
 #include "scenes.h"
 
 using namespace langrrt;

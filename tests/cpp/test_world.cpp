@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "errors.h"
+#include "world/errors.h"
 #include "scenes.h"
 
 using namespace langrrt;

@@ -1,0 +1,75 @@
+#include "planner/run.h"
+
+#include <chrono>
+#include <memory>
+
+#include "planner/planner.h"
+#include "world/errors.h"
+
+namespace langrrt {
+
+PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, int clauses, const PlanRequest& request) {
+  if (request.nodes < 1 || request.nodes > 1000000) throw InputError("nodes: expected 1 to 1000000");
+  const WorldState start = world.initialState();
+  LangRRT planner(world, guide, start, clauses, request.seed);
+  planner.setMaxNodes(request.nodes);
+  for (const auto& [key, value] : request.params) {
+    if (!planner.params().hasParam(key)) throw InputError("planner: unknown parameter '" + key + "'");
+    if (!planner.params().setParam(key, value)) throw InputError("planner: bad value for '" + key + "'");
+  }
+  planner.setup();
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto ptc = request.time_limit > 0 ? ompl::base::timedPlannerTerminationCondition(request.time_limit)
+                                          : ompl::base::PlannerTerminationCondition([] { return false; });
+  planner.solve(ptc);
+  PlanOutcome r;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto& ns = planner.nodes();
+  const int best = planner.bestNode();
+  r.nodes = static_cast<int>(ns.size());
+  r.iterations = planner.iterations();
+  r.stop_prob = ns[best].guide.stop;
+  r.clause = ns[best].clause;
+  std::vector<WorldState> replayed{start};
+  for (int k : planner.pathTo(best)) {
+    const auto& n = ns[k];
+    r.states.push_back(n.world);
+    if (n.parent < 0) continue;
+    r.moves.push_back(n.move);
+    auto next = world.extend(replayed.back(), n.move);  // replay from the start: the same world
+    if (!next || !(*next == n.world)) r.replay_identical = false;
+    replayed.push_back(next ? *next : replayed.back());
+  }
+  for (size_t i = 1; i < ns.size(); ++i) {
+    const Pose2& a = ns[ns[i].parent].world.robot.pose;
+    const Pose2& b = ns[i].world.robot.pose;
+    r.tree.push_back({a.x, a.y, b.x, b.y});
+  }
+  if (request.selection_draws > 0) {
+    for (const auto& n : ns) r.node_poses.push_back(n.world.robot.pose);
+    r.selection_counts = planner.selectionCounts(request.selection_draws);
+  }
+  if (request.record_nodes)
+    for (const auto& n : ns)
+      r.node_records.push_back({n.clause, n.guide.stop, n.guide.likelihood, n.guide.confidence, n.guide.proposal});
+  if (oracle) {
+    r.judged = true;
+    const Verdict v = oracle->judge(replayed);
+    r.success = v.satisfied && r.replay_identical;
+    r.reason = v.reason;
+    // Search against stopping: the first node (in the order built) whose path from the root
+    // completes the command, the oracle carried down the tree (one step per node).
+    std::vector<OracleProgress> progress;
+    progress.reserve(ns.size());
+    for (size_t i = 0; i < ns.size(); ++i) {
+      progress.push_back(i == 0 ? oracle->start(ns[0].world) : oracle->advance(progress[ns[i].parent], ns[i].world));
+      if (progress.back().satisfied && !r.first_success_nodes) r.first_success_nodes = static_cast<int>(i) + 1;
+    }
+    // Success had the budget been smaller: the node the planner would have returned from its
+    // first b nodes (the tree grows the same way up to there), judged as above.
+    for (int b : request.budgets) r.success_at.push_back(progress[planner.bestNodeWithin(b)].satisfied && r.replay_identical);
+  }
+  return r;
+}
+
+}  // namespace langrrt

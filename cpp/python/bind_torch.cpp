@@ -1,0 +1,46 @@
+// `langrrt._torch`: the C++ TorchScript guide for Python (DESIGN §6), a small extension of its
+// own so that `_core` stays free of libtorch. Its TorchGuide is a `_core.NativeGuide`: pass it to
+// `_core.plan` like any guide, and the planner runs it without Python or the GIL.
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "torchscript/lexicon.h"
+#include "torchscript/torch_guide.h"
+#include "world/errors.h"
+
+namespace py = pybind11;
+using namespace langrrt;
+
+PYBIND11_MODULE(_torch, m) {
+  m.doc() = "The exported lexicon (TorchScript) and the C++ guide that runs it.";
+  py::module_ core = py::module_::import("langrrt._core");  // registers World, State and Guide
+  static py::object input_error = core.attr("InputError");
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const InputError& e) {
+      PyErr_SetString(input_error.ptr(), e.what());
+    } catch (const c10::Error& e) {
+      const std::string msg = e.what_without_backtrace();
+      PyErr_SetString(PyExc_RuntimeError, ("libtorch: " + msg.substr(0, msg.find('\n'))).c_str());
+    }
+  });
+
+  py::class_<Lexicon, std::shared_ptr<Lexicon>>(m, "Lexicon", "An export folder's modules, loaded and checked.")
+      .def(py::init([](const std::string& folder) {
+             py::gil_scoped_release release;
+             return std::make_shared<Lexicon>(folder);
+           }),
+           py::arg("folder"))
+      .def_readonly("folder", &Lexicon::folder)
+      .def_property_readonly("architecture",
+                             [](const Lexicon& l) { return l.compositional() ? "compositional" : "bow"; });
+
+  py::class_<TorchGuide, Guide>(m, "TorchGuide", "The network as a C++ guide: pass it to _core.plan as the guide.")
+      .def(py::init<std::shared_ptr<Lexicon>, const World&, const std::string&>(), py::arg("lexicon"),
+           py::arg("world"), py::arg("tree"), py::keep_alive<1, 3>())
+      .def_property_readonly("arrangements", &TorchGuide::arrangements,
+                             "scene arrangements seen so far (one CNN run each)");
+  m.def("set_num_threads", [](int n) { at::set_num_threads(n); }, py::arg("n"),
+        "libtorch's intra-op threads (the process's one pool, shared with torch)");
+}

@@ -1,0 +1,207 @@
+#include "torchscript/lexicon.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "world/errors.h"
+
+namespace langrrt {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+namespace {
+
+std::string shapeOf(const at::Tensor& t) {
+  std::ostringstream os;
+  os << t.sizes();
+  return os.str();
+}
+
+/// The module in `path`, or InputError naming the file.
+torch::jit::Module loadModule(const fs::path& path, const std::string& what) {
+  if (!fs::exists(path)) throw InputError(path.string() + ": missing " + what);
+  try {
+    return torch::jit::load(path.string());
+  } catch (const c10::Error& e) {
+    std::string msg = e.what_without_backtrace();
+    msg = msg.substr(0, msg.find('\n'));
+    throw InputError(path.string() + ": not a TorchScript module (" + msg + ")");
+  }
+}
+
+at::Tensor attrTensor(const torch::jit::Module& m, const std::string& sub, const std::string& name,
+                      const std::string& file) {
+  try {
+    torch::jit::Module s = sub.empty() ? m : m.attr(sub).toModule();
+    return s.attr(name).toTensor().detach();
+  } catch (const c10::Error&) {
+    throw InputError(file + ": not a word module (no " + (sub.empty() ? "" : sub + ".") + name + ")");
+  }
+}
+
+void expectShape(const at::Tensor& t, std::vector<int64_t> shape, const std::string& file, const std::string& what) {
+  if (t.sizes() != at::IntArrayRef(shape)) {
+    std::ostringstream os;
+    os << file << ": " << what << " has shape " << shapeOf(t) << ", the manifest implies " << at::IntArrayRef(shape);
+    throw InputError(os.str());
+  }
+}
+
+template <typename T>
+T field(const Json& j, const std::string& key, const std::string& file) {
+  if (!j.contains(key)) throw InputError(file + ": " + key + ": missing field");
+  try {
+    return j.at(key).get<T>();
+  } catch (const Json::exception&) {
+    throw InputError(file + ": " + key + ": wrong type");
+  }
+}
+
+}  // namespace
+
+Lexicon::Lexicon(const std::string& dir) : folder(dir) {
+  const fs::path root(dir);
+  if (!fs::is_directory(root)) throw InputError(dir + ": not an export folder (no such directory)");
+  const fs::path mpath = root / "manifest.json";
+  const std::string mfile = mpath.string();
+  std::ifstream in(mpath);
+  if (!in) throw InputError(mfile + ": missing (not an export folder?)");
+  Json m;
+  try {
+    m = Json::parse(in);
+  } catch (const Json::parse_error& e) {
+    throw InputError(mfile + ": not JSON (" + std::string(e.what()).substr(0, 120) + ")");
+  }
+  if (!m.is_object()) throw InputError(mfile + ": expected an object");
+  const int version = m.contains("format_version") && m["format_version"].is_number_integer() ? m["format_version"].get<int>() : -1;
+  if (version != kExportFormatVersion)
+    throw InputError(mfile + ": format_version " + (m.contains("format_version") ? m["format_version"].dump() : "missing") +
+                     ", expected " + std::to_string(kExportFormatVersion) + " (re-export with this version's langrrt export)");
+  const auto arch = field<std::string>(m, "architecture", mfile);
+  if (arch != "compositional" && arch != "bow")
+    throw InputError(mfile + ": architecture: expected compositional or bow, not '" + arch + "'");
+  compositional_ = arch == "compositional";
+  const Json obs = field<Json>(m, "observation", mfile);
+  view_size = field<int>(obs, "size", mfile + ": observation");
+  px_per_m = field<double>(obs, "px_per_m", mfile + ": observation");
+  grid = field<int>(m, "grid", mfile);
+  scene_channels = field<int>(m, "scene_channels", mfile);
+  const int robot_inputs = field<int>(m, "robot_inputs", mfile);
+  hidden = field<int>(m, "hidden", mfile);
+  attention = field<int>(m, "attention", mfile);
+  coord_scale = field<double>(m, "coord_scale", mfile);
+  const auto ms = field<std::vector<double>>(m, "move_scale", mfile);
+  if (ms.size() != 3) throw InputError(mfile + ": move_scale: expected 3 numbers");
+  std::copy(ms.begin(), ms.end(), move_scale.begin());
+  if (grid < 1 || view_size < 1 || px_per_m <= 0 || hidden < 1 || attention < 1 || scene_channels < 1)
+    throw InputError(mfile + ": sizes must be positive");
+
+  // Each cell's offset from the view's centre, as python/langrrt/models/scene.py's cell_world:
+  // in double, then float32, so both sides hold the same numbers.
+  cell_offsets = at::empty({grid * grid, 2}, at::kFloat);
+  auto co = cell_offsets.accessor<float, 2>();
+  const double half = view_size / 2.0 / px_per_m;
+  for (int r = 0; r < grid; ++r)
+    for (int c = 0; c < grid; ++c) {
+      const double cr = (r + 0.5) / grid * 2.0 - 1.0, cc = (c + 0.5) / grid * 2.0 - 1.0;
+      co[r * grid + c][0] = static_cast<float>(cc * half);
+      co[r * grid + c][1] = static_cast<float>(-cr * half);
+    }
+
+  cnn_ = loadModule(root / "cnn.pt", "CNN module");
+  cnn_.eval();
+  {
+    c10::InferenceMode guard;
+    at::Tensor probe = at::zeros({1, view_size, view_size, 3}, at::kByte);
+    at::Tensor f;
+    try {
+      f = cnn_.forward({probe}).toTensor();
+    } catch (const c10::Error& e) {
+      std::string msg = e.what_without_backtrace();
+      throw InputError((root / "cnn.pt").string() + ": fails on a " + std::to_string(view_size) + " px view (" +
+                       msg.substr(0, msg.find('\n')) + ")");
+    }
+    expectShape(f, {1, scene_channels, grid, grid}, (root / "cnn.pt").string(), "its output");
+  }
+
+  const Json lex = field<Json>(m, "lexicon", mfile);
+  if (!lex.is_array() || lex.empty()) throw InputError(mfile + ": lexicon: expected a non-empty list");
+  const int a = attention, h = hidden, c = scene_channels;
+  for (const Json& e : lex) {
+    WordModule w;
+    w.word = field<std::string>(e, "word", mfile + ": lexicon");
+    w.arity = field<int>(e, "arity", mfile + ": lexicon");
+    w.file = (root / field<std::string>(e, "file", mfile + ": lexicon")).string();
+    w.module = loadModule(w.file, "word module " + w.word + "/" + std::to_string(w.arity));
+    w.module.eval();
+    int arity = -1;
+    try {
+      arity = static_cast<int>(w.module.attr("arity").toInt());
+    } catch (const c10::Error&) {
+      throw InputError(w.file + ": not a word module (no arity)");
+    }
+    if (arity != w.arity)
+      throw InputError(w.file + ": arity " + std::to_string(arity) + ", the manifest says " + std::to_string(w.arity));
+    const at::Tensor in_w = attrTensor(w.module, "inputs", "weight", w.file);
+    expectShape(in_w, {a * (1 + arity), c, 1, 1}, w.file, "inputs.weight");
+    w.inputs_bias = attrTensor(w.module, "inputs", "bias", w.file).unsqueeze(1);
+    w.hidden_weight = attrTensor(w.module, "from_hidden", "weight", w.file);
+    expectShape(w.hidden_weight, {a, h}, w.file, "from_hidden.weight");
+    w.hidden_bias = attrTensor(w.module, "from_hidden", "bias", w.file).unsqueeze(1);
+    w.out_weight = attrTensor(w.module, "out", "weight", w.file).view({1, a});
+    w.w_ih = attrTensor(w.module, "cell", "weight_ih", w.file);
+    expectShape(w.w_ih, {3 * h, c + robot_inputs}, w.file, "cell.weight_ih");
+    w.w_hh = attrTensor(w.module, "cell", "weight_hh", w.file);
+    expectShape(w.w_hh, {3 * h, h}, w.file, "cell.weight_hh");
+    w.b_ih = attrTensor(w.module, "cell", "bias_ih", w.file);
+    w.b_hh = attrTensor(w.module, "cell", "bias_hh", w.file);
+    const std::string key = compositional_ ? w.word + "/" + std::to_string(w.arity) : w.word;
+    words_.emplace(key, std::move(w));
+  }
+
+  const Json heads = field<Json>(m, "heads", mfile);
+  auto checkHead = [&](torch::jit::Module& head, const std::string& file) {
+    head.eval();
+    at::Tensor lw;
+    try {
+      lw = head.attr("linear").toModule().attr("weight").toTensor();
+    } catch (const c10::Error&) {
+      throw InputError(file + ": not a proposal head (no linear layer)");
+    }
+    expectShape(lw, {11, h + 6}, file, "linear.weight");
+  };
+  if (compositional_) {
+    const std::string file = (root / field<std::string>(heads, "file", mfile + ": heads")).string();
+    head_ = loadModule(file, "proposal head");
+    checkHead(head_, file);
+  } else {
+    const Json files = field<Json>(heads, "files", mfile + ": heads");
+    for (auto it = files.begin(); it != files.end(); ++it) {
+      const std::string file = (root / it.value().get<std::string>()).string();
+      heads_.emplace(it.key(), loadModule(file, "proposal head of " + it.key()));
+      checkHead(heads_.at(it.key()), file);
+    }
+  }
+}
+
+const WordModule& Lexicon::word(const std::string& word, int arity) const {
+  const std::string key = compositional_ ? word + "/" + std::to_string(arity) : word;
+  auto it = words_.find(key);
+  if (it == words_.end())
+    throw InputError(folder + "/manifest.json: lexicon: no module for '" + word + "' with " + std::to_string(arity) +
+                     " argument(s)");
+  return it->second;
+}
+
+torch::jit::Module& Lexicon::head(const std::string& word) {
+  if (compositional_) return head_;
+  auto it = heads_.find(word);
+  if (it == heads_.end()) throw InputError(folder + "/manifest.json: heads: no head for '" + word + "'");
+  return it->second;
+}
+
+}  // namespace langrrt

@@ -1,0 +1,66 @@
+// The exported lexicon (DESIGN §6): the TorchScript modules written by `langrrt export`, loaded
+// through libtorch and checked against their manifest, so that a planner runs the trained network
+// without Python. The modules are the training modules themselves (scripted, not traced); this
+// file only reads them and the parameters the per-node fast path needs.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <ATen/Parallel.h>
+#include <torch/script.h>
+
+namespace langrrt {
+
+/// Format of `manifest.json` this build reads (python/langrrt/export.py: FORMAT_VERSION).
+constexpr int kExportFormatVersion = 1;
+
+/// One word module: the scripted module and the tensors of its layers.
+struct WordModule {
+  std::string word;               ///< the lexicon word
+  int arity = 0;                  ///< how many child maps it reads
+  std::string file;               ///< its file, for error messages
+  torch::jit::Module module;      ///< `project` runs once per arrangement
+  at::Tensor inputs_bias;         ///< (A(1+arity), 1): the input convolutions' biases
+  at::Tensor hidden_weight;       ///< (A, H): the hidden state's term in the attention
+  at::Tensor hidden_bias;         ///< (A, 1)
+  at::Tensor out_weight;          ///< (1, A): the attention's output convolution
+  at::Tensor w_ih, w_hh, b_ih, b_hh;  ///< the GRU cell
+};
+
+class Lexicon {
+ public:
+  /// Loads and checks the export in `folder`; throws InputError naming the file and what is wrong
+  /// (missing or malformed manifest, another format version, a missing module, a module whose
+  /// arity or shapes disagree with the manifest).
+  explicit Lexicon(const std::string& folder);
+
+  bool compositional() const { return compositional_; }
+  /// The module a word of the given arity runs (BoW: the word's one module); throws InputError.
+  const WordModule& word(const std::string& word, int arity) const;
+  /// The proposal head: the shared one (compositional) or the word's (BoW).
+  torch::jit::Module& head(const std::string& word);
+  torch::jit::Module& cnn() { return cnn_; }
+
+  std::string folder;             ///< where it was loaded from
+  int view_size = 256;            ///< the scene view's pixels a side
+  double px_per_m = 20.0;         ///< its scale
+  int grid = 32;                  ///< the features are grid x grid
+  int scene_channels = 32;        ///< C, the features' channels
+  int hidden = 64;                ///< H
+  int attention = 16;             ///< A
+  double coord_scale = 5.0;       ///< metres per unit of the robot-frame input
+  std::array<double, 3> move_scale{0.15, 0.15, 0.5};  ///< normalised move -> (m, m, rad)
+  at::Tensor cell_offsets;        ///< (G*G, 2): each cell's offset from the view's centre (m)
+
+ private:
+  bool compositional_ = true;                  ///< architecture: compositional or BoW
+  torch::jit::Module cnn_;                     ///< the shared CNN
+  std::map<std::string, WordModule> words_;    ///< by "word/arity" (BoW: by word)
+  torch::jit::Module head_;                    ///< compositional head
+  std::map<std::string, torch::jit::Module> heads_;  ///< BoW heads by word
+};
+
+}  // namespace langrrt

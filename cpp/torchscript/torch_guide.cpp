@@ -1,0 +1,211 @@
+#include "torchscript/torch_guide.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "language/command.h"
+#include "world/errors.h"
+
+namespace langrrt {
+
+namespace {
+
+/// What a node keeps for its children: its clause, its words' hidden states, its own proposal
+/// (normalised mean, log std, log gripper probabilities) in plain doubles.
+struct TorchState {
+  int clause = 0;
+  at::Tensor hidden;  ///< (words, H)
+  std::array<double, 3> mean{}, log_std{}, log_grip{};
+};
+
+constexpr double kLogQMin = -8.0, kLogQMax = 4.0;  ///< q = exp(log-likelihood) clipped (guide.py: LOG_Q_RANGE)
+
+void compile(const CommandNode& n, Lexicon& lex, std::vector<const WordModule*>& modules,
+             std::vector<std::vector<int>>& children, std::vector<std::string>& words) {
+  std::vector<int> kids;
+  for (const CommandNode& c : n.children) {
+    compile(c, lex, modules, children, words);
+    kids.push_back(static_cast<int>(modules.size()) - 1);
+  }
+  modules.push_back(&lex.word(n.word, static_cast<int>(n.children.size())));
+  children.push_back(lex.compositional() ? kids : std::vector<int>{});
+  words.push_back(n.word);
+}
+
+}  // namespace
+
+TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, const std::string& tree)
+    : lex_(std::move(lexicon)), world_(world) {
+  spec_.size = lex_->view_size;
+  spec_.px_per_m = lex_->px_per_m;
+  const SceneSpec::Frame f = spec_.frame(world_);
+  centre_ = at::tensor({static_cast<float>(f.cx), static_cast<float>(f.cy)}, at::kFloat);
+  const CommandNode root = parseCommandTree(tree);
+  std::vector<const CommandNode*> clauses;
+  if (root.word == "seq")
+    for (const CommandNode& c : root.children) clauses.push_back(&c);
+  else
+    clauses.push_back(&root);
+  c10::InferenceMode guard;
+  for (const CommandNode* c : clauses) {
+    Plan p;
+    compile(*c, *lex_, p.modules, p.children, p.words);
+    std::vector<at::Tensor> ih, hh, bi, bh;
+    for (const WordModule* m : p.modules) ih.push_back(m->w_ih), hh.push_back(m->w_hh), bi.push_back(m->b_ih), bh.push_back(m->b_hh);
+    p.w_ih = at::stack(ih);
+    p.w_hh = at::stack(hh);
+    p.b_ih = at::stack(bi).unsqueeze(2);
+    p.b_hh = at::stack(bh).unsqueeze(2);
+    plans_.push_back(std::move(p));
+  }
+  ones_ = at::ones({lex_->grid * lex_->grid}, at::kFloat);
+  image_.resize(static_cast<size_t>(spec_.size) * spec_.size * 3);
+}
+
+int TorchGuide::sceneRow(const WorldState& s) {
+  std::string key = sceneKey(s);
+  auto it = rows_.find(key);
+  if (it != rows_.end()) return it->second;
+  renderScene(world_, s, spec_, image_.data());
+  at::Tensor img = at::from_blob(image_.data(), {1, spec_.size, spec_.size, 3}, at::kByte);
+  at::Tensor f = lex_->cnn().forward({img}).toTensor();
+  features_.push_back(f[0].contiguous());  // as the Python cache holds them (the CNN returns channels-last)
+  const int row = static_cast<int>(features_.size()) - 1;
+  rows_.emplace(std::move(key), row);
+  return row;
+}
+
+const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
+  auto it = folded_.find({m, row});
+  if (it != folded_.end()) return it->second;
+  // Python: SoftWord.fold(SoftWord.project(features[None])[0]).
+  const at::Tensor p = const_cast<WordModule*>(m)->module.get_method("project")({features_[row].unsqueeze(0)}).toTensor()[0];
+  const int64_t a = lex_->attention;
+  Folded f;
+  f.base = p.slice(0, 0, a) + m->inputs_bias.slice(0, 0, a) + m->hidden_bias;
+  for (int i = 0; i < m->arity; ++i) f.base = f.base + m->inputs_bias.slice(0, a * (i + 1), a * (i + 2));
+  for (int i = 0; i < m->arity; ++i) f.kids.push_back(p.slice(0, a * (i + 1), a * (i + 2)));
+  return folded_.emplace(std::make_pair(m, row), std::move(f)).first->second;
+}
+
+TorchGuide::Forward TorchGuide::forward(int clause, const WorldState& s, const at::Tensor& hidden) {
+  const Plan& plan = plans_[clause];
+  const int row = sceneRow(s);
+  const at::Tensor& feats = features_[row];
+  const int64_t c = feats.size(0), g2 = feats.size(1) * feats.size(2);
+  const int w = static_cast<int>(plan.modules.size());
+  std::vector<at::Tensor> logmaps, probs;
+  for (int j = 0; j < w; ++j) {
+    const WordModule* m = plan.modules[j];
+    const Folded& f = folded(m, row);
+    // Python: SoftWord.attend_one.
+    at::Tensor z = at::addr(f.base, at::mv(m->hidden_weight, hidden[j]), ones_);
+    const auto& kids = plan.children[j];
+    for (size_t i = 0; i < kids.size(); ++i) z = at::addcmul(z, probs[kids[i]], f.kids[i], static_cast<double>(g2));
+    at::Tensor logits = at::matmul(m->out_weight, at::relu(z));
+    if (!kids.empty()) logits = logits + logmaps[kids[0]];
+    at::Tensor lm = at::log_softmax(logits, 1);
+    probs.push_back(lm.exp());
+    logmaps.push_back(std::move(lm));
+  }
+  const at::Tensor a = at::cat(probs);
+  const auto pose = at::tensor({static_cast<float>(s.robot.pose.x), static_cast<float>(s.robot.pose.y)}, at::kFloat);
+  const double th = static_cast<float>(s.robot.pose.theta);
+  const double cs = std::cos(th), sn = std::sin(th);
+  const at::Tensor rot = at::tensor({static_cast<float>(cs), static_cast<float>(-sn), static_cast<float>(sn),
+                                     static_cast<float>(cs)}, at::kFloat).view({2, 2});
+  // The maps' centroids in the robot's frame: (world - robot position) rotated by -heading.
+  const at::Tensor rel = at::matmul(at::matmul(a, lex_->cell_offsets) + (centre_ - pose), rot);
+  const std::array<float, 2> pr = proprioception(s);
+  const at::Tensor proprio = at::tensor({pr[0], pr[1]}, at::kFloat).view({1, 2});
+  const at::Tensor x = at::cat({at::matmul(a, feats.view({c, g2}).t()), rel / lex_->coord_scale, proprio.expand({w, 2})}, 1);
+  // Every word's GRU at once (Python: _stacked_gru).
+  const int64_t hid = lex_->hidden;
+  const at::Tensor gi = at::baddbmm(plan.b_ih, plan.w_ih, x.unsqueeze(2)).squeeze(2);
+  const at::Tensor gh = at::baddbmm(plan.b_hh, plan.w_hh, hidden.unsqueeze(2)).squeeze(2);
+  const auto rz = at::sigmoid(gi.slice(1, 0, 2 * hid) + gh.slice(1, 0, 2 * hid)).chunk(2, 1);
+  const at::Tensor n = at::tanh(gi.slice(1, 2 * hid) + rz[0] * gh.slice(1, 2 * hid));
+  Forward out;
+  out.hidden = n + rz[1] * (hidden - n);
+  if (lex_->compositional()) {
+    auto y = lex_->head("").forward({out.hidden.slice(0, w - 1, w), rel.slice(0, w - 1, w), proprio}).toTuple();
+    out.mean = y->elements()[0].toTensor();
+    out.log_std = y->elements()[1].toTensor();
+    out.grip = y->elements()[2].toTensor();
+    out.stop = y->elements()[3].toTensor();
+    return out;
+  }
+  // BoW: each word's own head, combined as a product of experts.
+  std::vector<at::Tensor> ms, ls, gs, ss;
+  for (int j = 0; j < w; ++j) {
+    auto y = lex_->head(plan.words[j]).forward({out.hidden.slice(0, j, j + 1), rel.slice(0, j, j + 1), proprio}).toTuple();
+    ms.push_back(y->elements()[0].toTensor());
+    ls.push_back(y->elements()[1].toTensor());
+    gs.push_back(y->elements()[2].toTensor());
+    ss.push_back(y->elements()[3].toTensor());
+  }
+  const at::Tensor mean = at::cat(ms), log_std = at::cat(ls);
+  const at::Tensor prec = at::exp(log_std * -2.0);
+  const at::Tensor tot = prec.sum(0, true);
+  out.mean = (prec * mean).sum(0, true) / tot;
+  out.log_std = at::log(tot) * -0.5;
+  out.grip = at::cat(gs).sum(0, true);
+  out.stop = at::cat(ss).sum(0, true);
+  return out;
+}
+
+void TorchGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {
+  // The planner asks for one node at a time; each is one pass through its clause's modules.
+  c10::InferenceMode guard;
+  out.resize(batch.size());
+  for (size_t i = 0; i < batch.size(); ++i) {
+    const GuideQuery& q = batch[i];
+    const int c = std::min(q.clause, static_cast<int>(plans_.size()) - 1);
+    const auto* parent = q.parent && *q.parent ? static_cast<const TorchState*>(q.parent->get()) : nullptr;
+    const at::Tensor hidden = parent && parent->clause == c
+                                  ? parent->hidden
+                                  : at::zeros({static_cast<int64_t>(plans_[c].modules.size()), lex_->hidden}, at::kFloat);
+    const Forward f = forward(c, *q.state, hidden);
+    // The same numbers as the Python guide: float32 outputs, then plain doubles.
+    const at::Tensor row = at::cat({f.mean, f.log_std, f.grip, f.stop.unsqueeze(1)}, 1).contiguous();
+    const float* r = row.data_ptr<float>();
+    auto st = std::make_shared<TorchState>();
+    st->clause = c;
+    st->hidden = f.hidden;
+    std::array<double, 3> std_{};
+    double top = -INFINITY;
+    for (int k = 0; k < 3; ++k) {
+      st->mean[k] = r[k];
+      st->log_std[k] = r[3 + k];
+      std_[k] = std::exp(st->log_std[k]);
+      top = std::max(top, static_cast<double>(r[6 + k]));
+    }
+    double sum = 0.0;
+    for (int k = 0; k < 3; ++k) sum += std::exp(r[6 + k] - top);
+    const double norm = top + std::log(sum);
+    GuideOutput& o = out[i];
+    for (int k = 0; k < 3; ++k) {
+      st->log_grip[k] = r[6 + k] - norm;
+      o.proposal.mean[k] = st->mean[k] * lex_->move_scale[k];
+      o.proposal.stddev[k] = std_[k] * lex_->move_scale[k];
+      o.proposal.gripper[k] = std::exp(st->log_grip[k]);
+    }
+    const double s9 = r[9];
+    o.stop = s9 > -700 ? 1.0 / (1.0 + std::exp(-s9)) : 0.0;
+    o.confidence = std::exp(-(0.0 + std_[0] + std_[1] + std_[2]) / 3.0);
+    o.likelihood = 1.0;
+    if (parent) {
+      // The move's log-likelihood under the parent's proposal (guide.py: _log_likelihood).
+      const double mv[3] = {q.move.forward, q.move.lateral, q.move.turn};
+      double ll = parent->log_grip[static_cast<int>(q.move.gripper)] - 1.5 * std::log(2.0 * M_PI);
+      for (int k = 0; k < 3; ++k) {
+        const double z = (mv[k] / lex_->move_scale[k] - parent->mean[k]) / std::exp(parent->log_std[k]);
+        ll -= 0.5 * z * z + parent->log_std[k];
+      }
+      o.likelihood = std::exp(std::min(std::max(ll, kLogQMin), kLogQMax));
+    }
+    o.state = std::move(st);
+  }
+}
+
+}  // namespace langrrt

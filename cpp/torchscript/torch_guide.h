@@ -1,0 +1,73 @@
+// The trained network as a C++ guide (DESIGN §5, §6): the exported lexicon composed by each
+// clause's tree exactly as python/langrrt/models/scene.py composes it (SceneNet._forward_one, the
+// path the Python guide takes per tree node), with no Python at run time.
+//
+// Per node: the scene features of the node's arrangement (the CNN once per arrangement, cached),
+// each word's map in post-order from its folded projection (once per (word, arrangement),
+// cached) and its children's maps, every word's GRU at once from the features pooled under its
+// map and where the map lies in the robot's frame, then the proposal head. The guide state holds
+// the clause, the words' hidden states and the node's own proposal, from which a child's q is a
+// few float operations. All of it in the order and precision of the Python guide, so both give
+// the same answers and the same trees.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "planner/guide.h"
+#include "torchscript/lexicon.h"
+#include "world/render.h"
+#include "world/world.h"
+
+namespace langrrt {
+
+class TorchGuide : public Guide {
+ public:
+  /// `lexicon` and `world` must outlive the guide; `tree` is the command's s-expression (its
+  /// clauses are the children of a top-level seq). Throws InputError for a tree the lexicon
+  /// cannot compose.
+  TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, const std::string& tree);
+
+  void evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) override;
+
+  /// Scene arrangements seen so far (CNN runs).
+  int arrangements() const { return static_cast<int>(features_.size()); }
+
+ private:
+  /// A clause compiled to post-order: each word's module and its children's positions.
+  struct Plan {
+    std::vector<const WordModule*> modules;      ///< per word
+    std::vector<std::vector<int>> children;      ///< per word, its children's positions
+    std::vector<std::string> words;              ///< per word (BoW heads are per word)
+    at::Tensor w_ih, w_hh, b_ih, b_hh;           ///< the words' GRU weights, stacked
+  };
+  /// One word's projection of one arrangement with its constants folded in (Python: SoftWord.fold).
+  struct Folded {
+    at::Tensor base;                             ///< (A, G*G)
+    std::vector<at::Tensor> kids;                ///< per child (A, G*G)
+  };
+  /// What the network computes at one node.
+  struct Forward {
+    at::Tensor mean, log_std, grip, stop, hidden;  ///< (1,3) x3, (1,), (words, H)
+  };
+
+  int sceneRow(const WorldState& s);
+  const Folded& folded(const WordModule* m, int row);
+  Forward forward(int clause, const WorldState& s, const at::Tensor& hidden);
+
+  std::shared_ptr<Lexicon> lex_;                 ///< the modules (shared with other guides)
+  const World& world_;                           ///< rendered for the scene view (not owned)
+  SceneSpec spec_;                               ///< the scene view's size and scale
+  at::Tensor centre_;                            ///< (2,) the view's centre in the world, float32
+  std::vector<Plan> plans_;                      ///< per clause
+  std::unordered_map<std::string, int> rows_;    ///< arrangement (sceneKey) -> row in features_
+  std::vector<at::Tensor> features_;             ///< per arrangement (C, G, G)
+  std::map<std::pair<const WordModule*, int>, Folded> folded_;  ///< per (word, arrangement)
+  std::vector<uint8_t> image_;                   ///< the scene view buffer
+  at::Tensor ones_;                              ///< (G*G,) ones, for the hidden state's outer product
+};
+
+}  // namespace langrrt

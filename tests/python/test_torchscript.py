@@ -1,0 +1,196 @@
+"""The C++ TorchScript guide (langrrt._torch) and `langrrt-plan`: the same answers and the same
+trees as the Python guide, the fast path chosen when an export is fresh, and bad exports or
+episodes named in one line with exit status 2."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from langrrt import _core
+from langrrt.export import export_model, fresh_export
+from langrrt.models.guide import SceneModelGuide
+from langrrt.planning import load_cached, plan
+from langrrt.scenario import generate_episode
+
+_torch = pytest.importorskip("langrrt._torch", reason="built without libtorch (LANGRRT_WITH_TORCH=OFF)")
+
+ROOT = Path(__file__).resolve().parents[2]
+MODELS = {"compositional": ROOT / "export" / "default", "bow": ROOT / "export" / "default-bow"}
+PLAN = Path(sys.executable).with_name("langrrt-plan")
+
+
+@pytest.fixture(scope="module")
+def exports(tmp_path_factory):
+    """Each shipped model exported afresh (the tests do not lean on make setup's copies)."""
+    out = {}
+    for arch, model in MODELS.items():
+        folder = tmp_path_factory.mktemp("exp") / arch
+        export_model(model, folder)
+        out[arch] = folder
+    return out
+
+
+def _plans(arch, exports, ep, nodes=120, params=None):
+    world = _core.World(ep["map"])
+    net = load_cached(str(MODELS[arch]))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with torch.no_grad():
+            py = _core.plan(world, ep["tree"], SceneModelGuide(net, ep["tree"], world), nodes, 3, params=params or {},
+                            record_nodes=True)
+        lexicon = _torch.Lexicon(str(exports[arch]))
+        cpp = _core.plan(world, ep["tree"], _torch.TorchGuide(lexicon, world, ep["tree"]), nodes, 3, params=params or {},
+                         record_nodes=True)
+    finally:
+        torch.set_num_threads(threads)
+    return py, cpp
+
+
+@pytest.mark.parametrize("arch", ["compositional", "bow"])
+@pytest.mark.parametrize("split", ["test-56", "seq-2"])
+def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch, split, exports):
+    ep = generate_episode(split, 5, 1)
+    assert ep["tree"].startswith("(seq") == (split == "seq-2")
+    # A low stop threshold, so that the tree reaches the second clause (its hidden states fresh).
+    py, cpp = _plans(arch, exports, ep, params={"stop_threshold": 0.1} if split == "seq-2" else None)
+    assert py["nodes"] == cpp["nodes"] and py["iterations"] == cpp["iterations"]
+    clauses = set()
+    for a, b in zip(py["node_outputs"], cpp["node_outputs"]):
+        assert a[0] == b[0]  # the clause
+        clauses.add(a[0])
+        for x, y in zip(a[1:4], b[1:4]):  # stop, q, confidence
+            assert x == pytest.approx(y, abs=1e-5)
+        for xs, ys in zip(a[4:], b[4:]):  # proposal: mean, stddev, gripper
+            assert xs == pytest.approx(ys, abs=1e-5)
+    assert len(py["path"]) == len(cpp["path"])
+    for p, q in zip(py["path"], cpp["path"]):
+        assert p == pytest.approx(q, abs=1e-9)
+    assert clauses == ({0, 1} if split == "seq-2" else {0})
+
+
+def test_planning_takes_the_fast_path_with_a_fresh_export_and_says_so(exports, tmp_path):
+    model = tmp_path / "model"
+    model.mkdir()
+    shutil.copy(MODELS["compositional"] / "model.pt", model / "model.pt")
+    ep = generate_episode("test", 9, 3)
+    assert fresh_export(model) is None
+    assert plan(ep, "ours", nodes=60, model=str(model)).guide == "python"
+    with pytest.raises(_core.InputError, match="no export of these weights"):
+        plan(ep, "ours", nodes=60, model=str(model), guide_path="torchscript")
+    export_model(model, model / "torchscript")
+    fast = plan(ep, "ours", nodes=60, model=str(model))
+    slow = plan(ep, "ours", nodes=60, model=str(model), guide_path="python")
+    assert fast.guide == "torchscript" and slow.guide == "python"
+    assert fast.path == slow.path and fast.stop_prob == pytest.approx(slow.stop_prob, abs=1e-6)
+    (model / "model.pt").write_bytes((model / "model.pt").read_bytes() + b"\0")  # weights changed: export stale
+    assert fresh_export(model) is None
+
+
+def _run_plan(*args):
+    return subprocess.run([str(PLAN), *map(str, args)], capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture(scope="module")
+def episode_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("ep") / "ep.json"
+    path.write_text(json.dumps(generate_episode("test", 9, 2)))
+    return path
+
+
+def test_langrrt_plan_prints_what_langrrt_plan_json_prints(exports, episode_file, tmp_path):
+    r = _run_plan("--episode", episode_file, "--model", exports["compositional"], "--nodes", 80, "--seed", 2, "--json",
+                  "--out", tmp_path / "r.json", "--render", tmp_path / "r.png")
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    assert got == json.loads((tmp_path / "r.json").read_text())
+    py = subprocess.run([sys.executable, "-m", "langrrt", "plan", "--episode", str(episode_file), "--planner", "ours",
+                         "--nodes", "80", "--seed", "2", "--json", "--guide", "python"], capture_output=True, text=True)
+    assert py.returncode == 0, py.stderr
+    want = json.loads(py.stdout)
+    for key in ("success", "nodes", "iterations", "path", "moves", "final_state", "reason", "first_success_nodes",
+                "planner", "seed", "command"):
+        assert got[key] == want[key], key
+    assert got["guide"] == "torchscript" and want["guide"] == "python"
+    from PIL import Image
+
+    with Image.open(tmp_path / "r.png") as im:
+        assert im.size[0] > 100 and im.mode == "RGB"
+    help_text = _run_plan("--help").stdout
+    assert "parsing English stays in Python" in help_text
+
+
+def _broken(exports, tmp_path, edit):
+    folder = tmp_path / "broken"
+    shutil.copytree(exports["compositional"], folder)
+    edit(folder)
+    return folder
+
+
+def _manifest_edit(change):
+    def edit(folder):
+        m = json.loads((folder / "manifest.json").read_text())
+        change(m)
+        (folder / "manifest.json").write_text(json.dumps(m))
+    return edit
+
+
+def _first_word(m):
+    return m["lexicon"][0]
+
+
+CASES = {
+    "missing folder": (None, "no such directory"),
+    "malformed manifest": (lambda f: (f / "manifest.json").write_text("{not json"), "manifest.json: not JSON"),
+    "another format version": (_manifest_edit(lambda m: m.update(format_version=99)), "format_version 99"),
+    "missing word module": (lambda f: (f / _first_file(f)).unlink(), "missing word module"),
+    "arity disagrees": (_manifest_edit(lambda m: _first_word(m).update(arity=_first_word(m)["arity"] + 1)), "arity"),
+    "shapes disagree": (_manifest_edit(lambda m: m.update(hidden=32)), "has shape"),
+    "not a module": (lambda f: (f / "head.pt").write_text("junk"), "head.pt: not a TorchScript module"),
+}
+
+
+def _first_file(folder):
+    return json.loads((folder / "manifest.json").read_text())["lexicon"][0]["file"]
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_a_bad_export_is_named_in_one_line_with_status_2_and_raises_from_python(case, exports, episode_file, tmp_path):
+    edit, message = CASES[case]
+    folder = tmp_path / "nowhere" if edit is None else _broken(exports, tmp_path, edit)
+    r = _run_plan("--episode", episode_file, "--model", folder, "--nodes", 20)
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], r.stderr
+    assert str(folder) in lines[0]
+    with pytest.raises(_core.InputError, match=message.split(":")[-1].strip()):
+        _torch.Lexicon(str(folder))
+
+
+@pytest.mark.parametrize("content, message", [
+    ("[1, 2]", "expected a JSON object"),
+    ('{"tree": "(touch ball)"}', "map: missing field"),
+    ("{oops", "not JSON"),
+])
+def test_a_bad_episode_is_named_with_status_2(content, message, exports, tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    r = _run_plan("--episode", path, "--model", exports["compositional"])
+    assert r.returncode == 2 and message in r.stderr and str(path) in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_an_episode_the_lexicon_cannot_compose_or_a_bad_flag_is_named(exports, episode_file, tmp_path):
+    ep = json.loads(episode_file.read_text())
+    ep["tree"] = "(touch (ball ball))"
+    bad = tmp_path / "bad-tree.json"
+    bad.write_text(json.dumps(ep))
+    r = _run_plan("--episode", bad, "--model", exports["compositional"])
+    assert r.returncode == 2 and "tree" in r.stderr and str(bad) in r.stderr
+    r = _run_plan("--episode", episode_file, "--model", exports["compositional"], "--nodes", "many")
+    assert r.returncode == 2 and "--nodes" in r.stderr
