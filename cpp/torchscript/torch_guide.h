@@ -5,7 +5,9 @@
 // Per node: the scene features of the node's arrangement (the CNN once per arrangement, cached),
 // each word's map in post-order from its folded projection (once per (word, arrangement),
 // cached) and its children's maps, every word's GRU at once from the features pooled under its
-// map and where the map lies in the robot's frame, then the proposal head. The guide state holds
+// map and where the map lies in the robot's frame, then the proposal head. A node that moves
+// something has its features computed from its parent's: the CNN on the window of cells the
+// change reaches, pasted into the parent's, and each word's projection likewise (as SceneCache). The guide state holds
 // the clause, the words' hidden states and the node's own proposal, from which a child's q is a
 // few float operations. All of it in the order and precision of the Python guide, so both give
 // the same answers and the same trees.
@@ -54,9 +56,15 @@ class TorchGuide : public Guide {
     at::Tensor mean, log_std, grip, stop, hidden;  ///< (1,3) x3, (1,), (words, H)
   };
 
-  int sceneRow(const WorldState& s);
+  /// A window of cells (i0, i1, j0, j1), inclusive, and the row it differs from.
+  struct Window {
+    int parent, i0, i1, j0, j1;
+  };
+  /// The row of `s`'s arrangement; a new one computed from `parent`'s (a row, or -1) where it can be.
+  int sceneRow(const WorldState& s, int parent);
   const Folded& folded(const WordModule* m, int row);
-  Forward forward(int clause, const WorldState& s, const at::Tensor& hidden);
+  Folded fold(const WordModule* m, const at::Tensor& projected) const;
+  Forward forward(int clause, int row, const WorldState& s, const at::Tensor& hidden);
 
   std::shared_ptr<Lexicon> lex_;                 ///< the modules (shared with other guides)
   const World& world_;                           ///< rendered for the scene view (not owned)
@@ -65,6 +73,10 @@ class TorchGuide : public Guide {
   std::vector<Plan> plans_;                      ///< per clause
   std::unordered_map<std::string, int> rows_;    ///< arrangement (sceneKey) -> row in features_
   std::vector<at::Tensor> features_;             ///< per arrangement (C, G, G)
+  std::vector<WorldState> row_states_;           ///< per arrangement, a state showing it (to render it again)
+  std::map<int, Window> windows_;                ///< rows computed from their parent's, and where they differ
+  bool incremental_ = false;                     ///< the view and grid are the ones the window arithmetic assumes
+  std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
   std::map<std::pair<const WordModule*, int>, Folded> folded_;  ///< per (word, arrangement)
   std::vector<uint8_t> image_;                   ///< the scene view buffer
   at::Tensor ones_;                              ///< (G*G,) ones, for the hidden state's outer product

@@ -60,6 +60,33 @@ def test_a_cached_scene_gives_the_features_of_a_fresh_run():
     assert cache.lookup([s2]).tolist()[0] == 0  # closing the fingers on nothing changes no arrangement
 
 
+def test_a_push_recomputes_only_the_window_it_reaches_and_gives_the_features_and_maps_of_a_fresh_run():
+    from langrrt.models.scene import changed_window
+
+    torch.manual_seed(0)
+    net = SceneNet().eval()
+    world = langrrt.World(room(obj(0, "ball", 1.8, 2.0), obj(1, "block", 3.0, 3.3, color="blue")))
+    s0 = world.initial_state()
+    pushed = s0
+    for _ in range(6):  # the robot (at the room's centre, facing +x) drives into the ball
+        pushed = world.extend(pushed, (0.15, 0.0, 0.0)) or pushed
+    assert pushed.object_poses[0].tolist() != s0.object_poses[0].tolist()
+    before, after = world.observe_scene(s0), world.observe_scene(pushed)
+    i0, i1, j0, j1 = changed_window(before, after)
+    assert (i1 - i0 + 1) * (j1 - j0 + 1) < 64  # a few cells around the ball, not the view
+    assert changed_window(before, before) is None
+    cache = SceneCache(net, world)
+    plan = Plan.of(parse("push the ball").tree.clauses[0])
+    cache.step([plan], [s0], [torch.zeros(plan.words, 64)])
+    out = cache.step([plan], [pushed], [torch.zeros(plan.words, 64)], parents=[0])
+    assert cache.windows[1][0] == 0  # computed from its parent's
+    fresh = SceneCache(net, world)
+    ref = fresh.step([plan], [pushed], [torch.zeros(plan.words, 64)])
+    assert 1 not in fresh.windows
+    assert torch.allclose(cache.features()[1], fresh.features()[0], atol=1e-6)
+    assert torch.allclose(out.mean, ref.mean, atol=1e-5) and torch.allclose(out.logmaps, ref.logmaps, atol=1e-4)
+
+
 @pytest.mark.parametrize("arch", ["compositional", "bow"])
 def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch):
     torch.manual_seed(1)

@@ -85,7 +85,7 @@ class SceneModelGuide(_core.Guide):
         self.needs_observation = False
 
     def evaluate(self, queries):
-        plans, states, hidden, clauses = [], [], [], []
+        plans, states, hidden, clauses, parents = [], [], [], [], []
         for parent, _, move, clause, state in queries:
             c = min(clause, len(self.plans) - 1)
             plan = self.plans[c]
@@ -93,7 +93,8 @@ class SceneModelGuide(_core.Guide):
             states.append(state)
             clauses.append(c)
             hidden.append(parent[1] if parent is not None and parent[0] == c else torch.zeros(plan.words, 64))
-        outs = self.cache.step(plans, states, hidden)
+            parents.append(None if parent is None else parent[3])  # the parent's scene row
+        outs = self.cache.step(plans, states, hidden, parents)
         # Every number the answers need in one conversion; the rest in plain floats.
         rows = torch.cat([outs.mean, outs.log_std, outs.grip_logits, outs.stop_logit[:, None]], 1).tolist()
         answers = []
@@ -104,8 +105,9 @@ class SceneModelGuide(_core.Guide):
             norm = top + math.log(sum(math.exp(v - top) for v in logits))
             log_grip = [v - norm for v in logits]
             stop = 1.0 / (1.0 + math.exp(-r[9])) if r[9] > -700 else 0.0
-            answers.append(_answer(parent, move, c, outs.frame_hidden(i), mean, log_std, std, log_grip,
-                                   [math.exp(v) for v in log_grip], stop, confidence_of(std)))
+            state, stop, q, conf, proposal = _answer(parent, move, c, outs.frame_hidden(i), mean, log_std, std, log_grip,
+                                                     [math.exp(v) for v in log_grip], stop, confidence_of(std))
+            answers.append((state + (outs.scene_rows[i],), stop, q, conf, proposal))
         return answers
 
 

@@ -119,9 +119,10 @@ class SoftWord(nn.Module):
 
     @torch.jit.export
     def project(self, scene: Tensor) -> Tensor:
-        """scene features (U, C_SCENE, G, G) -> their part of every input convolution (U, A(1+arity), G*G)."""
-        u, c, g, _ = scene.shape
-        return torch.matmul(self.inputs.weight.view(-1, c), scene.reshape(u, c, g * g))
+        """scene features (U, C_SCENE, H, W) -> their part of every input convolution (U, A(1+arity), H*W)
+        (H, W: the grid, or a window of it)."""
+        u, c = scene.shape[0], scene.shape[1]
+        return torch.matmul(self.inputs.weight.view(-1, c), scene.reshape(u, c, -1))
 
     @torch.jit.export
     def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:
@@ -158,6 +159,14 @@ class SoftWord(nn.Module):
             base = base + bias[a * (i + 1):a * (i + 2)]
         kids = tuple(projected[a * (i + 1):a * (i + 2)] for i in range(self.arity))
         return base, kids, self.out.weight.view(1, a), self.from_hidden.weight, torch.ones(projected.shape[-1])
+
+    @torch.jit.ignore
+    def fold_window(self, parent: tuple, scene: Tensor, window) -> tuple:
+        """`fold` of an arrangement that differs from its parent's only in a window of cells
+        (i0, i1, j0, j1): the parent's folded projection with the window's cells projected afresh."""
+        i0, i1, j0, j1 = window
+        base, kids, _, _, _ = self.fold(self.project(scene[:, i0:i1 + 1, j0:j1 + 1].contiguous()[None])[0])
+        return (paste(parent[0], base, window), tuple(paste(p, k, window) for p, k in zip(parent[1], kids))) + parent[2:]
 
     @torch.jit.ignore
     def attend_one(self, folded: tuple, child_maps: List[Tensor], child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
@@ -337,7 +346,11 @@ class SceneNet(nn.Module):
                 cached = projections.setdefault((key, "folded"), {})
                 folded = cached.get(scene)
                 if folded is None:
-                    folded = cached[scene] = module.fold(module.project(feats[None])[0])
+                    window = projections.get("windows", {}).get(scene)
+                    if window is not None and window[0] in cached:  # from the parent arrangement's, in the window
+                        folded = cached[scene] = module.fold_window(cached[window[0]], feats, window[1:])
+                    else:
+                        folded = cached[scene] = module.fold(module.project(feats[None])[0])
                 lm = module.attend_one(folded, [probs[k] for k in kids], [logmaps[k] for k in kids], h)
             logmaps.append(lm)
             probs.append(lm.exp())
@@ -526,45 +539,109 @@ __all__ = ["C_F", "CentroidHead", "GRID", "SCENE_PPM", "SCENE_SIZE", "SceneCache
            "FrameOutputs", "cell_world", "proprio_of", "robot_frame"]
 
 
+#: Output cells of SceneCNN each view pixel reaches: cell i reads pixel rows 8i-12 .. 8i+15 (a
+#: 4-px patch, then two 3x3 convolutions, the first of stride 2), so a change to pixel rows y0..y1
+#: changes cells ceil((y0-15)/8) .. floor((y1+12)/8).
+_CELL_PX, _REACH_BEFORE, _REACH_AFTER = 8, 15, 12
+#: Cells of halo around a recomputed window: its crop's own padding reaches two cells in.
+_HALO = 2
+
+
+def changed_window(before: np.ndarray, after: np.ndarray, grid: int = GRID):
+    """The cells (i0, i1, j0, j1), inclusive, whose features can differ between two scene views,
+    or None if the views are equal. The C++ guide computes the same (cpp/torchscript/torch_guide.cpp)."""
+    ne = before != after
+    rows = np.flatnonzero(ne.reshape(ne.shape[0], -1).any(1))
+    if len(rows) == 0:
+        return None
+    cols = np.flatnonzero(ne[rows[0]:rows[-1] + 1].any(0).any(1))
+
+    def span(lo, hi):
+        return max(0, -((_REACH_BEFORE - lo) // _CELL_PX)), min(grid - 1, (hi + _REACH_AFTER) // _CELL_PX)
+
+    (i0, i1), (j0, j1) = span(int(rows[0]), int(rows[-1])), span(int(cols[0]), int(cols[-1]))
+    return i0, i1, j0, j1
+
+
+def paste(full: Tensor, part: Tensor, window, grid: int = GRID) -> Tensor:
+    """A copy of `full` (..., G*G) whose window of cells is `part` (..., h*w)."""
+    i0, i1, j0, j1 = window
+    out = full.clone()
+    out.view(-1, grid, grid)[:, i0:i1 + 1, j0:j1 + 1] = part.reshape(-1, i1 - i0 + 1, j1 - j0 + 1)
+    return out
+
+
 class SceneCache:
     """Scene features per arrangement for one map, computed when first seen: tree nodes that move
-    nothing share their parent's."""
+    nothing share their parent's. A node that moves something (a push, what the robot carries) has
+    its features computed from its parent's: the CNN runs only on the window of cells the change
+    can reach (a crop of the view with a halo), pasted into the parent's features, and each word's
+    projection likewise (`windows`). Equal views share one row."""
 
     def __init__(self, net: SceneNet, world: _core.World):
         self.net, self.world = net, world
         self.centre = torch.tensor([world.scene_centre(SCENE_SIZE, SCENE_PPM)], dtype=torch.float32)
         self.index: dict[bytes, int] = {}  # arrangement (State.scene_key) -> row of the features
-        self.projections: dict = {}  # (word, arrangement) -> the word's scene projection
-        self._buffer: Tensor | None = None  # the features, one row per arrangement, with room to grow
+        self.states: list = []  # per row, a state showing it (to render it again)
+        self.windows: dict[int, tuple] = {}  # row -> (parent row, i0, i1, j0, j1): what differs from the parent
+        self._rows: list[Tensor] = []  # the features, one (C, G, G) per row
+        #: (word, arrangement) -> the word's scene projection; the rows and windows for forward_frames
+        self.projections: dict = {"windows": self.windows, "rows": self._rows}
+
+    def _view(self, state) -> np.ndarray:
+        return self.world.observe_scene(state, SCENE_SIZE, SCENE_PPM)
 
     @torch.no_grad()
-    def lookup(self, states) -> Tensor:
-        """Rows of `features()` for each state, new arrangements computed in one batch."""
-        keys = [s.scene_key() for s in states]
-        fresh = {k: s for k, s in zip(keys, states) if k not in self.index}
-        if fresh:
-            images = torch.from_numpy(np.stack([self.world.observe_scene(s, SCENE_SIZE, SCENE_PPM) for s in fresh.values()]))
-            feats = self.net.cnn(images)
-            n = len(self.index)
-            if self._buffer is None or self._buffer.shape[0] < n + len(feats):  # grow by doubling: no copy per node
-                grown = torch.empty((max(16, 2 * (n + len(feats))),) + tuple(feats.shape[1:]))
-                if self._buffer is not None:
-                    grown[:n] = self._buffer[:n]
-                self._buffer = grown
-            self._buffer[n:n + len(feats)] = feats
-            for j, k in enumerate(fresh):
-                self.index[k] = n + j
-        return torch.tensor([self.index[k] for k in keys])
+    def lookup(self, states, parents=None) -> Tensor:
+        """Rows of `features()` for each state; `parents[i]`, the row of the state's tree parent
+        (or None), lets a new arrangement be computed from its parent's."""
+        rows = []
+        for i, s in enumerate(states):
+            key = s.scene_key()
+            row = self.index.get(key)
+            if row is None:
+                parent = None if parents is None else parents[i]
+                row = self.index[key] = self._compute(s, parent)
+            rows.append(row)
+        return torch.tensor(rows)
+
+    def _compute(self, state, parent: int | None) -> int:
+        image = self._view(state)
+        window = None
+        if parent is not None:
+            window = changed_window(self._view(self.states[parent]), image)
+            if window is None:
+                return parent  # the same view: the same features
+            i0, i1, j0, j1 = window
+            if (i1 - i0 + 1) * (j1 - j0 + 1) > GRID * GRID // 4:
+                window = None  # most of the view: the whole CNN is as cheap
+        if window is None:
+            feats = self.net.cnn(torch.from_numpy(image[None]))[0].contiguous()
+        else:
+            i0, i1, j0, j1 = window
+            a0, a1, b0, b1 = max(0, i0 - _HALO), min(GRID - 1, i1 + _HALO), max(0, j0 - _HALO), min(GRID - 1, j1 + _HALO)
+            crop = np.ascontiguousarray(image[_CELL_PX * a0:_CELL_PX * (a1 + 1), _CELL_PX * b0:_CELL_PX * (b1 + 1)])
+            part = self.net.cnn(torch.from_numpy(crop[None]))[0, :, i0 - a0:i1 - a0 + 1, j0 - b0:j1 - b0 + 1]
+            feats = paste(self._rows[parent].view(C_SCENE, -1), part, window).view(C_SCENE, GRID, GRID)
+        self._rows.append(feats)
+        self.states.append(state)
+        row = len(self._rows) - 1
+        if window is not None:
+            self.windows[row] = (parent,) + window
+        return row
 
     def features(self) -> Tensor:
-        return self._buffer[:len(self.index)]
+        return torch.stack(self._rows)
 
     @torch.no_grad()
-    def step(self, plans, states, hidden) -> "FrameOutputs":
-        """The network on (plan, state, hidden) triples."""
-        idx = self.lookup(states)
+    def step(self, plans, states, hidden, parents=None) -> "FrameOutputs":
+        """The network on (plan, state, hidden) triples; `parents` as in lookup."""
+        idx = self.lookup(states, parents)
         pose = torch.tensor([s.robot_pose for s in states], dtype=torch.float32)
         prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
-        feats = self.features()
-        return self.net.forward_frames(plans, feats, self.centre.expand(len(feats), 2), idx, pose, prop, hidden,
+        # The rows are read through projections["rows"]; one node needs no stacked copy of them all.
+        feats = self._rows[0][None] if len(states) == 1 else torch.stack(self._rows)
+        outs = self.net.forward_frames(plans, feats, self.centre.expand(len(self._rows), 2), idx, pose, prop, hidden,
                                        self.projections)
+        outs.scene_rows = idx.tolist()  #: each frame's row (a node's children compute theirs from it)
+        return outs
