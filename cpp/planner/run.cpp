@@ -51,7 +51,7 @@ PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, i
   }
   if (request.record_nodes)
     for (const auto& n : ns)
-      r.node_records.push_back({n.clause, n.guide.stop, n.guide.likelihood, n.guide.confidence, n.guide.proposal});
+      r.node_records.push_back({n.clause, n.guide.stop, n.guide.likelihood, n.guide.confidence, n.guide.proposal, n.parent});
   if (oracle) {
     r.judged = true;
     const Verdict v = oracle->judge(replayed);
@@ -64,6 +64,7 @@ PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, i
     for (size_t i = 0; i < ns.size(); ++i) {
       progress.push_back(i == 0 ? oracle->start(ns[0].world) : oracle->advance(progress[ns[i].parent], ns[i].world));
       if (progress.back().satisfied && !r.first_success_nodes) r.first_success_nodes = static_cast<int>(i) + 1;
+      if (request.record_nodes) r.node_records[i].completes = progress.back().satisfied;
     }
     // Success had the budget been smaller: the node the planner would have returned from its
     // first b nodes (the tree grows the same way up to there), judged as above.

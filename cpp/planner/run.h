@@ -31,6 +31,8 @@ struct NodeRecord {
   int clause = 0;
   double stop = 0, likelihood = 1, confidence = 0;
   MoveProposal proposal;
+  int parent = -1;           ///< the parent node's index
+  bool completes = false;    ///< the oracle: the path to this node completes the command (evaluation only)
 };
 
 struct PlanOutcome {

@@ -155,11 +155,11 @@ py::dict runPlan(const World& world, const std::string& tree, const py::object& 
     r["node_poses"] = all;
     r["selection_counts"] = o.selection_counts;
   }
-  if (record_nodes) {  // (clause, stop, q, confidence, mean, stddev, gripper) per node
+  if (record_nodes) {  // (clause, stop, q, confidence, mean, stddev, gripper, parent, completes) per node
     py::list rec;
     for (const NodeRecord& n : o.node_records)
       rec.append(py::make_tuple(n.clause, n.stop, n.likelihood, n.confidence, n.proposal.mean, n.proposal.stddev,
-                                n.proposal.gripper));
+                                n.proposal.gripper, n.parent, n.completes));
     r["node_outputs"] = rec;
   }
   r["success"] = o.judged ? py::object(py::bool_(o.success)) : py::object(py::none());

@@ -28,6 +28,23 @@ PAPER = {
 EVAL_PLAN_SEED = 1  #: the planner seed of every run (the episodes were verified with seed 0)
 
 
+def tree_stop_auc(stops: list[float], completes: list[bool]) -> float | None:
+    """How the stop probability ranks a tree's nodes (the root left out): the chance a node that
+    completes the command is rated above one that does not (ties half). None unless both occur."""
+    s = np.asarray(stops[1:], dtype=float)
+    c = np.asarray(completes[1:], dtype=bool)
+    if not c.any() or c.all():
+        return None
+    order = np.argsort(s, kind="mergesort")
+    ranks = np.empty(len(s))
+    sorted_s = s[order]
+    # average ranks over ties (1-based), then the Mann-Whitney statistic
+    _, first, counts = np.unique(sorted_s, return_index=True, return_counts=True)
+    ranks[order] = np.repeat(first + (counts + 1) / 2.0, counts)
+    pos = c.sum()
+    return float((ranks[c].sum() - pos * (pos + 1) / 2.0) / (pos * (len(s) - pos)))
+
+
 def _job(args):
     split, seed, index, planners, nodes, models, budgets = args
     from .planning import plan
@@ -40,6 +57,7 @@ def _job(args):
     world = _core.World(ep["map"])
     out = {"verb": parse_sexpr(ep["tree"]).clauses[0].word}
     for p in planners:
+        record = p in ("ours", "bow")  # the learned stop's ranking of the tree's nodes
         if budgets:  # one run at the largest budget; the smaller ones (the table's included) from its bookkeeping
             r = plan(ep, p, nodes=max(budgets), seed=EVAL_PLAN_SEED, world=world, model=models.get(p), budgets=budgets)
             at = dict(zip(budgets, r.success_at))
@@ -47,10 +65,12 @@ def _job(args):
             out[p] = {"success": bool(at[nodes]), "first_success_nodes": None if p == "rnn" else first,
                       "success_at": [bool(v) for v in r.success_at], "guide": r.guide}
             continue
-        r = plan(ep, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p))
+        r = plan(ep, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p), record_nodes=record)
         # RNN-Only builds no tree: its path is all it has.
         out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes,
                   "guide": r.guide}
+        if record:
+            out[p]["tree_stop_auc"] = tree_stop_auc(r.node_stops, r.node_completes)
     return out
 
 
@@ -83,10 +103,21 @@ def summarise_column(runs: list[dict], planners: list[str]) -> dict:
                                                / max(len(runs), 1), 3)
             entry["median_nodes_to_success"] = float(np.median(firsts)) if firsts else None
             entry["median_over"] = len(firsts)
-        verbs: dict[str, list[bool]] = {}
+        verbs: dict[str, list[dict]] = {}
         for r in runs:
-            verbs.setdefault(r.get("verb", ""), []).append(r[p]["success"])
-        entry["per_verb"] = {v: {"success_rate": round(sum(x) / len(x), 3), "n": len(x)} for v, x in sorted(verbs.items())}
+            verbs.setdefault(r.get("verb", ""), []).append(r[p])
+        entry["per_verb"] = {}
+        for v, rs in sorted(verbs.items()):
+            e = {"success_rate": round(sum(x["success"] for x in rs) / len(rs), 3), "n": len(rs)}
+            if p != "rnn":
+                e["tree_success_rate"] = round(sum(x["first_success_nodes"] is not None for x in rs) / len(rs), 3)
+            aucs = [x["tree_stop_auc"] for x in rs if x.get("tree_stop_auc") is not None]
+            if aucs:
+                e["tree_stop_auc"], e["tree_stop_auc_over"] = round(float(np.mean(aucs)), 3), len(aucs)
+            entry["per_verb"][v] = e
+        aucs = [r[p]["tree_stop_auc"] for r in runs if r[p].get("tree_stop_auc") is not None]
+        if aucs:  # mean over the trees that hold both completing and other nodes
+            entry["tree_stop_auc"], entry["tree_stop_auc_over"] = round(float(np.mean(aucs)), 3), len(aucs)
         out[p] = entry
     return out
 
@@ -188,6 +219,14 @@ def format_table(res: dict) -> str:
         cells = "".join((f"{cols[c]['tree_success_rate']:.3f} / " + (f"{cols[c]['median_nodes_to_success']:.0f}"
                          if cols[c]["median_nodes_to_success"] is not None else "-")).rjust(28) for c in columns)
         lines.append(f"{NAMES[p]:<12s}" + cells)
+    learned = [p for p, cols in res["results"].items() if "tree_stop_auc" in cols[columns[0]]]
+    if learned:
+        lines.append("how the stop probability ranks the tree's nodes: completing over the rest (AUC; 0.5 is chance)")
+        for p in learned:
+            cols = res["results"][p]
+            lines.append(f"{NAMES[p]:<12s}" + "".join(f"{cols[c].get('tree_stop_auc', float('nan')):.3f} "
+                                                      f"(over {cols[c].get('tree_stop_auc_over', 0)})".rjust(28)
+                                                      for c in columns))
     return "\n".join(lines)
 
 

@@ -40,6 +40,8 @@ class PlanResult:
     first_success_nodes: int | None = None  #: nodes built when the tree first held a node completing the command (None: never, or no command)
     success_at: list = field(default_factory=list)  #: per budget asked for: would the path returned from the first b nodes have succeeded
     guide: str = ""  #: how the network guided: "torchscript" or "python" ("" without a network)
+    node_stops: list = field(default_factory=list, repr=False)  #: with record_nodes: every node's stop probability, in the order built
+    node_completes: list = field(default_factory=list, repr=False)  #: with record_nodes: whether the oracle says each node completes the command
 
     @property
     def final_state(self):
@@ -84,12 +86,13 @@ def load_cached(folder: str):
 
 def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0, guide: _core.Guide | None = None,
          world: _core.World | None = None, time_limit: float = 0.0, model: str | None = None,
-         budgets: tuple = (), guide_path: str = "auto", **params) -> PlanResult:
+         budgets: tuple = (), guide_path: str = "auto", record_nodes: bool = False, **params) -> PlanResult:
     """Plans for `episode` (a dict with "map" and "tree"). `params` set the planner's tunables
     (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early).
     `budgets` (node counts): `success_at` says for each whether the path the planner would have
     returned from its first that many nodes completes the command (the tree grows the same way).
-    `guide_path` (ours, bow): see GUIDE_PATHS."""
+    `guide_path` (ours, bow): see GUIDE_PATHS. `record_nodes`: fill `node_stops` and
+    `node_completes` (evaluation: how the stop probability ranks the tree's nodes)."""
     world = world or _core.World(episode["map"])
     tree = episode.get("tree") or ""
     if guide is None and planner not in PLANNERS:
@@ -109,15 +112,15 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0
             if planner != "rnn":
                 fast = _torch_guide(folder, episode["tree"], world, guide_path)
                 if fast is not None:
-                    r = _run(world, episode["tree"], fast, nodes, seed, time_limit, params, budgets)
+                    r = _run(world, episode["tree"], fast, nodes, seed, time_limit, params, budgets, record_nodes)
                     r.guide = "torchscript"
                     return r
             return _plan_with_model(episode, planner, nodes, seed, world, time_limit, load_cached(folder), params,
-                                    budgets)
+                                    budgets, record_nodes)
         finally:
             torch.set_num_threads(threads)
     how = guide if guide is not None else planner
-    return _run(world, tree, how, nodes, seed, time_limit, params, budgets)
+    return _run(world, tree, how, nodes, seed, time_limit, params, budgets, record_nodes)
 
 
 _LEXICONS: dict = {}
@@ -153,7 +156,8 @@ def _torch_guide(folder: str, tree: str, world, guide_path: str):
     return _torch.TorchGuide(_LEXICONS[key], world, tree)
 
 
-def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params, budgets=()) -> PlanResult:
+def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params, budgets=(),
+                     record_nodes=False) -> PlanResult:
     if planner == "rnn":
         from .models.rollout import greedy_rollout
 
@@ -167,16 +171,18 @@ def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, para
 
     guide = SceneModelGuide(net, episode["tree"], world) if getattr(net, "view", "") == "scene" \
         else ModelGuide(net, episode["tree"])
-    r = _run(world, episode["tree"], guide, nodes, seed, time_limit, params, budgets)
+    r = _run(world, episode["tree"], guide, nodes, seed, time_limit, params, budgets, record_nodes)
     r.guide = "python"
     return r
 
 
-def _run(world, tree, how, nodes, seed, time_limit, params, budgets=()) -> PlanResult:
+def _run(world, tree, how, nodes, seed, time_limit, params, budgets=(), record_nodes=False) -> PlanResult:
     r = _core.plan(world, tree, how, int(nodes), int(seed), float(time_limit),
                    {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in params.items()},
-                   budgets=[int(b) for b in budgets])
+                   budgets=[int(b) for b in budgets], record_nodes=record_nodes)
+    recs = r.get("node_outputs", [])
     return PlanResult(success=r["success"], nodes=r["nodes"], iterations=r["iterations"], seconds=r["seconds"],
                       stop_prob=r["stop_prob"], path=r["path"], moves=r["moves"], states=r["states"],
                       tree=r["tree"], reason=r["reason"] if r["success"] is not None else "",
-                      first_success_nodes=r["first_success_nodes"], success_at=list(r["success_at"]))
+                      first_success_nodes=r["first_success_nodes"], success_at=list(r["success_at"]),
+                      node_stops=[n[1] for n in recs], node_completes=[n[8] for n in recs])

@@ -124,6 +124,12 @@ def test_eval_prints_the_table_and_json(tmp_path):
         assert "median_nodes_to_success" in v
     with Image.open(plot) as im:  # matplotlib writes RGBA
         assert im.size[0] > 300 and im.size[1] > 200 and np.asarray(im).std() > 10
+    r = run("eval", "--experiment", "concepts", "--planners", "ours", "--count", "1", "--seed", "5", "--json")
+    assert r.returncode == 0, r.stderr
+    for v in json.loads(r.stdout)["results"]["ours"].values():
+        assert v["guide"] == "torchscript"  # make setup exported the default model: eval takes the C++ guide
+        assert all("tree_success_rate" in e for e in v["per_verb"].values())
+        assert v.get("tree_stop_auc") is None or 0.0 <= v["tree_stop_auc"] <= 1.0
     curve = tmp_path / "budgets.png"
     r = run("eval", "--experiment", "concepts", "--planners", "oracle", "--count", "2", "--seed", "5",
             "--budgets", "50,100", "--budget-plot", str(curve), "--json")

@@ -71,3 +71,14 @@ def test_langrrt_diagnose_prints_every_figure(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(tmp_path), "--data", str(data)],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "no model.pt" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+def test_the_tree_stop_auc_ranks_completing_nodes_over_the_rest_ties_half():
+    from langrrt.evaluate import tree_stop_auc
+
+    # The root (first) is left out of the ranking.
+    assert tree_stop_auc([0.99, 0.1, 0.2, 0.9, 0.8], [True, False, False, True, True]) == 1.0
+    assert tree_stop_auc([0.0, 0.9, 0.1], [False, False, True]) == 0.0
+    assert tree_stop_auc([0.0, 0.5, 0.5], [False, True, False]) == 0.5
+    assert tree_stop_auc([0.0, 0.3, 0.6, 0.3], [False, True, False, False]) == 0.25
+    assert tree_stop_auc([0.0, 0.3], [False, True]) is None  # one class only

@@ -66,7 +66,8 @@ def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch,
         clauses.add(a[0])
         for x, y in zip(a[1:4], b[1:4]):  # stop, q, confidence
             assert x == pytest.approx(y, abs=1e-5)
-        for xs, ys in zip(a[4:], b[4:]):  # proposal: mean, stddev, gripper
+        assert a[7:] == b[7:]  # the parent, and whether the oracle says the node completes the command
+        for xs, ys in zip(a[4:7], b[4:7]):  # proposal: mean, stddev, gripper
             assert xs == pytest.approx(ys, abs=1e-5)
     assert len(py["path"]) == len(cpp["path"])
     for p, q in zip(py["path"], cpp["path"]):
@@ -176,6 +177,8 @@ def test_a_bad_export_is_named_in_one_line_with_status_2_and_raises_from_python(
     ("[1, 2]", "expected a JSON object"),
     ('{"tree": "(touch ball)"}', "map: missing field"),
     ("{oops", "not JSON"),
+    ('{"map": {"bounds": [0, 0, 1, 1]}, "tree": "(touch ball)"}', "map"),
+    ('{"map": {}, "tree": "(touch ball)", "version": 7}', "unsupported episode version"),
 ])
 def test_a_bad_episode_is_named_with_status_2(content, message, exports, tmp_path):
     path = tmp_path / "bad.json"
