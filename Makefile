@@ -3,6 +3,7 @@
 # make test:  setup + pytest + the C++ tests (ctest)
 # make bench: setup + the speed benchmark
 # make regress / make regress-bless: the regression suite; rewrite its goldens
+# make tables: the paper's four experiments (K = 200), figures and README tables, resumable
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -29,7 +30,7 @@ CORE_SOURCES := $(wildcard cpp/*/*.cpp cpp/*/*.h tests/cpp/*.cpp tests/cpp/*.h) 
 # weights whenever they or the code that scripts them change; kept out of git.
 EXPORTS := export/default/torchscript/manifest.json export/default-bow/torchscript/manifest.json
 
-.PHONY: setup apt demo test bench clean regress regress-bless
+.PHONY: setup apt demo test bench clean regress regress-bless tables
 
 setup: apt $(PKG_STAMP) $(EXPORTS)
 
@@ -70,6 +71,10 @@ test: setup
 
 bench: setup
 	$(VENV)/bin/langrrt bench
+
+# All four of the paper's tables, their figures (docs/) and the README's tables; resumes from out/eval.
+tables: setup
+	$(VENV)/bin/langrrt eval --all --count 200 --seed 7000 --workers 2 --results out/eval
 
 # The scripted regression suite (tests/regression): a table of what changed, exit 1 if anything did.
 regress: setup

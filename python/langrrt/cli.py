@@ -235,10 +235,21 @@ def _train_scene(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from .evaluate import bar_plot, budget_plot, format_table, run_eval
+    from .evaluate import bar_plot, budget_plot, format_table, run_all, run_eval
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
+    if args.all:
+        if args.experiment or args.budgets or args.plot or args.budget_plot:
+            raise UsageError("--all: runs every experiment with its own budgets and figures (no --experiment, "
+                             "--budgets, --plot or --budget-plot)")
+        readme = Path(__file__).resolve().parents[2] / "README.md"
+        res = run_all(args.count, args.seed, args.workers, models, args.results or "out/eval", args.docs,
+                      readme if readme.exists() else None, progress=not args.json)
+        print(json.dumps(res) if args.json else "\n\n".join(format_table(r) for r in res.values()))
+        return 0
+    if not args.experiment:
+        raise UsageError("--experiment: required (or --all)")
     budgets = None
     if args.budgets:
         try:
@@ -249,7 +260,7 @@ def cmd_eval(args) -> int:
         raise UsageError("--budget-plot: needs --budgets")
     try:
         res = run_eval(args.experiment, planners, args.nodes, args.count, args.seed, args.workers, models,
-                       progress=not args.json, budgets=budgets)
+                       progress=not args.json, budgets=budgets, results_dir=args.results)
     except ValueError as e:
         raise UsageError(str(e)) from None
     if args.plot:
@@ -431,7 +442,13 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("eval", help="the paper's experiments: every planner on the same fresh episodes")
-    ev.add_argument("--experiment", required=True, choices=["concepts", "generalisation", "sentences"])
+    ev.add_argument("--experiment", choices=["concepts", "generalisation", "sentences", "paraphrases"])
+    ev.add_argument("--all", action="store_true",
+                    help="every experiment and planner: JSON under --results, figures and docs/tables.md under --docs, "
+                         "the README's tables between their markers (what make tables runs)")
+    ev.add_argument("--results", help="keep each episode's outcome in this folder as it finishes, and resume from it "
+                                      "(default with --all: out/eval)")
+    ev.add_argument("--docs", default="docs", help="with --all: where the figures and tables.md go")
     ev.add_argument("--planners", default="rnn,bow,ours,oracle")
     ev.add_argument("--nodes", type=_positive, help="planner budget (default: the experiment's, 500 or 600)")
     ev.add_argument("--count", type=_positive, default=200, help="episodes per column")

@@ -3,15 +3,24 @@ on the same episodes and planner seed, success judged by the oracle on the retur
 
 from __future__ import annotations
 
+import json
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
+
+from .io import write_atomic
 
 EXPERIMENTS = {
     "concepts": {"columns": {"two": "test-2", "five_six": "test-56"}, "nodes": 500},
     "generalisation": {"columns": {"obstacles": "obstacles", "cuplid": "cuplid", "door": "door"}, "nodes": 500},
     "sentences": {"columns": {"1": "seq-1", "2": "seq-2", "3": "seq-3"}, "nodes": 600},
+    # The user study: fresh test episodes, their commands reworded (language/paraphrase.py); the
+    # learned planners plan from the parse of the rewording, the oracle judges the true tree.
+    "paraphrases": {"columns": {"reworded": "test"}, "nodes": 500, "paraphrase": True},
 }
+#: Relations the oracle judges alike (cpp/language/oracle.cpp): a parse that swaps them means the same.
+_SAME_RELATION = {"on_the_left_of": "left_of", "on_the_right_of": "right_of", "top_of": "above", "bottom_of": "below"}
 PLANNERS = ("rnn", "bow", "ours", "oracle")
 NAMES = {"rnn": "RNN-Only", "bow": "BoW", "ours": "Ours", "oracle": "RRT+Oracle"}
 #: The paper's figures (Kuo, Katz, Barbu 2020, Tables I-III).
@@ -24,6 +33,8 @@ PAPER = {
                        "oracle": {"obstacles": .52, "cuplid": .08, "door": .35}},
     "sentences": {"rnn": {"1": .17, "2": 0.0, "3": 0.0}, "bow": {"1": .40, "2": .12, "3": .06},
                   "ours": {"1": .58, "2": .33, "3": .10}, "oracle": {"1": .52, "2": .25, "3": .12}},
+    "paraphrases": {"rnn": {"reworded": .17}, "bow": {"reworded": .40}, "ours": {"reworded": .49},
+                    "oracle": {"reworded": .51}},
 }
 EVAL_PLAN_SEED = 1  #: the planner seed of every run (the episodes were verified with seed 0)
 
@@ -45,8 +56,31 @@ def tree_stop_auc(stops: list[float], completes: list[bool]) -> float | None:
     return float((ranks[c].sum() - pos * (pos + 1) / 2.0) / (pos * (len(s) - pos)))
 
 
+def _canonical(tree: str | None) -> str | None:
+    if tree is None:
+        return None
+    for k, v in _SAME_RELATION.items():
+        tree = tree.replace(f"({k} ", f"({v} ")
+    return tree
+
+
+def reworded(tree: str, seed: int, index: int) -> dict:
+    """The paraphrase experiment's rewording of episode (seed, index) and what the parser makes of it."""
+    from .language.paraphrase import paraphrase
+    from .language.parser import ParseError, parse
+    from .language.tree import parse_sexpr
+
+    text = paraphrase(parse_sexpr(tree), np.random.default_rng([seed, index, 0x5EED]))
+    try:
+        parsed = str(parse(text).tree)
+    except ParseError:
+        parsed = None
+    return {"text": text, "parsed": parsed, "exact": parsed == tree,
+            "equivalent": parsed is not None and _canonical(parsed) == _canonical(tree)}
+
+
 def _job(args):
-    split, seed, index, planners, nodes, models, budgets = args
+    split, seed, index, planners, nodes, models, budgets, para = args
     from .planning import plan
     from .verify import verified_episode
     from . import _core
@@ -56,22 +90,49 @@ def _job(args):
     ep, _ = verified_episode(split, seed, index)
     world = _core.World(ep["map"])
     out = {"verb": parse_sexpr(ep["tree"]).clauses[0].word}
+    judge = None
+    if para:
+        out["paraphrase"] = rw = reworded(ep["tree"], seed, index)
+        judge = _core.Oracle(world, ep["tree"])  # the true command judges every planner
     for p in planners:
         record = p in ("ours", "bow")  # the learned stop's ranking of the tree's nodes
+        target = ep
+        if para and p != "oracle":  # RRT+Oracle keeps its true goal test: that is what it stands for
+            if out["paraphrase"]["parsed"] is None:
+                out[p] = {"success": False, "first_success_nodes": None, "guide": "", "parsed": False}
+                if budgets:
+                    out[p]["success_at"] = [False] * len(budgets)
+                continue
+            target = dict(ep, tree=rw["parsed"])
         if budgets:  # one run at the largest budget; the smaller ones (the table's included) from its bookkeeping
-            r = plan(ep, p, nodes=max(budgets), seed=EVAL_PLAN_SEED, world=world, model=models.get(p), budgets=budgets)
+            r = plan(target, p, nodes=max(budgets), seed=EVAL_PLAN_SEED, world=world, model=models.get(p), budgets=budgets)
             at = dict(zip(budgets, r.success_at))
             first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
             out[p] = {"success": bool(at[nodes]), "first_success_nodes": None if p == "rnn" else first,
                       "success_at": [bool(v) for v in r.success_at], "guide": r.guide}
-            continue
-        r = plan(ep, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p), record_nodes=record)
-        # RNN-Only builds no tree: its path is all it has.
-        out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes,
-                  "guide": r.guide}
-        if record:
-            out[p]["tree_stop_auc"] = tree_stop_auc(r.node_stops, r.node_completes)
+        else:
+            r = plan(target, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p), record_nodes=record)
+            # RNN-Only builds no tree: its path is all it has.
+            out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes,
+                      "guide": r.guide}
+            if record:
+                out[p]["tree_stop_auc"] = tree_stop_auc(r.node_stops, r.node_completes)
+        if target is not ep:  # planned from a parse: the true tree judges the path; the tree's bookkeeping
+            out[p]["success"] = bool(judge.judge(r.states)["satisfied"])  # is the parse's, kept only if exact
+            if not rw["exact"]:
+                out[p].update(first_success_nodes=None, tree_stop_auc=None)
+                if budgets:
+                    out[p]["success_at"] = [out[p]["success"]] * len(budgets)
     return out
+
+
+def _load_done(folder: Path | None, key: str) -> dict | None:
+    if folder is None:
+        return None
+    try:
+        return json.loads((folder / f"{key}.json").read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -123,10 +184,13 @@ def summarise_column(runs: list[dict], planners: list[str]) -> dict:
 
 
 def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int, seed: int, workers: int = 1,
-             models: dict | None = None, progress: bool = True, budgets: list[int] | None = None) -> dict:
+             models: dict | None = None, progress: bool = True, budgets: list[int] | None = None,
+             results_dir: str | Path | None = None) -> dict:
     """Every planner on the same `count` episodes per column. With `budgets`, each plan runs once
     at the largest and the success it would have had at every budget is recorded as well
-    (`budget_curve` per column), the table's budget among them."""
+    (`budget_curve` per column), the table's budget among them. With `results_dir`, each
+    episode's outcome is written there as it finishes (atomically), and a rerun with the same
+    settings reads the finished ones instead of planning them again: a killed run resumes."""
     from tqdm import tqdm
 
     if experiment not in EXPERIMENTS:
@@ -140,29 +204,68 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
     budgets = sorted(set(budgets) | {nodes}) if budgets else []
     if budgets and budgets[0] < 1:
         raise ValueError("budgets: node budgets must be at least 1")
+    para = bool(spec.get("paraphrase"))
+    folder = None
+    if results_dir is not None:
+        # One folder per setting that changes an outcome; the models by the digest of their weights.
+        from .export import model_digest
+        from .planning import default_model
+
+        digests = {p: model_digest(models.get(p) or default_model(p))[:12] for p in planners if p in ("ours", "bow", "rnn")}
+        setting = json.dumps({"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED,
+                              "budgets": budgets, "models": digests}, sort_keys=True)
+        import hashlib
+
+        folder = Path(results_dir) / f"{experiment}-seed{seed}-{hashlib.sha256(setting.encode()).hexdigest()[:10]}"
+        folder.mkdir(parents=True, exist_ok=True)
+        write_atomic(folder / "setting.json", (setting + "\n").encode())
     results = {p: {} for p in planners}
     for column, split in spec["columns"].items():
-        jobs = [(split, seed, i, planners, nodes, models, budgets) for i in range(count)]
-        bar = tqdm(total=count, desc=f"{experiment} {column}", disable=not progress, leave=False)
-        runs = []
-        if workers > 1:
+        runs: list[dict | None] = [None] * count
+        todo = []
+        for i in range(count):
+            done = _load_done(folder, f"{column}-{i}")
+            if done is not None and all(p in done for p in planners):
+                runs[i] = done
+            else:
+                todo.append(i)
+        bar = tqdm(total=count, initial=count - len(todo), desc=f"{experiment} {column}", disable=not progress, leave=False)
+        jobs = [(split, seed, i, planners, nodes, models, budgets, para) for i in todo]
+
+        def finished(i, r):
+            runs[i] = r
+            if folder is not None:
+                write_atomic(folder / f"{column}-{i}.json", (json.dumps(r) + "\n").encode())
+            bar.update()
+
+        if workers > 1 and jobs:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                for r in pool.map(_job, jobs):
-                    runs.append(r)
-                    bar.update()
+                for i, r in zip(todo, pool.map(_job, jobs)):
+                    finished(i, r)
         else:
-            for j in jobs:
-                runs.append(_job(j))
-                bar.update()
+            for i, j in zip(todo, jobs):
+                finished(i, _job(j))
         bar.close()
         for p, entry in summarise_column(runs, planners).items():
             if budgets:
                 entry["budget_curve"] = {"budgets": budgets, "success_rate": [
                     round(sum(r[p]["success_at"][k] for r in runs) / len(runs), 3) for k in range(len(budgets))]}
             results[p][column] = entry
+        if para:
+            rw = [r["paraphrase"] for r in runs]
+            results.setdefault("_parse", {})[column] = {
+                "parse_accuracy": round(sum(x["exact"] for x in rw) / len(rw), 3),
+                "parse_equivalent": round(sum(x["equivalent"] for x in rw) / len(rw), 3),
+                "parse_failed": round(sum(x["parsed"] is None for x in rw) / len(rw), 3), "n": len(rw),
+                "examples": [{"text": x["text"], "parsed": x["parsed"]} for x in rw[:5]]}
+    parse_stats = results.pop("_parse", None)
     out = {"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED, "results": results}
     if budgets:
         out["budgets"] = budgets
+    if parse_stats:
+        out["parse"] = parse_stats
+    if folder is not None:
+        out["results_dir"] = str(folder)
     return out
 
 
@@ -227,7 +330,81 @@ def format_table(res: dict) -> str:
             lines.append(f"{NAMES[p]:<12s}" + "".join(f"{cols[c].get('tree_stop_auc', float('nan')):.3f} "
                                                       f"(over {cols[c].get('tree_stop_auc_over', 0)})".rjust(28)
                                                       for c in columns))
+    for c, st in (res.get("parse") or {}).items():
+        lines.append(f"the rewordings ({c}): parsed back to the true tree {st['parse_accuracy']:.3f}, to one the oracle "
+                     f"judges alike {st['parse_equivalent']:.3f}, not parsed {st['parse_failed']:.3f} (n = {st['n']}); "
+                     "RRT+Oracle keeps the true tree")
     return "\n".join(lines)
+
+
+def markdown_table(res: dict, command: str = "") -> str:
+    """The experiment's table in Markdown, beside the paper's: the returned path's success with n
+    and its 95% interval, how often the tree held a completing node, and (learned planners) how
+    the stop probability ranks the tree's nodes."""
+    columns = list(EXPERIMENTS[res["experiment"]]["columns"])
+    paper = PAPER[res["experiment"]]
+    head = "| planner | " + " | ".join(f"{c}: success [95% CI] (paper) | {c}: tree success" for c in columns) + " |"
+    lines = [head, "|---|" + "---|---|" * len(columns)]
+    for p, cols in res["results"].items():
+        cells = []
+        for c in columns:
+            e = cols[c]
+            cells.append(f"{e['success_rate']:.3f} [{e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}] ({paper[p][c]:.2f})")
+            cells.append(f"{e['tree_success_rate']:.3f}" if "tree_success_rate" in e else "–")
+        lines.append(f"| {NAMES[p]} | " + " | ".join(cells) + " |")
+    n = next(iter(res["results"].values()))[columns[0]]["n"]
+    notes = [f"K = {n} episodes per column, episode seed {res['seed']}, plan seed {res['plan_seed']}, "
+             f"{res['nodes']} nodes" + (f"; `{command}`" if command else "") + "."]
+    learned = [p for p, cols in res["results"].items() if "tree_stop_auc" in cols[columns[0]]]
+    if learned:
+        notes.append("Stop AUC within the tree (completing nodes ranked over the rest; 0.5 is chance): " + "; ".join(
+            f"{NAMES[p]} " + ", ".join(f"{c} {res['results'][p][c]['tree_stop_auc']:.2f}" for c in columns
+                                        if "tree_stop_auc" in res["results"][p][c]) for p in learned) + ".")
+    for c, st in (res.get("parse") or {}).items():
+        notes.append(f"Rewordings ({c}): {st['parse_accuracy']:.3f} parse back to the true tree, {st['parse_equivalent']:.3f} "
+                     f"to one the oracle judges alike, {st['parse_failed']:.3f} do not parse.")
+    return "\n".join(lines) + "\n\n" + " ".join(notes) + "\n"
+
+
+#: Which experiments `--all` draws success-against-budget curves for (one run at the largest budget).
+ALL_BUDGETS = {"concepts": [50, 100, 200, 500, 1000, 2000], "generalisation": [50, 100, 200, 500, 1000, 2000]}
+
+
+def run_all(count: int, seed: int, workers: int, models: dict, results_dir: str | Path, docs: str | Path,
+            readme: str | Path | None, progress: bool = True) -> dict:
+    """Every experiment with every planner: the JSON under results_dir, the bar charts and budget
+    curves under docs/, docs/tables.md, and the README's tables between their markers
+    (<!-- table:NAME --> ... <!-- /table:NAME -->). Resumes from results_dir."""
+    docs = Path(docs)
+    docs.mkdir(parents=True, exist_ok=True)
+    out, md = {}, ["# The paper's four experiments\n", "Regenerated by `make tables` "
+                   f"(`langrrt eval --all --count {count} --seed {seed}`); per-episode results resume from `{results_dir}`.\n"]
+    for name in EXPERIMENTS:
+        budgets = ALL_BUDGETS.get(name)
+        res = run_eval(name, list(PLANNERS), None, count, seed, workers, models, progress, budgets, results_dir)
+        write_atomic(Path(results_dir) / f"{name}.json", (json.dumps(res, indent=1) + "\n").encode())
+        bar_plot(res, str(docs / f"{name}.png"))
+        if budgets:
+            budget_plot(res, str(docs / f"{name}-budget.png"))
+        command = f"langrrt eval --experiment {name} --count {count} --seed {seed}" + (
+            f" --budgets {','.join(map(str, budgets))}" if budgets else "")
+        table = markdown_table(res, command)
+        md += [f"## {name}\n", table, f"![{name}]({name}.png)\n"] + ([f"![{name} budget]({name}-budget.png)\n"] if budgets else [])
+        out[name] = res
+        if readme is not None:
+            _replace_marked(Path(readme), f"table:{name}", table)
+    write_atomic(docs / "tables.md", "\n".join(md).encode())
+    return out
+
+
+def _replace_marked(path: Path, marker: str, text: str) -> None:
+    """Replaces what stands between <!-- marker --> and <!-- /marker --> in the file, if both are there."""
+    s = path.read_text()
+    start, end = f"<!-- {marker} -->", f"<!-- /{marker} -->"
+    a, b = s.find(start), s.find(end)
+    if a < 0 or b < a:
+        return
+    write_atomic(path, (s[:a + len(start)] + "\n" + text + s[b:]).encode())
 
 
 def bar_plot(res: dict, path: str) -> None:

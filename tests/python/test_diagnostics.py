@@ -82,3 +82,12 @@ def test_the_tree_stop_auc_ranks_completing_nodes_over_the_rest_ties_half():
     assert tree_stop_auc([0.0, 0.5, 0.5], [False, True, False]) == 0.5
     assert tree_stop_auc([0.0, 0.3, 0.6, 0.3], [False, True, False, False]) == 0.25
     assert tree_stop_auc([0.0, 0.3], [False, True]) is None  # one class only
+
+
+def test_wilson_intervals_match_known_values():
+    from langrrt.evaluate import wilson
+
+    for (k, n), (lo, hi) in {(5, 10): (0.2366, 0.7634), (0, 10): (0.0, 0.2775), (10, 10): (0.7225, 1.0),
+                             (81, 263): (0.2553, 0.3662)}.items():
+        got = wilson(k, n)
+        assert abs(got[0] - lo) < 1e-3 and abs(got[1] - hi) < 1e-3, (k, n, got)

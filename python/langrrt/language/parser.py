@@ -64,6 +64,9 @@ _VARIANTS = {
     ("under",): "below", ("beneath",): "below", ("underneath",): "below", ("over",): "above",
     ("toward",): "towards", ("to",): "towards", ("in", "the", "direction", "of"): "towards",
     ("away", "of"): "away_from",
+    # Multi-word verbs people use that WordNet does not list as one verb.
+    ("get", "close", "to"): "approach", ("go", "over", "to"): "approach", ("come", "close", "to"): "approach",
+    ("make", "contact", "with"): "touch", ("get", "far", "from"): "leave", ("get", "away", "from"): "leave",
 }
 # Filler, dropped wherever it stands (longest first).
 _FILLER = [
@@ -72,6 +75,7 @@ _FILLER = [
     ("try", "to"), ("that", "is"), ("which", "is"), ("that's",), ("after", "that"),
     ("the",), ("a",), ("an",), ("please",), ("kindly",), ("now",), ("then",), ("and",), ("next",),
     ("first",), ("finally",), ("afterwards",), ("robot",), ("just",), ("one",), ("object",),
+    ("thanks",), ("thank", "you"),
 ]
 _PHRASES = sorted(list(_CANONICAL.items()) + list(_VARIANTS.items()), key=lambda kv: -len(kv[0]))
 _FILLER.sort(key=lambda t: -len(t))
