@@ -1,6 +1,9 @@
 #include "planner/planner.h"
 
+#include <sstream>
+
 #include <cmath>
+#include <sstream>
 
 #include <ompl/base/Goal.h>
 #include <ompl/base/PlannerData.h>
@@ -145,8 +148,34 @@ void LangRRT::evaluate(Node& node, const Node* parent) {
   if (answers_.size() != 1)
     throw InputError("guide: evaluate returned " + std::to_string(answers_.size()) + " results for 1 query");
   node.guide = std::move(answers_[0]);
-  if (!std::isfinite(node.guide.likelihood) || node.guide.likelihood < 0)
-    throw InputError("guide: likelihood must be a finite number >= 0");
+  checkAnswer(node.guide);
+}
+
+void LangRRT::checkAnswer(const GuideOutput& g) {
+  // A bad answer is an error naming the field, never a number taken as it comes: NaN would
+  // poison selection and sampling silently, a stop or confidence outside [0, 1] means the guide
+  // has a bug, not a preference.
+  auto bad = [](const std::string& field, const std::string& rule, double v) {
+    std::ostringstream os;
+    os << "guide: " << field << " must be " << rule << ", got " << v;
+    return InputError(os.str());
+  };
+  if (!std::isfinite(g.likelihood) || g.likelihood < 0) throw bad("likelihood", "a finite number >= 0", g.likelihood);
+  if (!(g.stop >= 0.0 && g.stop <= 1.0)) throw bad("stop", "a probability in [0, 1]", g.stop);
+  if (!(g.confidence >= 0.0 && g.confidence <= 1.0)) throw bad("confidence", "a probability in [0, 1]", g.confidence);
+  static const char* axis[] = {"forward", "lateral", "turn"};
+  static const char* grip[] = {"keep", "open", "close"};
+  double total = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    if (!std::isfinite(g.proposal.mean[k]))
+      throw bad(std::string("proposal mean[") + axis[k] + "]", "finite", g.proposal.mean[k]);
+    if (!std::isfinite(g.proposal.stddev[k]) || g.proposal.stddev[k] < 0)
+      throw bad(std::string("proposal stddev[") + axis[k] + "]", "a finite number >= 0", g.proposal.stddev[k]);
+    if (!std::isfinite(g.proposal.gripper[k]) || g.proposal.gripper[k] < 0)
+      throw bad(std::string("proposal gripper[") + grip[k] + "]", "a finite chance >= 0", g.proposal.gripper[k]);
+    total += g.proposal.gripper[k];
+  }
+  if (!(total > 0)) throw bad("proposal gripper", "chances with a positive sum", total);
 }
 
 int LangRRT::addNode(Node node) {

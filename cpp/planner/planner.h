@@ -93,6 +93,8 @@ class LangRRT : public ompl::base::Planner {
  private:
   int addNode(Node node);
   void evaluate(Node& node, const Node* parent);
+  /// Throws InputError naming the field when a guide's answer is out of range or not finite.
+  static void checkAnswer(const GuideOutput& g);
   Move steer(const Node& from, double x, double y, double theta);
   /// One selection: the node to extend and the uniform sample (x, y, theta) that chose it.
   int select(double* x, double* y, double* theta);

@@ -62,16 +62,35 @@ class PyGuideBase : public Guide {
         py::gil_scoped_acquire g;
         delete static_cast<const py::object*>(p);
       });
-      o.stop = a[1].cast<double>();
-      o.likelihood = a[2].cast<double>();
-      o.confidence = a[3].cast<double>();
+      // Each field cast with its name, so a malformed answer says which (the range checks follow in the planner).
+      auto number = [&](const py::handle& h, const char* field) {
+        try {
+          return h.cast<double>();
+        } catch (const py::cast_error&) {
+          throw InputError(std::string("guide: ") + field + " must be a number, got " +
+                           std::string(py::str(py::type::handle_of(h).attr("__name__"))));
+        }
+      };
+      o.stop = number(a[1], "stop");
+      o.likelihood = number(a[2], "likelihood");
+      o.confidence = number(a[3], "confidence");
       if (!a[4].is_none()) {
-        auto prop = a[4].cast<py::tuple>();
-        if (prop.size() != 3) throw InputError("guide: proposal must be (mean[3], stddev[3], gripper[3])");
+        py::sequence prop, parts[3];
+        try {
+          prop = a[4].cast<py::sequence>();
+          if (prop.size() != 3) throw py::cast_error();
+          for (int k = 0; k < 3; ++k) {
+            parts[k] = prop[k].cast<py::sequence>();
+            if (parts[k].size() != 3) throw py::cast_error();
+          }
+        } catch (const py::cast_error&) {
+          throw InputError("guide: proposal must be (mean[3], stddev[3], gripper[3])");
+        }
+        static const char* names[] = {"proposal mean", "proposal stddev", "proposal gripper"};
         for (int k = 0; k < 3; ++k) {
-          o.proposal.mean[k] = prop[0].cast<py::sequence>()[k].cast<double>();
-          o.proposal.stddev[k] = prop[1].cast<py::sequence>()[k].cast<double>();
-          o.proposal.gripper[k] = prop[2].cast<py::sequence>()[k].cast<double>();
+          o.proposal.mean[k] = number(parts[0][k], names[0]);
+          o.proposal.stddev[k] = number(parts[1][k], names[1]);
+          o.proposal.gripper[k] = number(parts[2][k], names[2]);
         }
       }
     }

@@ -105,11 +105,14 @@ def _job(args):
                 continue
             target = dict(ep, tree=rw["parsed"])
         if budgets:  # one run at the largest budget; the smaller ones (the table's included) from its bookkeeping
-            r = plan(target, p, nodes=max(budgets), seed=EVAL_PLAN_SEED, world=world, model=models.get(p), budgets=budgets)
+            r = plan(target, p, nodes=max(budgets), seed=EVAL_PLAN_SEED, world=world, model=models.get(p), budgets=budgets,
+                     record_nodes=record)
             at = dict(zip(budgets, r.success_at))
             first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
             out[p] = {"success": bool(at[nodes]), "first_success_nodes": None if p == "rnn" else first,
                       "success_at": [bool(v) for v in r.success_at], "guide": r.guide}
+            if record:  # the tree of the table's budget: its first `nodes` nodes (it grows the same way)
+                out[p]["tree_stop_auc"] = tree_stop_auc(r.node_stops[:nodes], r.node_completes[:nodes])
         else:
             r = plan(target, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p), record_nodes=record)
             # RNN-Only builds no tree: its path is all it has.

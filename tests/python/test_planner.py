@@ -234,6 +234,72 @@ def test_a_guide_that_answers_badly_is_an_input_error():
         langrrt.plan({"tree": "", "map": OPEN}, guide=Bad(), nodes=10)
 
 
+_GOOD = (0.1, 1.0, 0.5, ((0.1, 0.0, 0.0), (0.05, 0.05, 0.1), (0.8, 0.1, 0.1)))
+
+
+def _answer(**change):
+    stop, q, conf, (mean, std, grip) = _GOOD
+    parts = {"stop": stop, "q": q, "conf": conf, "mean": mean, "std": std, "grip": grip} | change
+    return (None, parts["stop"], parts["q"], parts["conf"], (parts["mean"], parts["std"], parts["grip"]))
+
+
+@pytest.mark.parametrize("answer, message", [
+    (_answer(stop=float("nan")), "stop must be a probability in [0, 1], got nan"),
+    (_answer(stop=1.5), "stop must be a probability in [0, 1], got 1.5"),
+    (_answer(conf=-0.1), "confidence must be a probability in [0, 1]"),
+    (_answer(q=-1.0), "likelihood must be a finite number >= 0, got -1"),
+    (_answer(q=float("inf")), "likelihood must be a finite number >= 0, got inf"),
+    (_answer(mean=(0.1, float("nan"), 0.0)), "proposal mean[lateral] must be finite"),
+    (_answer(std=(0.1, 0.1, -1.0)), "proposal stddev[turn] must be a finite number >= 0"),
+    (_answer(grip=(0.0, 0.0, 0.0)), "proposal gripper must be chances with a positive sum"),
+    (_answer(grip=(float("inf"), 0.0, 0.0)), "proposal gripper[keep] must be a finite chance >= 0"),
+    (_answer(mean=(0.1, 0.2)), "proposal must be (mean[3], stddev[3], gripper[3])"),
+    (_answer(stop="high"), "stop must be a number, got str"),
+])
+def test_a_guide_with_an_answer_out_of_range_is_an_error_naming_the_field(answer, message):
+    class Bad(langrrt.Guide):
+        def __init__(self):
+            super().__init__()
+            self.calls = 0
+
+        def evaluate(self, queries):
+            self.calls += 1  # the root is fine: the bad answer comes later, mid-tree
+            return [answer if self.calls > 3 else _answer() for _ in queries]
+
+    with pytest.raises(langrrt.InputError) as err:
+        langrrt.plan({"tree": "", "map": OPEN}, guide=Bad(), nodes=50)
+    assert message in str(err.value)
+
+
+def test_a_guide_that_raises_or_miscounts_stops_the_plan_with_its_own_error():
+    class Raises(langrrt.Guide):
+        def evaluate(self, queries):
+            raise RuntimeError("the guide's own failure")
+
+    class Miscounts(langrrt.Guide):
+        def evaluate(self, queries):
+            return [_answer()] * (len(queries) + 1)
+
+    with pytest.raises(RuntimeError, match="the guide's own failure"):
+        langrrt.plan({"tree": "", "map": OPEN}, guide=Raises(), nodes=20)
+    with pytest.raises(langrrt.InputError, match="evaluate returned 2 answers for 1 queries"):
+        langrrt.plan({"tree": "", "map": OPEN}, guide=Miscounts(), nodes=20)
+    r = langrrt.plan({"tree": "", "map": OPEN}, guide=None, planner="rrt", nodes=20)  # the planner is fine after
+    assert r.nodes == 20
+
+
+def test_the_time_limit_is_honoured_within_one_guide_call():
+    class Slow(langrrt.Guide):
+        def evaluate(self, queries):
+            time.sleep(0.02)
+            return [_answer(conf=0.0)] * len(queries)
+
+    t0 = time.perf_counter()
+    r = langrrt.plan({"tree": "", "map": OPEN}, guide=Slow(), nodes=100000, time_limit=0.2)
+    took = time.perf_counter() - t0
+    assert r.nodes < 100 and took < 0.2 + 0.02 + 0.25  # the limit, one more call, and slack for the machine
+
+
 def test_cli_plan_json_agrees_with_judge(tmp_path):
     ep_path = tmp_path / "ep.json"
     ep_path.write_text(json.dumps(EASY))
