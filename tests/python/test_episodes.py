@@ -171,3 +171,22 @@ def test_demonstrations_are_shortened_and_reverified(tmp_path):
         states = replay(world, demo["moves"])  # every move valid, and the states are what the physics gives
         assert [world.state_to_json(s) for s in states] == demo["states"]
         assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"]
+
+
+def test_maps_and_eval_give_the_same_results_with_one_worker_or_two_and_in_fresh_processes(tmp_path):
+    outs = {}
+    for w in ("1", "2"):
+        out = tmp_path / f"maps{w}"
+        r = subprocess.run([sys.executable, "-m", "langrrt", "maps", "--split", "test-2", "--count", "3", "--seed", "8",
+                            "--out", str(out), "--quiet", "--workers", w], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        outs[w] = {f.name: f.read_bytes() for f in out.iterdir()}
+    assert outs["1"] == outs["2"] and len(outs["1"]) == 3
+    evals = []
+    for w in ("1", "2", "2"):  # the last: a second fresh process with two workers
+        r = subprocess.run([sys.executable, "-m", "langrrt", "eval", "--experiment", "concepts", "--planners",
+                            "ours,oracle", "--count", "2", "--seed", "8", "--workers", w, "--json"],
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        evals.append(json.loads(r.stdout))
+    assert evals[0] == evals[1] == evals[2]

@@ -353,3 +353,21 @@ def test_plan_works_on_every_split_and_agrees_with_judge(split):
         states.append(world.extend(states[-1], tuple(m)))
     assert states == list(r.states)
     assert _core.Oracle(world, ep["tree"]).judge(states)["satisfied"] == r.success
+
+
+def test_a_plan_of_100000_nodes_with_the_null_guide_stays_within_2_kb_a_node():
+    code = """
+import resource
+import langrrt
+from langrrt.scenario import generate_episode
+ep = generate_episode("test", 9, 3)
+w = langrrt.World(ep["map"])
+langrrt.plan(ep, "rrt", nodes=100, world=w)
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+r = langrrt.plan(ep, "rrt", nodes=100000, world=w)
+print(r.nodes, (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) * 1024 / r.nodes)
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    nodes, per_node = r.stdout.split()
+    assert int(nodes) == 100000 and float(per_node) < 2048  # measured: about 990 bytes (README)
