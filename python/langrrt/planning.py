@@ -93,8 +93,12 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0
     returned from its first that many nodes completes the command (the tree grows the same way).
     `guide_path` (ours, bow): see GUIDE_PATHS. `record_nodes`: fill `node_stops` and
     `node_completes` (evaluation: how the stop probability ranks the tree's nodes)."""
+    if not isinstance(episode, dict) or "map" not in episode:
+        raise _core.InputError("episode: expected an object with a map")
     world = world or _core.World(episode["map"])
     tree = episode.get("tree") or ""
+    if not isinstance(tree, str):
+        raise _core.InputError(f"tree: expected an s-expression, got {type(tree).__name__}")
     if guide is None and planner not in PLANNERS:
         raise _core.InputError(f"planner: unknown planner {planner!r} (expected {', '.join(PLANNERS)}, or a guide)")
     if guide is None and planner != "rrt" and not tree:
