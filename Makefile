@@ -4,6 +4,7 @@
 # make bench: setup + the speed benchmark
 # make regress / make regress-bless: the regression suite; rewrite its goldens
 # make tables: the paper's four experiments (K = 200), figures and README tables, resumable
+# make sanitize: ASan + UBSan build, its tests, libFuzzer harnesses, a Python smoke run
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -30,7 +31,7 @@ CORE_SOURCES := $(wildcard cpp/*/*.cpp cpp/*/*.h tests/cpp/*.cpp tests/cpp/*.h) 
 # weights whenever they or the code that scripts them change; kept out of git.
 EXPORTS := export/default/torchscript/manifest.json export/default-bow/torchscript/manifest.json
 
-.PHONY: setup apt demo test bench clean regress regress-bless tables
+.PHONY: setup apt demo test bench clean regress regress-bless tables sanitize
 
 setup: apt $(PKG_STAMP) $(EXPORTS)
 
@@ -75,6 +76,20 @@ bench: setup
 # All four of the paper's tables, their figures (docs/) and the README's tables; resumes from out/eval.
 tables: setup
 	$(VENV)/bin/langrrt eval --all --count 200 --seed 7000 --workers 2 --results out/eval
+
+# AddressSanitizer + UndefinedBehaviorSanitizer (clang): the core, its tests, libFuzzer harnesses
+# for the map and state loaders and World::extend (FUZZ_SECONDS each), a Python smoke run.
+SANITIZE_BUILD := build/sanitize
+FUZZ_SECONDS ?= 30
+sanitize: setup
+	@command -v clang++ >/dev/null && test -n "$$(ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a 2>/dev/null)" || \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends clang libclang-rt-14-dev; \
+	  else echo "make sanitize needs clang; as root: apt-get install -y clang libclang-rt-14-dev"; exit 1; fi
+	cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+	  -DLANGRRT_WITH_TORCH=OFF -DLANGRRT_SANITIZE=ON -DLANGRRT_FUZZERS=ON -DSKBUILD=ON \
+	  -Dpybind11_DIR=$$($(PY) -m pybind11 --cmakedir) -DPython_EXECUTABLE=$(abspath $(PY)) > /dev/null
+	cmake --build $(SANITIZE_BUILD) -j2 > $(SANITIZE_BUILD)/build.log 2>&1 || { tail -30 $(SANITIZE_BUILD)/build.log; exit 1; }
+	tests/fuzz/sanitize.sh $(SANITIZE_BUILD) $(FUZZ_SECONDS)
 
 # The scripted regression suite (tests/regression): a table of what changed, exit 1 if anything did.
 regress: setup

@@ -30,6 +30,11 @@ torch::jit::Module loadModule(const fs::path& path, const std::string& what) {
     std::string msg = e.what_without_backtrace();
     msg = msg.substr(0, msg.find('\n'));
     throw InputError(path.string() + ": not a TorchScript module (" + msg + ")");
+  } catch (const std::exception& e) {  // a corrupted archive's code fails to compile (torch::jit::ErrorReport)
+    std::string msg = e.what();
+    const size_t start = msg.find_first_not_of("\n ");
+    msg = start == std::string::npos ? "" : msg.substr(start);
+    throw InputError(path.string() + ": not a TorchScript module (" + msg.substr(0, msg.find('\n')) + ")");
   }
 }
 
@@ -122,6 +127,10 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
       f = cnn_.forward({probe}).toTensor();
     } catch (const c10::Error& e) {
       std::string msg = e.what_without_backtrace();
+      throw InputError((root / "cnn.pt").string() + ": fails on a " + std::to_string(view_size) + " px view (" +
+                       msg.substr(0, msg.find('\n')) + ")");
+    } catch (const std::exception& e) {
+      std::string msg = e.what();
       throw InputError((root / "cnn.pt").string() + ": fails on a " + std::to_string(view_size) + " px view (" +
                        msg.substr(0, msg.find('\n')) + ")");
     }

@@ -189,14 +189,23 @@ Map parseMap(const Json& j, const std::string& path) {
     if (m.bounds.xmax - m.bounds.xmin > 100 || m.bounds.ymax - m.bounds.ymin > 100)
       fail(p, "the world may be at most 100 m a side");
   }
+  // Static geometry may reach a little past the bounds (a wall's thickness), no farther: a point
+  // far outside would reach Box2D and FCL as a degenerate shape.
+  const auto near_bounds = [&m](const Vec2& q, const std::string& p) {
+    constexpr double kMargin = 1.0;
+    if (q.x < m.bounds.xmin - kMargin || q.x > m.bounds.xmax + kMargin || q.y < m.bounds.ymin - kMargin ||
+        q.y > m.bounds.ymax + kMargin)
+      fail(p, "lies more than 1 m outside the map bounds");
+    return q;
+  };
   {
     const std::string p = path + ".walls";
     const Json& walls = array(field(j, "walls", path), p, 0, 1000);
     for (size_t i = 0; i < walls.size(); ++i) {
       const std::string wp = at(p, i);
       Wall w;
-      w.a = point(field(walls[i], "a", wp), wp + ".a");
-      w.b = point(field(walls[i], "b", wp), wp + ".b");
+      w.a = near_bounds(point(field(walls[i], "a", wp), wp + ".a"), wp + ".a");
+      w.b = near_bounds(point(field(walls[i], "b", wp), wp + ".b"), wp + ".b");
       w.thickness = number(field(walls[i], "thickness", wp), wp + ".thickness");
       if (w.thickness <= 0 || w.thickness > 1) fail(wp + ".thickness", "expected a value in (0, 1]");
       if (norm(w.b - w.a) < 1e-6) fail(wp, "a and b coincide");
@@ -208,9 +217,9 @@ Map parseMap(const Json& j, const std::string& path) {
     const std::string p = path + ".door";
     if (!d.is_null()) {
       Door door;
-      door.a = point(field(d, "a", p), p + ".a");
-      door.b = point(field(d, "b", p), p + ".b");
-      door.button = point(field(d, "button", p), p + ".button");
+      door.a = near_bounds(point(field(d, "a", p), p + ".a"), p + ".a");
+      door.b = near_bounds(point(field(d, "b", p), p + ".b"), p + ".b");
+      door.button = near_bounds(point(field(d, "button", p), p + ".button"), p + ".button");
       if (const Json* t = optionalField(d, "thickness")) {
         door.thickness = number(*t, p + ".thickness");
         if (door.thickness <= 0 || door.thickness > 1)
@@ -228,7 +237,7 @@ Map parseMap(const Json& j, const std::string& path) {
       const std::string op = at(p, i) + ".polygon";
       const Json& poly = array(field(obs[i], "polygon", at(p, i)), op, 3, kMaxObstacleVertices);
       Polygon pg;
-      for (size_t k = 0; k < poly.size(); ++k) pg.push_back(point(poly[k], at(op, k)));
+      for (size_t k = 0; k < poly.size(); ++k) pg.push_back(near_bounds(point(poly[k], at(op, k)), at(op, k)));
       if (!isConvex(pg)) fail(op, "the polygon is not convex");
       m.obstacles.push_back({counterClockwise(pg)});
     }

@@ -1,4 +1,4 @@
-"""`langrrt.plan`: run the language RRT (C++, `cpp/planner.cpp`) on an episode.
+"""`langrrt.plan`: run the language RRT (C++, `cpp/planner/planner.cpp`) on an episode.
 
 Planners: ``rrt`` (plain RRT: no guide), ``oracle`` (RRT+Oracle: the oracle's verdict as stop
 probability), ``ours`` (the compositional network as guide), ``bow`` (the BoW baseline as guide),

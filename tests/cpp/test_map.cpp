@@ -66,6 +66,17 @@ TEST(Map, ErrorsNameTheField) {
   k = j;
   k.erase("door");
   EXPECT_EQ(errorOf(k), "map.door: missing field");
+  // Static geometry far outside the bounds (found by the fuzz campaign: a door end at 1e300 m
+  // reached Box2D as a degenerate polygon and aborted the process).
+  k = j;
+  k["door"] = Json::parse(R"({"a": [3.95, 1.5], "b": [3.95, 1e300], "button": [3.5, 1.0], "open": false})");
+  EXPECT_EQ(errorOf(k), "map.door.b: lies more than 1 m outside the map bounds");
+  k = j;
+  k["walls"][0]["a"] = {-5.0, 0.05};
+  EXPECT_EQ(errorOf(k), "map.walls[0].a: lies more than 1 m outside the map bounds");
+  k = j;
+  k["obstacles"] = Json::parse(R"([{"polygon": [[1, 1], [2, 1], [2, 1e9]]}])");
+  EXPECT_EQ(errorOf(k), "map.obstacles[0].polygon[2]: lies more than 1 m outside the map bounds");
   EXPECT_EQ(errorOf(Json::array()), "map: expected an object, got a array");
 }
 

@@ -32,7 +32,7 @@ def _box(cx, cy, length, width):
 
 
 def robot_boxes(opening: float) -> list[np.ndarray]:
-    """Palm, left finger, right finger in the robot frame (as in cpp/robot.cpp)."""
+    """Palm, left finger, right finger in the robot frame (as in cpp/world/robot.cpp)."""
     fy = opening / 2 + _C["finger_thickness"] / 2
     fl, ft = _C["finger_length"], _C["finger_thickness"]
     return [_box(-_C["palm_depth"] / 2, 0.0, _C["palm_depth"], _C["palm_width"]),
