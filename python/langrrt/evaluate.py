@@ -423,7 +423,7 @@ def bar_plot(res: dict, path: str) -> None:
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     planners = list(res["results"])
     width = 0.8 / len(planners)
-    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(columns), 3.6))
+    fig, ax = plt.subplots(figsize=(max(4.8, 1.6 + 1.5 * len(columns)), 3.6))
     for k, p in enumerate(planners):
         xs = np.arange(len(columns)) + (k - (len(planners) - 1) / 2) * width
         cols = [res["results"][p][c] for c in columns]
