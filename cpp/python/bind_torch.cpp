@@ -41,6 +41,4 @@ PYBIND11_MODULE(_torch, m) {
            py::arg("world"), py::arg("tree"), py::keep_alive<1, 3>())
       .def_property_readonly("arrangements", &TorchGuide::arrangements,
                              "scene arrangements seen so far (one CNN run each)");
-  m.def("set_num_threads", [](int n) { at::set_num_threads(n); }, py::arg("n"),
-        "libtorch's intra-op threads (the process's one pool, shared with torch)");
 }

@@ -20,6 +20,7 @@
 #include "torchscript/lexicon.h"
 #include "torchscript/torch_guide.h"
 #include "world/errors.h"
+#include "world/json_file.h"
 #include "world/render.h"
 #include "world/world.h"
 
@@ -132,14 +133,7 @@ void writePng(const std::string& path, const langrrt::Image& im) {
 }
 
 Json loadEpisode(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot read the episode file");
-  Json ep;
-  try {
-    ep = Json::parse(in);
-  } catch (const Json::parse_error& e) {
-    throw InputError(path + ": not JSON (" + std::string(e.what()).substr(0, 120) + ")");
-  }
+  const Json ep = langrrt::readJsonFile(path, "cannot read the episode file");
   if (!ep.is_object()) throw InputError(path + ": expected a JSON object at the top level");
   if (!ep.contains("map")) throw InputError(path + ": map: missing field");
   if (ep.contains("version") && ep["version"] != kEpisodeVersion)

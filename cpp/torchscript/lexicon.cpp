@@ -1,12 +1,12 @@
 #include "torchscript/lexicon.h"
 
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "world/errors.h"
+#include "world/json_file.h"
 
 namespace langrrt {
 
@@ -73,14 +73,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   if (!fs::is_directory(root)) throw InputError(dir + ": not an export folder (no such directory)");
   const fs::path mpath = root / "manifest.json";
   const std::string mfile = mpath.string();
-  std::ifstream in(mpath);
-  if (!in) throw InputError(mfile + ": missing (not an export folder?)");
-  Json m;
-  try {
-    m = Json::parse(in);
-  } catch (const Json::parse_error& e) {
-    throw InputError(mfile + ": not JSON (" + std::string(e.what()).substr(0, 120) + ")");
-  }
+  const Json m = readJsonFile(mfile, "missing (not an export folder?)");
   if (!m.is_object()) throw InputError(mfile + ": expected an object");
   const int version = m.contains("format_version") && m["format_version"].is_number_integer() ? m["format_version"].get<int>() : -1;
   if (version != kExportFormatVersion)

@@ -91,6 +91,7 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
     p.w_hh = at::stack(hh);
     p.b_ih = at::stack(bi).unsqueeze(2);
     p.b_hh = at::stack(bh).unsqueeze(2);
+    p.fresh = at::zeros({static_cast<int64_t>(p.modules.size()), lex_->hidden}, at::kFloat);
     plans_.push_back(std::move(p));
   }
   ones_ = at::ones({lex_->grid * lex_->grid}, at::kFloat);
@@ -195,15 +196,20 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
     logmaps.push_back(std::move(lm));
   }
   const at::Tensor a = at::cat(probs);
-  const auto pose = at::tensor({static_cast<float>(s.robot.pose.x), static_cast<float>(s.robot.pose.y)}, at::kFloat);
   const double th = static_cast<float>(s.robot.pose.theta);
   const double cs = std::cos(th), sn = std::sin(th);
-  const at::Tensor rot = at::tensor({static_cast<float>(cs), static_cast<float>(-sn), static_cast<float>(sn),
-                                     static_cast<float>(cs)}, at::kFloat).view({2, 2});
+  const std::array<float, 2> pr = proprioception(s);
+  // The node's few numbers in one small tensor, written in place (no conversion per value):
+  // position (2), rotation (2 x 2), proprioception (2), as float32 like the Python guide's.
+  at::Tensor small = at::empty({8}, at::kFloat);
+  float* v = small.data_ptr<float>();
+  v[0] = static_cast<float>(s.robot.pose.x), v[1] = static_cast<float>(s.robot.pose.y);
+  v[2] = static_cast<float>(cs), v[3] = static_cast<float>(-sn), v[4] = static_cast<float>(sn), v[5] = static_cast<float>(cs);
+  v[6] = pr[0], v[7] = pr[1];
+  const at::Tensor pose = small.slice(0, 0, 2), rot = small.slice(0, 2, 6).view({2, 2});
+  const at::Tensor proprio = small.slice(0, 6, 8).view({1, 2});
   // The maps' centroids in the robot's frame: (world - robot position) rotated by -heading.
   const at::Tensor rel = at::matmul(at::matmul(a, lex_->cell_offsets) + (centre_ - pose), rot);
-  const std::array<float, 2> pr = proprioception(s);
-  const at::Tensor proprio = at::tensor({pr[0], pr[1]}, at::kFloat).view({1, 2});
   const at::Tensor x = at::cat({at::matmul(a, feats.view({c, g2}).t()), rel / lex_->coord_scale, proprio.expand({w, 2})}, 1);
   // Every word's GRU at once (Python: _stacked_gru).
   const int64_t hid = lex_->hidden;
@@ -248,9 +254,7 @@ void TorchGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<Guid
     const GuideQuery& q = batch[i];
     const int c = std::min(q.clause, static_cast<int>(plans_.size()) - 1);
     const auto* parent = q.parent && *q.parent ? static_cast<const TorchState*>(q.parent->get()) : nullptr;
-    const at::Tensor hidden = parent && parent->clause == c
-                                  ? parent->hidden
-                                  : at::zeros({static_cast<int64_t>(plans_[c].modules.size()), lex_->hidden}, at::kFloat);
+    const at::Tensor& hidden = parent && parent->clause == c ? parent->hidden : plans_[c].fresh;
     const int row = sceneRow(*q.state, parent ? parent->row : -1);
     const Forward f = forward(c, row, *q.state, hidden);
     // The same numbers as the Python guide: float32 outputs, then plain doubles.

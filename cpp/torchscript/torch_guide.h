@@ -45,6 +45,7 @@ class TorchGuide : public Guide {
     std::vector<std::vector<int>> children;      ///< per word, its children's positions
     std::vector<std::string> words;              ///< per word (BoW heads are per word)
     at::Tensor w_ih, w_hh, b_ih, b_hh;           ///< the words' GRU weights, stacked
+    at::Tensor fresh;                            ///< (words, H) zeros: the hidden states a clause starts from (never written)
   };
   /// One word's projection of one arrangement with its constants folded in (Python: SoftWord.fold).
   struct Folded {

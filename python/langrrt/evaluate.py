@@ -42,18 +42,9 @@ EVAL_PLAN_SEED = 1  #: the planner seed of every run (the episodes were verified
 def tree_stop_auc(stops: list[float], completes: list[bool]) -> float | None:
     """How the stop probability ranks a tree's nodes (the root left out): the chance a node that
     completes the command is rated above one that does not (ties half). None unless both occur."""
-    s = np.asarray(stops[1:], dtype=float)
-    c = np.asarray(completes[1:], dtype=bool)
-    if not c.any() or c.all():
-        return None
-    order = np.argsort(s, kind="mergesort")
-    ranks = np.empty(len(s))
-    sorted_s = s[order]
-    # average ranks over ties (1-based), then the Mann-Whitney statistic
-    _, first, counts = np.unique(sorted_s, return_index=True, return_counts=True)
-    ranks[order] = np.repeat(first + (counts + 1) / 2.0, counts)
-    pos = c.sum()
-    return float((ranks[c].sum() - pos * (pos + 1) / 2.0) / (pos * (len(s) - pos)))
+    from .models.diagnostics import stop_auc
+
+    return stop_auc(stops[1:], completes[1:])
 
 
 def _canonical(tree: str | None) -> str | None:
@@ -98,34 +89,25 @@ def _job(args):
         record = p in ("ours", "bow")  # the learned stop's ranking of the tree's nodes
         target = ep
         if para and p != "oracle":  # RRT+Oracle keeps its true goal test: that is what it stands for
-            if out["paraphrase"]["parsed"] is None:
+            if rw["parsed"] is None:
                 out[p] = {"success": False, "first_success_nodes": None, "guide": "", "parsed": False}
-                if budgets:
-                    out[p]["success_at"] = [False] * len(budgets)
                 continue
             target = dict(ep, tree=rw["parsed"])
-        if budgets:  # one run at the largest budget; the smaller ones (the table's included) from its bookkeeping
-            r = plan(target, p, nodes=max(budgets), seed=EVAL_PLAN_SEED, world=world, model=models.get(p), budgets=budgets,
-                     record_nodes=record)
-            at = dict(zip(budgets, r.success_at))
-            first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
-            out[p] = {"success": bool(at[nodes]), "first_success_nodes": None if p == "rnn" else first,
-                      "success_at": [bool(v) for v in r.success_at], "guide": r.guide}
-            if record:  # the tree of the table's budget: its first `nodes` nodes (it grows the same way)
-                out[p]["tree_stop_auc"] = tree_stop_auc(r.node_stops[:nodes], r.node_completes[:nodes])
-        else:
-            r = plan(target, p, nodes=nodes, seed=EVAL_PLAN_SEED, world=world, model=models.get(p), record_nodes=record)
-            # RNN-Only builds no tree: its path is all it has.
-            out[p] = {"success": bool(r.success), "first_success_nodes": None if p == "rnn" else r.first_success_nodes,
-                      "guide": r.guide}
-            if record:
-                out[p]["tree_stop_auc"] = tree_stop_auc(r.node_stops, r.node_completes)
+        # With budgets, one run at the largest; the smaller ones (the table's included) from its bookkeeping.
+        r = plan(target, p, nodes=max(budgets) if budgets else nodes, seed=EVAL_PLAN_SEED, world=world,
+                 model=models.get(p), budgets=budgets, record_nodes=record)
+        success = dict(zip(budgets, r.success_at))[nodes] if budgets else r.success
+        first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
+        # RNN-Only builds no tree: its path is all it has.
+        out[p] = {"success": bool(success), "first_success_nodes": None if p == "rnn" else first, "guide": r.guide}
+        if budgets:
+            out[p]["success_at"] = [bool(v) for v in r.success_at]
+        if record:  # the tree of the table's budget: its first `nodes` nodes (it grows the same way)
+            out[p]["tree_stop_auc"] = tree_stop_auc(r.node_stops[:nodes], r.node_completes[:nodes])
         if target is not ep:  # planned from a parse: the true tree judges the path; the tree's bookkeeping
             out[p]["success"] = bool(judge.judge(r.states)["satisfied"])  # is the parse's, kept only if exact
             if not rw["exact"]:
                 out[p].update(first_success_nodes=None, tree_stop_auc=None)
-                if budgets:
-                    out[p]["success_at"] = [out[p]["success"]] * len(budgets)
     return out
 
 
@@ -207,6 +189,8 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
     budgets = sorted(set(budgets) | {nodes}) if budgets else []
     if budgets and budgets[0] < 1:
         raise ValueError("budgets: node budgets must be at least 1")
+    if budgets and spec.get("paraphrase"):
+        raise ValueError("budgets: not for paraphrases (the path at each budget would need judging against the true tree)")
     para = bool(spec.get("paraphrase"))
     folder = None
     if results_dir is not None:

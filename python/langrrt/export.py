@@ -117,10 +117,19 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
         raise
 
 
+_DIGESTS: dict = {}
+
+
 def model_digest(model: str | os.PathLike) -> str:
     """sha256 of a model folder's weights: an export records it, so a retrained model is never
-    planned with the export of its predecessor."""
-    return hashlib.sha256((Path(model) / "model.pt").read_bytes()).hexdigest()
+    planned with the export of its predecessor. Kept per (file, size, mtime): planning asks for
+    it on every plan, and hashing the weights each time would cost a few ms a plan."""
+    path = Path(model) / "model.pt"
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        _DIGESTS[key] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return _DIGESTS[key]
 
 
 def export_dir(model: str | os.PathLike) -> Path:

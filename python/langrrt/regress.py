@@ -132,7 +132,7 @@ def changes(golden: dict, now: dict) -> list[tuple[str, str, str, object, object
     for ep in sorted(set(golden) | set(now)):
         g, n = golden.get(ep, {}), now.get(ep, {})
         for p in sorted(set(g) | set(n)):
-            if p not in n and ep in now and p not in now[ep]:
+            if p not in n and ep in now:
                 continue  # not run this time (--planners)
             gf, nf = g.get(p, {}), n.get(p, {})
             for field in FIELDS:
