@@ -36,6 +36,7 @@ add_library(langrrt_world STATIC
   cpp/world/physics.cpp
   cpp/world/canvas.cpp
   cpp/world/render.cpp
+  cpp/world/scene_window.cpp
 )
 target_include_directories(langrrt_world PUBLIC cpp)
 target_link_libraries(langrrt_world PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json)

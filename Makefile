@@ -35,7 +35,7 @@ EXPORTS := export/default/torchscript/manifest.json export/default-bow/torchscri
 
 setup: apt $(PKG_STAMP) $(EXPORTS)
 
-export/%/torchscript/manifest.json: export/%/model.pt $(PKG_STAMP) python/langrrt/export.py python/langrrt/models/scene.py
+export/%/torchscript/manifest.json: export/%/model.pt $(PKG_STAMP) python/langrrt/planning/export.py $(wildcard python/langrrt/models/*.py)
 	$(VENV)/bin/langrrt export --model export/$* > /dev/null
 
 apt:
@@ -93,11 +93,11 @@ sanitize: setup
 
 # The scripted regression suite (tests/regression): a table of what changed, exit 1 if anything did.
 regress: setup
-	$(PY) -m langrrt.regress
+	$(PY) -m langrrt.evaluation.regress
 
 # After an intended change: rewrite the goldens and print which outcomes moved.
 regress-bless: setup
-	$(PY) -m langrrt.regress --bless
+	$(PY) -m langrrt.evaluation.regress --bless
 
 clean:
 	rm -rf build out $(VENV)

@@ -56,11 +56,10 @@ def _job(args):
 
     torch.set_num_threads(1)  # two workers on two cores: more threads only spin-wait
     from langrrt import _core
-    from langrrt.models.guide import SceneModelGuide
-    from langrrt.planning import default_model, load_cached
-    from langrrt.verify import verified_episode
-
+    from langrrt.episodes.verify import verified_episode
     from langrrt.language.tree import parse_sexpr
+    from langrrt.models.guide import SceneModelGuide
+    from langrrt.planning.plan import default_model, load_cached
 
     ep, _ = verified_episode(split, seed, index)
     world = _core.World(ep["map"])

@@ -29,8 +29,8 @@ BALANCE_SPLITS = ["train", "test-2", "test-56", "obstacles", "cuplid", "door", "
 def _attempt0(args):
     split, seed, index = args
     import langrrt
-    from langrrt.expert import solve
-    from langrrt.scenario import generate_episode
+    from langrrt.episodes.expert import solve
+    from langrrt.episodes.scenario import generate_episode
 
     ep = generate_episode(split, seed, index)
     world = langrrt.World(ep["map"])
@@ -41,7 +41,7 @@ def _attempt0(args):
 
 def _verified_verbs(args):
     split, seed, index = args
-    from langrrt.verify import verified_episode
+    from langrrt.episodes.verify import verified_episode
 
     ep, _ = verified_episode(split, seed, index)
     return [c["verb"] for c in ep["referents"]["clauses"]], ep["verified"]["attempt"]
@@ -50,7 +50,7 @@ def _verified_verbs(args):
 def _rrt_verified(split, seed, index, nodes=5000):
     """The old filter: the first attempt RRT+Oracle carries out in `nodes` nodes."""
     import langrrt
-    from langrrt.scenario import generate_episode
+    from langrrt.episodes.scenario import generate_episode
 
     for attempt in range(200):
         ep = generate_episode(split, seed, index, attempt)
@@ -98,7 +98,7 @@ def main(argv=None) -> int:
             print(f"  {split:9s} n={n}  " + "  ".join(f"{v} {c} ({c / n:.3f})" for v, c in sorted(counts.items())),
                   flush=True)
 
-    from langrrt.verify import verified_episode
+    from langrrt.episodes.verify import verified_episode
 
     t0 = time.perf_counter()
     for i in range(a.speed_count):

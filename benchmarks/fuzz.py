@@ -126,8 +126,8 @@ class Campaign:
     def __init__(self, seed: int, tmp: Path):
         import langrrt
         from langrrt import _core
+        from langrrt.episodes.scenario import generate_episode
         from langrrt.language.lexicon import LEXICON
-        from langrrt.scenario import generate_episode
 
         self.langrrt, self.core, self.seed, self.tmp = langrrt, _core, seed, tmp
         self.episodes = [generate_episode(split, 5, i) for split in ("test", "obstacles", "cuplid", "door", "seq-2")
@@ -140,8 +140,8 @@ class Campaign:
         self.words = sorted(LEXICON) + ["seq", "(", ")", "the", "pick", "up", "dog", "and", "then", "please", "0", ""]
         self.export = None
         try:
-            from langrrt.export import fresh_export
-            from langrrt.planning import default_model
+            from langrrt.planning.export import fresh_export
+            from langrrt.planning.plan import default_model
 
             self.export = fresh_export(default_model("ours"))
         except Exception:  # noqa: BLE001 (no export here: that part of the campaign is skipped)

@@ -40,7 +40,7 @@ def _param(text: str):
 
 
 def main(argv=None) -> int:
-    from langrrt.episodes import episode_name, write_maps
+    from langrrt.episodes.files import episode_name, write_maps
 
     p = argparse.ArgumentParser()
     p.add_argument("--count", type=int, default=200)

@@ -14,6 +14,7 @@
 #include <ompl/util/Console.h>
 #include "planner/navigate.h"
 #include "world/render.h"
+#include "world/scene_window.h"
 #include "world/world.h"
 
 namespace py = pybind11;
@@ -463,6 +464,37 @@ PYBIND11_MODULE(_core, m) {
       "check_tree", [](const std::string& t) { return toSexpr(parseCommandTree(t)); }, py::arg("tree"),
       "The tree in canonical form; InputError if it breaks the grammar.");
 
+  m.def(
+      "scene_window",
+      [](py::array_t<uint8_t, py::array::c_style | py::array::forcecast> before,
+         py::array_t<uint8_t, py::array::c_style | py::array::forcecast> after, int grid) -> py::object {
+        if (before.ndim() != 3 || before.shape(2) != 3 || before.shape(0) != before.shape(1))
+          throw InputError("before: expected a square (size, size, 3) uint8 view");
+        if (after.ndim() != 3 || after.shape(0) != before.shape(0) || after.shape(1) != before.shape(1) ||
+            after.shape(2) != 3)
+          throw InputError("after: expected a view of the same shape as before");
+        const int size = static_cast<int>(before.shape(0));
+        const SceneReach reach;
+        if (grid < 1 || grid * reach.cell_px != size)
+          throw InputError("grid: expected the view's size over " + std::to_string(reach.cell_px) + " pixels a cell");
+        std::optional<SceneWindow> w;
+        {
+          py::gil_scoped_release release;
+          w = sceneWindow(before.data(), after.data(), size, grid, reach);
+        }
+        if (!w) return py::none();
+        py::dict d;
+        d["cells"] = py::make_tuple(w->i0, w->i1, w->j0, w->j1);
+        d["crop_cells"] = py::make_tuple(w->a0, w->a1, w->b0, w->b1);
+        d["crop_px"] = py::make_tuple(w->y0(reach), w->y1(reach), w->x0(reach), w->x1(reach));
+        d["whole"] = w->whole;
+        return std::move(d);
+      },
+      py::arg("before"), py::arg("after"), py::arg("grid"),
+      "Which feature cells differ between two scene views (the incremental features' window, "
+      "world/scene_window.h): None if the views are equal, else {cells: (i0, i1, j0, j1) inclusive, "
+      "crop_cells: the cells of the crop that recomputes them, crop_px: (y0, y1, x0, x1) its pixels, "
+      "whole: True where the whole CNN is as cheap}.");
   m.def("oracle_constants", []() {
     py::dict d;
     d["approach_distance"] = kApproachDistance;

@@ -98,7 +98,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   if (grid < 1 || view_size < 1 || px_per_m <= 0 || hidden < 1 || attention < 1 || scene_channels < 1)
     throw InputError(mfile + ": sizes must be positive");
 
-  // Each cell's offset from the view's centre, as python/langrrt/models/scene.py's cell_world:
+  // Each cell's offset from the view's centre, as python/langrrt/models/view.py's cell_world:
   // in double, then float32, so both sides hold the same numbers.
   cell_offsets = at::empty({grid * grid, 2}, at::kFloat);
   auto co = cell_offsets.accessor<float, 2>();

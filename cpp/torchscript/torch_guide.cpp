@@ -6,6 +6,7 @@
 
 #include "language/command.h"
 #include "world/errors.h"
+#include "world/scene_window.h"
 
 namespace langrrt {
 
@@ -20,33 +21,7 @@ struct TorchState {
   std::array<double, 3> mean{}, log_std{}, log_grip{};
 };
 
-// The receptive field of the scene CNN (python/langrrt/models/scene.py: _CELL_PX, _REACH_*,
-// _HALO): output cell i reads pixel rows 8i-12 .. 8i+15; a crop's own padding reaches 2 cells in.
-constexpr int kCellPx = 8, kReachBefore = 15, kReachAfter = 12, kHalo = 2;
-
-/// Python: scene.changed_window. False if the views are equal.
-bool changedWindow(const uint8_t* a, const uint8_t* b, int size, int grid, int w[4]) {
-  int y0 = -1, y1 = -1, x0 = size, x1 = -1;
-  for (int y = 0; y < size; ++y) {
-    const uint8_t* ra = a + static_cast<size_t>(y) * size * 3;
-    const uint8_t* rb = b + static_cast<size_t>(y) * size * 3;
-    if (std::memcmp(ra, rb, static_cast<size_t>(size) * 3) == 0) continue;
-    if (y0 < 0) y0 = y;
-    y1 = y;
-    for (int x = 0; x < size; ++x)
-      if (ra[3 * x] != rb[3 * x] || ra[3 * x + 1] != rb[3 * x + 1] || ra[3 * x + 2] != rb[3 * x + 2]) {
-        x0 = std::min(x0, x);
-        x1 = std::max(x1, x);
-      }
-  }
-  if (y0 < 0) return false;
-  auto lo = [](int p) { return p <= kReachBefore ? 0 : (p - kReachBefore + kCellPx - 1) / kCellPx; };
-  auto hi = [grid](int p) { return std::min(grid - 1, (p + kReachAfter) / kCellPx); };
-  w[0] = lo(y0), w[1] = hi(y1), w[2] = lo(x0), w[3] = hi(x1);
-  return true;
-}
-
-/// A copy of `full` (X, G*G) whose window of cells is `part` (X, h*w) (Python: scene.paste).
+/// A copy of `full` (X, G*G) whose window of cells is `part` (X, h*w) (Python: models.word.paste).
 at::Tensor paste(const at::Tensor& full, const at::Tensor& part, int i0, int i1, int j0, int j1, int64_t grid) {
   at::Tensor out = full.clone();
   out.view({-1, grid, grid}).slice(1, i0, i1 + 1).slice(2, j0, j1 + 1).copy_(part.reshape({-1, i1 - i0 + 1, j1 - j0 + 1}));
@@ -97,54 +72,53 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
   ones_ = at::ones({lex_->grid * lex_->grid}, at::kFloat);
   image_.resize(static_cast<size_t>(spec_.size) * spec_.size * 3);
   parent_image_.resize(image_.size());
-  incremental_ = spec_.size == kCellPx * lex_->grid;
+  incremental_ = spec_.size == SceneReach{}.cell_px * lex_->grid;
 }
 
 int TorchGuide::sceneRow(const WorldState& s, int parent) {
   std::string key = sceneKey(s);
   auto it = rows_.find(key);
   if (it != rows_.end()) return it->second;
-  // Python: SceneCache._compute.
+  // Python: models.cache.SceneCache._compute.
   renderScene(world_, s, spec_, image_.data());
   const int64_t g = lex_->grid;
-  int w[4];
-  bool windowed = false;
+  std::optional<SceneWindow> w;
   if (parent >= 0 && incremental_) {
     renderScene(world_, row_states_[parent], spec_, parent_image_.data());
-    if (!changedWindow(parent_image_.data(), image_.data(), spec_.size, static_cast<int>(g), w)) {
+    w = sceneWindow(parent_image_.data(), image_.data(), spec_.size, static_cast<int>(g));
+    if (!w) {
       rows_.emplace(std::move(key), parent);  // the same view: the same features
       return parent;
     }
-    windowed = (w[1] - w[0] + 1) * (w[3] - w[2] + 1) <= g * g / 4;  // most of the view: the whole CNN is as cheap
+    if (w->whole) w.reset();  // most of the view: the whole CNN is as cheap
   }
   at::Tensor feats;
-  if (!windowed) {
+  if (!w) {
     at::Tensor img = at::from_blob(image_.data(), {1, spec_.size, spec_.size, 3}, at::kByte);
     feats = lex_->cnn().forward({img}).toTensor()[0].contiguous();  // as the Python cache holds them (the CNN returns channels-last)
   } else {
-    const int a0 = std::max(0, w[0] - kHalo), a1 = std::min<int>(g - 1, w[1] + kHalo);
-    const int b0 = std::max(0, w[2] - kHalo), b1 = std::min<int>(g - 1, w[3] + kHalo);
-    const int rows = kCellPx * (a1 - a0 + 1), cols = kCellPx * (b1 - b0 + 1);
+    const SceneReach reach;
+    const int rows = w->y1(reach) - w->y0(reach), cols = w->x1(reach) - w->x0(reach);
     crop_.resize(static_cast<size_t>(rows) * cols * 3);
     for (int y = 0; y < rows; ++y)
       std::memcpy(crop_.data() + static_cast<size_t>(y) * cols * 3,
-                  image_.data() + (static_cast<size_t>(kCellPx * a0 + y) * spec_.size + kCellPx * b0) * 3,
+                  image_.data() + (static_cast<size_t>(w->y0(reach) + y) * spec_.size + w->x0(reach)) * 3,
                   static_cast<size_t>(cols) * 3);
     at::Tensor img = at::from_blob(crop_.data(), {1, rows, cols, 3}, at::kByte);
-    const at::Tensor part = lex_->cnn().forward({img}).toTensor()[0].slice(1, w[0] - a0, w[1] - a0 + 1).slice(2, w[2] - b0, w[3] - b0 + 1);
+    const at::Tensor part = lex_->cnn().forward({img}).toTensor()[0].slice(1, w->i0 - w->a0, w->i1 - w->a0 + 1).slice(2, w->j0 - w->b0, w->j1 - w->b0 + 1);
     const int64_t c = features_[parent].size(0);
-    feats = paste(features_[parent].view({c, g * g}), part, w[0], w[1], w[2], w[3], g).view({c, g, g});
+    feats = paste(features_[parent].view({c, g * g}), part, w->i0, w->i1, w->j0, w->j1, g).view({c, g, g});
   }
   features_.push_back(feats);
   row_states_.push_back(s);
   const int row = static_cast<int>(features_.size()) - 1;
-  if (windowed) windows_[row] = {parent, w[0], w[1], w[2], w[3]};
+  if (w) windows_[row] = {parent, w->i0, w->i1, w->j0, w->j1};
   rows_.emplace(std::move(key), row);
   return row;
 }
 
 TorchGuide::Folded TorchGuide::fold(const WordModule* m, const at::Tensor& p) const {
-  // Python: SoftWord.fold.
+  // Python: models.word.SoftWord.fold.
   const int64_t a = lex_->attention;
   Folded f;
   f.base = p.slice(0, 0, a) + m->inputs_bias.slice(0, 0, a) + m->hidden_bias;
@@ -163,7 +137,7 @@ const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
   auto parent = win == windows_.end() ? folded_.end() : folded_.find({m, win->second.parent});
   Folded f;
   if (parent != folded_.end()) {
-    // Python: SoftWord.fold_window: the parent's, with the window's cells projected afresh.
+    // Python: models.word.SoftWord.fold_window: the parent's, with the window's cells projected afresh.
     const Window& w = win->second;
     const int64_t g = lex_->grid;
     const Folded part = fold(m, project(features_[row].slice(1, w.i0, w.i1 + 1).slice(2, w.j0, w.j1 + 1).contiguous()));

@@ -1,5 +1,5 @@
 // The trained network as a C++ guide (DESIGN §5, §6): the exported lexicon composed by each
-// clause's tree exactly as python/langrrt/models/scene.py composes it (SceneNet._forward_one, the
+// clause's tree exactly as python/langrrt/models/network.py composes it (SceneNet._forward_one, the
 // path the Python guide takes per tree node), with no Python at run time.
 //
 // Per node: the scene features of the node's arrangement (the CNN once per arrangement, cached),
@@ -7,13 +7,15 @@
 // cached) and its children's maps, every word's GRU at once from the features pooled under its
 // map and where the map lies in the robot's frame, then the proposal head. A node that moves
 // something has its features computed from its parent's: the CNN on the window of cells the
-// change reaches, pasted into the parent's, and each word's projection likewise (as SceneCache). The guide state holds
-// the clause, the words' hidden states and the node's own proposal, from which a child's q is a
-// few float operations. All of it in the order and precision of the Python guide, so both give
+// change reaches, pasted into the parent's, and each word's projection likewise (as
+// models.cache.SceneCache; the window arithmetic is world/scene_window.h, shared with it). The
+// guide state holds the clause, the words' hidden states and the node's own proposal, from
+// which a child's q is a few float operations. All of it in the order and precision of the Python guide, so both give
 // the same answers and the same trees.
 #pragma once
 
 #include <map>
+#include <optional>
 #include <memory>
 #include <string>
 #include <unordered_map>
@@ -22,6 +24,7 @@
 #include "planner/guide.h"
 #include "torchscript/lexicon.h"
 #include "world/render.h"
+#include "world/scene_window.h"
 #include "world/world.h"
 
 namespace langrrt {

@@ -37,7 +37,7 @@ _seed = _int_at_least(0, "a seed")
 
 
 def cmd_maps(args) -> int:
-    from .episodes import write_maps
+    from .episodes.files import write_maps
 
     written, kept = write_maps(args.split, args.count, args.seed, args.out, progress=not args.quiet,
                                workers=args.workers, verify_nodes=args.verify_nodes)
@@ -49,7 +49,7 @@ def cmd_maps(args) -> int:
 def cmd_demos(args) -> int:
     import time
 
-    from .episodes import write_demos
+    from .episodes.files import write_demos
 
     t0 = time.perf_counter()
     written, kept = write_demos(args.split, args.count, args.seed, args.out, progress=not args.quiet,
@@ -85,13 +85,13 @@ def cmd_render(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_bench
+    from .evaluation.bench import run_bench
 
     results = run_bench(seconds=args.seconds, quick=args.quick)
     if args.json:
         print(json.dumps(results, indent=1))
     else:
-        from .bench import format_bench
+        from .evaluation.bench import format_bench
 
         print(format_bench(results))
     return 0
@@ -148,7 +148,7 @@ def cmd_judge(args) -> int:
 
 def cmd_plan(args) -> int:
     from .io import load_world, write_atomic
-    from .planning import plan
+    from .planning.plan import plan
 
     ep, world = load_world(args.episode)
     if args.planner != "rrt" and not ep.get("tree"):
@@ -185,34 +185,10 @@ def _command_line() -> str:
 
 
 def cmd_train(args) -> int:
-    from .models.train import TrainConfig, train
+    from .models.train import SceneTrainConfig, train_scene
 
     if not Path(args.data).is_dir():
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
-    if args.view == "scene":
-        return _train_scene(args)
-    cfg = TrainConfig(arch=args.arch, epochs_phase1=args.epochs1, epochs_phase2=args.epochs2, batch=args.batch or 8,
-                      lr=args.lr, seed=args.seed, limit=args.limit, val_episodes=args.val_episodes,
-                      threads=args.threads)
-    command = _command_line()
-    try:
-        record = train(args.data, args.out, cfg, resume=args.resume, progress=not args.quiet, command=command)
-    except FileNotFoundError as e:
-        raise UsageError(str(e)) from None
-    for phase, epochs in record["phases"].items():
-        if epochs:
-            last = epochs[-1]
-            print(f"phase {phase}: {len(epochs)} epoch(s), loss {last['loss']}, {last['steps_per_s']} steps/s")
-    for phase, v in record["validation"].items():
-        if v.get("episodes"):
-            print(f"validation after phase {phase}: {v['success_rate']:.2f} on {v['episodes']} episodes")
-    print(f"wrote {args.out}/model.pt and {args.out}/training.json")
-    return 0
-
-
-def _train_scene(args) -> int:
-    from .models.scene_train import SceneTrainConfig, train_scene
-
     if args.val_data and not Path(args.val_data).is_dir():
         raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
@@ -235,7 +211,7 @@ def _train_scene(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from .evaluate import bar_plot, budget_plot, format_table, run_all, run_eval
+    from .evaluation.tables import bar_plot, budget_plot, format_table, run_all, run_eval
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
@@ -272,7 +248,7 @@ def cmd_eval(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import export_dir, export_model
+    from .planning.export import export_dir, export_model
 
     args.out = args.out or str(export_dir(args.model))
     try:
@@ -288,7 +264,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_explain(args) -> int:
-    from .explain import explain
+    from .evaluation.explain import explain
     from .io import load_world
 
     ep, _ = load_world(args.episode)
@@ -306,20 +282,15 @@ def cmd_explain(args) -> int:
 
 
 def cmd_diagnose(args) -> int:
-    from .models.data import load_demos
+    from .models.data import load_scene_demos
     from .models.diagnostics import diagnose
-    from .planning import load_cached
+    from .planning.plan import load_cached
 
     if not Path(args.data).is_dir():
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
     net = load_cached(args.model)
     try:
-        if getattr(net, "view", "") == "scene":
-            from .models.scene_data import load_scene_demos
-
-            demos = load_scene_demos(args.data, args.limit)
-        else:
-            demos = load_demos(args.data, args.limit)
+        demos = load_scene_demos(args.data, args.limit)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
     r = diagnose(net, demos)
@@ -344,7 +315,7 @@ def cmd_diagnose(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .demo import run_demo
+    from .evaluation.demo import run_demo
 
     return run_demo(args.out, seed=args.seed)
 
@@ -354,8 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"langrrt {__version__}")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, required=True)
 
-    from .scenario import EPISODE_SPLITS
-    from .verify import VERIFY_NODES
+    from .episodes.scenario import EPISODE_SPLITS
+    from .episodes.verify import VERIFY_NODES
 
     m = sub.add_parser("maps", help="generate episodes, one JSON file each")
     m.add_argument("--split", required=True, choices=list(EPISODE_SPLITS))
@@ -415,28 +386,26 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--data", required=True, help="a folder written by langrrt demos")
     t.add_argument("--arch", choices=["compositional", "bow"], default="compositional")
     t.add_argument("--out", required=True)
-    t.add_argument("--epochs1", type=_positive, default=4, help="phase 1 epochs (moves)")
     t.add_argument("--epochs2", type=_positive, default=1, help="phase 2 epochs (stop probability)")
-    t.add_argument("--batch", type=_positive, help="demonstrations per batch (default 16 on the scene view, 8 otherwise)")
+    t.add_argument("--batch", type=_positive, help="demonstrations per batch (default 16)")
     t.add_argument("--lr", type=float, default=1e-3)
     t.add_argument("--seed", type=_seed, default=0)
     t.add_argument("--limit", type=_positive, help="use only the first N demonstrations")
-    t.add_argument("--val-episodes", type=_seed, default=20)
     t.add_argument("--threads", type=_positive, default=2,
                    help="torch threads (training is bound by many small operations: 1 thread does nearly as well)")
-    t.add_argument("--view", choices=["scene", "egocentric"], default="scene",
-                   help="scene: the whole map, cached per arrangement (default); egocentric: the 64x64 view of the shipped models")
-    t.add_argument("--epochs-frames", type=_seed, default=3, help="scene view: phase 1 epochs on frames, hidden states zero")
-    t.add_argument("--epochs-recurrent", type=_seed, default=1, help="scene view: phase 1 epochs with the recurrence")
+    t.add_argument("--view", choices=["scene"], default="scene",
+                   help="the whole map, cached per arrangement (the only view: the egocentric networks were retired)")
+    t.add_argument("--epochs-frames", type=_seed, default=3, help="phase 1 epochs on frames, hidden states zero")
+    t.add_argument("--epochs-recurrent", type=_seed, default=1, help="phase 1 epochs with the recurrence")
     t.add_argument("--aux-weight", type=float, default=1.0,
-                   help="scene view: weight of the auxiliary loss (root map on where the clause ends; 0: off)")
+                   help="weight of the auxiliary loss (root map on where the clause ends; 0: off)")
     t.add_argument("--grip-weight", type=float, default=1.0,
-                   help="scene view: weight of the gripper term where the demonstration opens or closes (1: the plain likelihood)")
+                   help="weight of the gripper term where the demonstration opens or closes (1: the plain likelihood)")
     t.add_argument("--cnn-precision", choices=["auto", "bf16", "fp32"], default="auto",
-                   help="scene view: the CNN's precision in training (auto: bfloat16 where the CPU runs it natively; "
+                   help="the CNN's precision in training (auto: bfloat16 where the CPU runs it natively; "
                         "inference is always float32)")
     t.add_argument("--val-data", help="held-out demonstrations: diagnostics after every epoch, and curves.png")
-    t.add_argument("--minutes", type=float, default=0.0, help="scene view: time budget of the whole run (0: none)")
+    t.add_argument("--minutes", type=float, default=0.0, help="time budget of the whole run (0: none)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=cmd_train)

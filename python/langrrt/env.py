@@ -22,7 +22,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import _core
-from .scenario import EPISODE_SPLITS, generate_episode
+from .episodes.scenario import EPISODE_SPLITS, generate_episode
 
 _C = _core.constants()
 MISSION_CHARSET = string.ascii_lowercase + string.digits + " .,'"

@@ -9,7 +9,6 @@ import numpy as np
 
 from . import _core
 from .io import write_atomic
-from .png import encode_png
 
 #: Colours of path overlays, in order.
 PATH_COLORS = [(20, 20, 160), (200, 0, 120), (0, 110, 60), (120, 70, 0)]
@@ -44,7 +43,22 @@ def side_by_side(images: Sequence[np.ndarray], gap: int = 8) -> np.ndarray:
     return out
 
 
+def encode_png(image: np.ndarray) -> bytes:
+    """PNG bytes of an (H, W, 3) uint8 RGB image (Pillow)."""
+    import io
+
+    from PIL import Image
+
+    img = np.ascontiguousarray(image)
+    if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 3:
+        raise ValueError(f"image: expected (H, W, 3) uint8, got {img.shape} {img.dtype}")
+    buf = io.BytesIO()
+    Image.fromarray(img, "RGB").save(buf, format="PNG")
+    return buf.getvalue()
+
+
 def save_png(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Writes an (H, W, 3) uint8 image as a PNG file, atomically."""
     write_atomic(path, encode_png(image))
 
 

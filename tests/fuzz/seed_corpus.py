@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 import langrrt
-from langrrt.scenario import generate_episode
+from langrrt.episodes.scenario import generate_episode
 
 out = Path(sys.argv[1])
 for name in ("map", "state", "extend"):

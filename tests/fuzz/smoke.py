@@ -10,7 +10,7 @@ sys.meta_path[:] = [f for f in sys.meta_path if "ScikitBuild" not in type(f).__n
 
 import langrrt  # noqa: E402
 from langrrt import _core  # noqa: E402
-from langrrt.scenario import generate_episode  # noqa: E402
+from langrrt.episodes.scenario import generate_episode  # noqa: E402
 
 assert "sanitize" in _core.__file__, _core.__file__  # the instrumented build, not the installed one
 

@@ -5,12 +5,18 @@ import subprocess
 import sys
 
 import numpy as np
-from PIL import Image
 import pytest
-
 from conftest import obj, room
+from PIL import Image
+
 from langrrt.cli import main
-from langrrt.png import decode_png, encode_png
+from langrrt.render import encode_png
+
+
+def decode_png(data: bytes) -> np.ndarray:
+    import io
+
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
 
 
 def run(*args):
@@ -85,7 +91,6 @@ def test_bench_json_prints_every_figure():
         assert res[key] > 0
     assert res["workload"]["cases_pushing"] > 0
     assert res["planner_overhead_vs_ompl_rrt"] > 0 and "python_guide_us_per_node" in res
-    assert res["training_steps_per_s"] > 0
     for key in ("node_eval_ms", "train_steps_per_s", "world_observations_per_s", "train_steps_per_s_egocentric",
                 "node_eval_ms_egocentric"):
         assert res[key] > 0, key
@@ -100,14 +105,13 @@ def test_demo_plans_a_bundled_episode(tmp_path):
     assert img.ndim == 3 and img.shape[1] > img.shape[0]  # before | after
 
 
-def test_png_round_trip_and_pillow_reads_it(tmp_path):
+def test_png_round_trip_and_bad_images():
     rng = np.random.default_rng(0)
     img = rng.integers(0, 256, (7, 11, 3), dtype=np.uint8)
-    data = encode_png(img)
-    assert np.array_equal(decode_png(data), img)
-    p = tmp_path / "x.png"
-    p.write_bytes(data)
-    assert np.array_equal(np.asarray(Image.open(p)), img)
+    assert np.array_equal(decode_png(encode_png(img)), img)
+    for bad in (img[:, :, :2], img.astype(np.float32), img[:, :, 0]):
+        with pytest.raises(ValueError, match="image: expected"):
+            encode_png(bad)
 
 
 def test_eval_prints_the_table_and_json(tmp_path):

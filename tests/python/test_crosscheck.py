@@ -7,9 +7,9 @@ and far above the ~0.5 mm the two actually differ by here."""
 
 import numpy as np
 import pytest
+from conftest import obj, room
 
 import langrrt
-from conftest import obj, room
 
 pytest.importorskip("Box2D")
 from langrrt.baselines.pybox2d_world import PyBox2DWorld  # noqa: E402

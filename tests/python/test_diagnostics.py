@@ -1,17 +1,17 @@
 """The diagnostics on constructed cases, the view geometry they rest on, and `langrrt diagnose`."""
 
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import obj, room
 
 import langrrt
-from langrrt.models.diagnostics import cell_offsets, cosine, in_view, referent_share, stop_auc, to_world
-from conftest import obj, room
+from langrrt.models.diagnostics import cosine, referent_share, stop_auc
+from langrrt.models.view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
 
 
 def test_a_perfect_predictor_agrees_and_ranks_perfectly():
@@ -25,34 +25,30 @@ def test_a_perfect_predictor_agrees_and_ranks_perfectly():
 
 
 def test_a_map_all_on_the_patient_has_referent_attention_one():
-    pose = (2.0, 2.0, 0.7)
-    cells = to_world(pose, cell_offsets())
+    cells = cell_world((2.0, 2.0))
     patient = (2.6, 2.5)
     near = np.hypot(cells[:, 0] - patient[0], cells[:, 1] - patient[1]) <= 0.3 + 0.1
     on = np.where(near, 1.0, 0.0)
     share, chance = referent_share(on, cells, patient, 0.1)
-    assert share == 1.0 and 0 < chance < 0.1
+    assert share == 1.0 and 0 < chance < 0.02
     uniform, chance2 = referent_share(np.ones(len(cells)), cells, patient, 0.1)
     assert uniform == pytest.approx(chance) and chance2 == chance
     assert referent_share(1.0 - on, cells, patient, 0.1)[0] == 0.0
 
 
-@pytest.mark.parametrize("theta, forward, left", [(0.7, 1.0, 0.5), (2.5, -0.8, 1.2), (-1.2, 0.3, -1.5)])
-def test_grid_cells_are_where_the_observation_draws_things(theta, forward, left):
-    """The cell nearest an object is the cell of the view in which it is drawn."""
-    x, y = 2.0, 2.0
-    bx, by = x + math.cos(theta) * forward - math.sin(theta) * left, y + math.sin(theta) * forward + math.cos(theta) * left
+@pytest.mark.parametrize("bx, by", [(2.0, 2.0), (3.3, 1.2), (0.7, 3.6)])
+def test_grid_cells_are_where_the_scene_view_draws_things(bx, by):
+    """The cell nearest an object is the cell of the scene view in which it is drawn."""
     m = room(obj(0, "ball", bx, by, color="red"))
-    m["robot"]["pose"] = [x, y, theta]
     world = langrrt.World(m)
     s = world.initial_state()
-    assert in_view(s.robot_pose, (bx, by)) and not in_view(s.robot_pose, (x + 3.0, y))
-    img = world.observe(s).astype(int)
+    img = world.observe_scene(s, SCENE_SIZE, SCENE_PPM).astype(int)
     red = np.all(np.abs(img - np.array(langrrt._core.color_table()["red"])) < 25, axis=2)
     rows, cols = np.nonzero(red)
-    cells = to_world(s.robot_pose, cell_offsets())
-    r, c = divmod(int(np.argmin(np.hypot(cells[:, 0] - bx, cells[:, 1] - by))), 16)
-    assert abs(rows.mean() / 4 - (r + 0.5)) < 1.0 and abs(cols.mean() / 4 - (c + 0.5)) < 1.0
+    cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM))
+    r, c = divmod(int(np.argmin(np.hypot(cells[:, 0] - bx, cells[:, 1] - by))), GRID)
+    px = SCENE_SIZE / GRID
+    assert abs(rows.mean() / px - (r + 0.5)) < 1.0 and abs(cols.mean() / px - (c + 0.5)) < 1.0
 
 
 def test_langrrt_diagnose_prints_every_figure(tmp_path):
@@ -74,7 +70,7 @@ def test_langrrt_diagnose_prints_every_figure(tmp_path):
 
 
 def test_the_tree_stop_auc_ranks_completing_nodes_over_the_rest_ties_half():
-    from langrrt.evaluate import tree_stop_auc
+    from langrrt.evaluation.tables import tree_stop_auc
 
     # The root (first) is left out of the ranking.
     assert tree_stop_auc([0.99, 0.1, 0.2, 0.9, 0.8], [True, False, False, True, True]) == 1.0
@@ -85,7 +81,7 @@ def test_the_tree_stop_auc_ranks_completing_nodes_over_the_rest_ties_half():
 
 
 def test_wilson_intervals_match_known_values():
-    from langrrt.evaluate import wilson
+    from langrrt.evaluation.tables import wilson
 
     for (k, n), (lo, hi) in {(5, 10): (0.2366, 0.7634), (0, 10): (0.0, 0.2775), (10, 10): (0.7225, 1.0),
                              (81, 263): (0.2553, 0.3662)}.items():

@@ -6,14 +6,14 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import replay
 
 import langrrt
-from langrrt.expert import MAX_MOVES, solve
 from langrrt import _core
+from langrrt.episodes.expert import MAX_MOVES, solve
+from langrrt.episodes.maps import SPLITS
+from langrrt.episodes.scenario import EPISODE_SPLITS, generate_episode
 from langrrt.language import parse_sexpr
-from langrrt.maps import SPLITS
-from langrrt.scenario import EPISODE_SPLITS, generate_episode
-from conftest import replay
 
 
 @pytest.mark.parametrize("split", list(EPISODE_SPLITS))
@@ -120,9 +120,9 @@ def test_env_passes_the_gymnasium_checker():
 
 
 def test_env_rewards_the_oracle():
-    from langrrt.env import CommandEnv
-
     from conftest import obj, room
+
+    from langrrt.env import CommandEnv
 
     ep = {"command": "touch the ball", "tree": "(touch ball)", "map": room(obj(0, "ball", 1.6, 2.0))}
     env = CommandEnv()

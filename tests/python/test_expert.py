@@ -4,12 +4,13 @@ walled-in referent), its navigation, verification by it, and the verb balance of
 import collections
 
 import pytest
+from conftest import obj, replay, room
 
 import langrrt
-from langrrt import _core, verify
-from langrrt.expert import solve
-from langrrt.scenario import clause_verbs, generate_episode
-from conftest import obj, replay, room
+from langrrt import _core
+from langrrt.episodes import verify
+from langrrt.episodes.expert import solve
+from langrrt.episodes.scenario import clause_verbs, generate_episode
 
 # A ball, a big block (fits the fingers only nearly face-on), a big triangle, a lidded cup, a cart
 # and a house in the 4 x 4 m room; the robot at (1, 2) facing +x.

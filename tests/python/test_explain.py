@@ -8,10 +8,10 @@ import numpy as np
 import torch
 from PIL import Image
 
-from langrrt.explain import tree_layout
+from langrrt.evaluation.explain import tree_layout
 from langrrt.language import parse
-from langrrt.models.networks import Plan
-from langrrt.models.scene import SceneNet
+from langrrt.models.basics import Plan
+from langrrt.models.network import SceneNet
 
 
 def test_the_layout_puts_the_root_on_top_and_each_word_over_what_it_modifies():

@@ -5,11 +5,10 @@ import json
 import math
 
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from conftest import obj, room
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 import langrrt
-from conftest import obj, room
 
 GOOD = room(obj(0, "block", 2.0, 2.0), obj(1, "cup", 3.0, 1.0, size="big", color="blue", lid="on"),
             obj(2, "ball", 3.0, 1.0, inside=1))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import langrrt
-from langrrt.maps import SPLITS, generate_map
+from langrrt.episodes.maps import SPLITS, generate_map
 
 MARGIN = SPLITS["train"].margin
 

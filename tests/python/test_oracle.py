@@ -7,10 +7,10 @@ import subprocess
 import sys
 
 import pytest
+from conftest import obj, room
 
 import langrrt
 from langrrt import _core
-from conftest import obj, room
 
 # A ball W, E, N, S of a cup at (2, 2), 0.8 m away; a ball diagonal and near it; a red and a blue
 # ball, a big and a small block, a lidded cup, a cart and a house further out.

@@ -7,11 +7,11 @@ import sys
 
 import numpy as np
 
-from langrrt.evaluate import reworded
+from langrrt.episodes.scenario import generate_episode
+from langrrt.evaluation.tables import reworded
 from langrrt.language.grammar import command_text
 from langrrt.language.paraphrase import paraphrase
 from langrrt.language.tree import parse_sexpr
-from langrrt.scenario import generate_episode
 
 
 def test_rewordings_differ_from_the_generators_text_and_mostly_parse_back():

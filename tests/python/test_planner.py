@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 import pytest
+from conftest import obj, room
 
 import langrrt
 from langrrt import _core
-from conftest import obj, room
 
 OPEN = room(bounds=[0, 0, 6, 6], walls=[], robot={"pose": [3.0, 3.0, 0.0], "opening": 0.34, "holding": None})
 
@@ -343,7 +343,7 @@ def test_selection_weights_nodes_by_their_likelihood():
 
 @pytest.mark.parametrize("split", ["train", "test-2", "test-56", "obstacles", "cuplid", "door", "seq-1", "seq-2", "seq-3"])
 def test_plan_works_on_every_split_and_agrees_with_judge(split):
-    from langrrt.scenario import generate_episode
+    from langrrt.episodes.scenario import generate_episode
 
     ep = generate_episode(split, 8, 0)
     world = langrrt.World(ep["map"])
@@ -359,7 +359,7 @@ def test_a_plan_of_100000_nodes_with_the_null_guide_stays_within_2_kb_a_node():
     code = """
 import resource
 import langrrt
-from langrrt.scenario import generate_episode
+from langrrt.episodes.scenario import generate_episode
 ep = generate_episode("test", 9, 3)
 w = langrrt.World(ep["map"])
 langrrt.plan(ep, "rrt", nodes=100, world=w)

@@ -1,5 +1,5 @@
 """The scripted regression suite: every planner's outcome on the fixed episodes matches its golden,
-and a moved outcome fails naming the episode and the field (python -m langrrt.regress)."""
+and a moved outcome fails naming the episode and the field (python -m langrrt.evaluation.regress)."""
 
 import json
 import shutil
@@ -15,7 +15,7 @@ SUITE = Path(__file__).resolve().parents[1] / "regression"
 
 
 def _regress(*args):
-    return subprocess.run([sys.executable, "-m", "langrrt.regress", *args], capture_output=True, text=True, timeout=900)
+    return subprocess.run([sys.executable, "-m", "langrrt.evaluation.regress", *args], capture_output=True, text=True, timeout=900)
 
 
 def test_every_planner_on_the_suite_matches_its_golden_outcomes():

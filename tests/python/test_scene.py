@@ -8,12 +8,13 @@ import sys
 import numpy as np
 import pytest
 import torch
+from conftest import obj, room
 
 import langrrt
 from langrrt.language import parse
-from langrrt.models.networks import Plan
-from langrrt.models.scene import SceneCache, SceneNet
-from conftest import obj, room
+from langrrt.models.basics import Plan
+from langrrt.models.cache import SceneCache
+from langrrt.models.network import SceneNet
 
 
 def test_a_small_object_in_the_far_corner_behind_the_robot_is_visible():
@@ -61,8 +62,6 @@ def test_a_cached_scene_gives_the_features_of_a_fresh_run():
 
 
 def test_a_push_recomputes_only_the_window_it_reaches_and_gives_the_features_and_maps_of_a_fresh_run():
-    from langrrt.models.scene import changed_window
-
     torch.manual_seed(0)
     net = SceneNet().eval()
     world = langrrt.World(room(obj(0, "ball", 1.8, 2.0), obj(1, "block", 3.0, 3.3, color="blue")))
@@ -72,9 +71,14 @@ def test_a_push_recomputes_only_the_window_it_reaches_and_gives_the_features_and
         pushed = world.extend(pushed, (0.15, 0.0, 0.0)) or pushed
     assert pushed.object_poses[0].tolist() != s0.object_poses[0].tolist()
     before, after = world.observe_scene(s0), world.observe_scene(pushed)
-    i0, i1, j0, j1 = changed_window(before, after)
-    assert (i1 - i0 + 1) * (j1 - j0 + 1) < 64  # a few cells around the ball, not the view
-    assert changed_window(before, before) is None
+    w = langrrt._core.scene_window(before, after, 32)
+    (i0, i1, j0, j1), (a0, a1, b0, b1) = w["cells"], w["crop_cells"]
+    assert (i1 - i0 + 1) * (j1 - j0 + 1) < 64 and not w["whole"]  # a few cells around the ball, not the view
+    assert a0 == max(0, i0 - 2) and b1 == min(31, j1 + 2) and w["crop_px"] == (8 * a0, 8 * a1 + 8, 8 * b0, 8 * b1 + 8)
+    # Every pixel that differs lies within the changed cells' receptive field.
+    ys, xs = (before != after).any(2).nonzero()
+    assert 8 * i0 - 12 <= ys.min() and ys.max() <= 8 * i1 + 15 and 8 * j0 - 12 <= xs.min() and xs.max() <= 8 * j1 + 15
+    assert langrrt._core.scene_window(before, before, 32) is None
     cache = SceneCache(net, world)
     plan = Plan.of(parse("push the ball").tree.clauses[0])
     cache.step([plan], [s0], [torch.zeros(plan.words, 64)])
@@ -194,7 +198,7 @@ def test_langrrt_train_on_the_scene_view_records_diagnostics_and_plans(demo_fold
 
 
 def test_a_time_budget_ends_each_stage_when_its_share_is_spent(demo_folders, tmp_path):
-    from langrrt.models.scene_train import SceneTrainConfig, train_scene
+    from langrrt.models.train import SceneTrainConfig, train_scene
 
     # A budget far below one batch's time: each stage runs one batch, once, however many epochs
     # were asked for (not an epoch of one batch per epoch asked).
@@ -205,8 +209,8 @@ def test_a_time_budget_ends_each_stage_when_its_share_is_spent(demo_folders, tmp
 
 
 def test_the_frames_targets_gathered_whole_are_the_frame_by_frame_ones(demo_folders):
-    from langrrt.models.scene_data import load_scene_demos
-    from langrrt.models.scene_train import _targets
+    from langrrt.models.data import load_scene_demos
+    from langrrt.models.train import _targets
 
     demos = load_scene_demos(demo_folders["train"])
     frames = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
@@ -214,8 +218,9 @@ def test_the_frames_targets_gathered_whole_are_the_frame_by_frame_ones(demo_fold
 
 
 def test_bfloat16_training_features_are_close_to_float32_and_the_precision_is_checked(demo_folders):
-    from langrrt.models.scene_data import load_scene_demos
-    from langrrt.models.scene_train import _features, cnn_bf16, frames_loss
+    from langrrt.models.data import load_scene_demos
+    from langrrt.models.frames import cnn_bf16, demo_features
+    from langrrt.models.train import frames_loss
 
     assert cnn_bf16("bf16") and not cnn_bf16("fp32")
     with pytest.raises(ValueError, match="cnn precision"):
@@ -223,7 +228,7 @@ def test_bfloat16_training_features_are_close_to_float32_and_the_precision_is_ch
     demos = load_scene_demos(demo_folders["train"])[:4]
     torch.manual_seed(0)
     net = SceneNet()
-    f32, f16 = _features(net, demos, "fp32")[0], _features(net, demos, "bf16")[0]
+    f32, f16 = demo_features(net, demos, "fp32")[0], demo_features(net, demos, "bf16")[0]
     assert f16.dtype == torch.float32  # everything after the CNN stays float32
     assert (f16 - f32).abs().max() < 0.05 * f32.abs().max()
     l32, n32 = frames_loss(net, demos, 1.0, 1.0, "fp32")

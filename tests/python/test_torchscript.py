@@ -12,10 +12,10 @@ import pytest
 import torch
 
 from langrrt import _core
-from langrrt.export import export_model, fresh_export
+from langrrt.episodes.scenario import generate_episode
 from langrrt.models.guide import SceneModelGuide
-from langrrt.planning import load_cached, plan
-from langrrt.scenario import generate_episode
+from langrrt.planning.export import export_model, fresh_export
+from langrrt.planning.plan import load_cached, plan
 
 _torch = pytest.importorskip("langrrt._torch", reason="built without libtorch (LANGRRT_WITH_TORCH=OFF)")
 

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import obj, room
 
 import langrrt
-from conftest import obj, room
 
 FWD = (0.1, 0.0, 0.0)
 

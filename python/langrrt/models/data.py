@@ -1,6 +1,6 @@
-"""Demonstrations as training tensors: observations re-rendered from the stored states by the C++
-core (so training sees exactly what the planner will), moves normalised by the step bounds,
-gripper classes, the clause each state works on, and the stop targets."""
+"""Demonstrations for the scene-view networks: states kept as C++ states, scene views rendered
+per batch from them (25,000 a second in C++; storing 256 x 256 images for 6,099 demonstrations
+would take gigabytes), each distinct arrangement of a batch rendered and run through the CNN once."""
 
 from __future__ import annotations
 
@@ -13,31 +13,11 @@ import torch
 
 from .. import _core
 from ..language.tree import parse_sexpr
-from .networks import Plan
+from .basics import GRIPPER, MOVE_SCALE, Plan
+from .view import GRID, SCENE_PPM, SCENE_SIZE, cell_world, proprio_of
 
-_C = _core.constants()
-MOVE_SCALE = np.array([_C["max_step"], _C["max_step"], _C["max_turn"]])
-GRIPPER = {"keep": 0, "open": 1, "close": 2}
+AUX_SIGMA = 0.3  #: metres: the spread of the auxiliary target around where the clause's segment ends
 
-
-@dataclass
-class Demo:
-    tree: str
-    plans: tuple  #: Plan per clause
-    images: torch.Tensor  #: (T+1, 64, 64, 3) uint8
-    proprio: torch.Tensor  #: (T+1, 2)
-    moves: torch.Tensor  #: (T, 3) normalised to [-1, 1]
-    grips: torch.Tensor  #: (T,) 0 keep, 1 open, 2 close
-    clause: torch.Tensor  #: (T+1,) the clause each state works on
-    stop: torch.Tensor  #: (T+1,) 1 where the state completes its clause
-    # For the diagnostics only (evaluation reads them; training never does):
-    verbs: tuple = ()  #: each clause's verb
-    robot: torch.Tensor | None = None  #: (T+1, 3) the robot's pose at each state
-    patient: torch.Tensor | None = None  #: (T+1, 3) x, y and radius of the patient of the clause each state works on
-
-    @property
-    def steps(self) -> int:
-        return int(self.moves.shape[0])
 
 
 def read_demo(path: str | Path):
@@ -75,28 +55,83 @@ def patients(ep: dict, world, states, clause) -> np.ndarray:
     return out
 
 
-def load_demo(path: str | Path) -> Demo:
-    d, ep, world, states = read_demo(path)
-    clause, stop = clause_progress(world, ep["tree"], states)
-    tree = parse_sexpr(ep["tree"])
-    patient = patients(ep, world, states, clause)
-    moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
-    return Demo(
-        tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses),
-        images=torch.from_numpy(world.observe_batch(states)),
-        proprio=torch.from_numpy(np.stack([world.proprio(s) for s in states])),
-        moves=torch.from_numpy(moves.astype(np.float32)),
-        grips=torch.tensor([GRIPPER[m[3]] for m in d["moves"]], dtype=torch.long),
-        clause=torch.tensor(clause, dtype=torch.long), stop=torch.tensor(stop, dtype=torch.float32),
-        verbs=tuple(c.word for c in tree.clauses),
-        robot=torch.tensor([s.robot_pose for s in states], dtype=torch.float32), patient=torch.from_numpy(patient))
-
-
-def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False, loader=load_demo) -> list:
-    """Every demonstration file of `folder` (the first `limit`), read by `loader`."""
+def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False, loader=None) -> list:
+    """Every demonstration file of `folder` (the first `limit`), read by `loader` (load_scene_demo)."""
     from tqdm import tqdm
 
     files = sorted(Path(folder).glob("*.json"))[:limit]
     if not files:
         raise FileNotFoundError(f"{folder}: no demonstration files (*.json)")
+    loader = loader or load_scene_demo
     return [loader(f) for f in tqdm(files, desc="demos", disable=not progress, leave=False)]
+
+
+@dataclass
+class SceneDemo:
+    tree: str
+    plans: tuple
+    verbs: tuple
+    world: object  #: the C++ World
+    states: list  #: C++ states, T + 1
+    moves: torch.Tensor  #: (T, 3) normalised
+    grips: torch.Tensor  #: (T,)
+    clause: torch.Tensor  #: (T+1,)
+    stop: torch.Tensor  #: (T+1,)
+    robot: torch.Tensor  #: (T+1, 3)
+    proprio: torch.Tensor  #: (T+1, 2)
+    scene: torch.Tensor  #: (T+1,) index of each state's arrangement in `scene_states`
+    scene_states: list  #: one state per distinct arrangement
+    cells: torch.Tensor  #: (G*G, 2) world position of the grid's cells
+    centre: torch.Tensor  #: (2,) the scene view's centre in the world
+    aux: torch.Tensor  #: (T+1, G*G) target distribution: where the state's clause segment ends
+    patient: torch.Tensor  #: (T+1, 3) patient x, y, radius (evaluation only)
+
+    @property
+    def steps(self) -> int:
+        return int(self.moves.shape[0])
+
+
+def load_scene_demo(path: str | Path) -> SceneDemo:
+    d, ep, world, states = read_demo(path)
+    clause, stop = clause_progress(world, ep["tree"], states)
+    tree = parse_sexpr(ep["tree"])
+    keys, scene, scene_states = {}, [], []
+    for s in states:
+        k = s.scene_key()
+        if k not in keys:
+            keys[k] = len(scene_states)
+            scene_states.append(s)
+        scene.append(keys[k])
+    centre = world.scene_centre(SCENE_SIZE, SCENE_PPM)
+    cells = cell_world(centre, GRID)
+    robot = np.array([s.robot_pose for s in states], dtype=np.float32)
+    # Where each clause's segment ends (the first state completing it; the last state otherwise).
+    ends = {}
+    for i, (c, st) in enumerate(zip(clause, stop)):
+        if st > 0 and c not in ends:
+            ends[c] = i
+    aux = np.zeros((len(states), GRID * GRID), dtype=np.float32)
+    for i, c in enumerate(clause):
+        e = robot[ends.get(c, len(states) - 1), :2]
+        w = np.exp(-0.5 * ((cells - e) ** 2).sum(1) / AUX_SIGMA ** 2)
+        aux[i] = w / w.sum()
+    patient = patients(ep, world, states, clause)
+    moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
+    return SceneDemo(
+        tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses), verbs=tuple(c.word for c in tree.clauses),
+        world=world, states=states, moves=torch.from_numpy(moves.astype(np.float32)),
+        grips=torch.tensor([GRIPPER[m[3]] for m in d["moves"]], dtype=torch.long),
+        clause=torch.tensor(clause, dtype=torch.long), stop=torch.tensor(stop, dtype=torch.float32),
+        robot=torch.from_numpy(robot), proprio=torch.tensor([proprio_of(s) for s in states], dtype=torch.float32),
+        scene=torch.tensor(scene, dtype=torch.long), scene_states=scene_states, cells=torch.from_numpy(cells),
+        centre=torch.tensor(centre, dtype=torch.float32),
+        aux=torch.from_numpy(aux), patient=torch.from_numpy(patient))
+
+
+def load_scene_demos(folder: str | Path, limit: int | None = None, progress: bool = False) -> list[SceneDemo]:
+    return load_demos(folder, limit, progress, loader=load_scene_demo)
+
+
+def render_scenes(items) -> torch.Tensor:
+    """(len(items), 256, 256, 3) uint8 scene views of (world, state) pairs."""
+    return torch.from_numpy(np.stack([w.observe_scene(s, SCENE_SIZE, SCENE_PPM) for w, s in items]))

@@ -27,33 +27,9 @@ import math
 import numpy as np
 import torch
 
-from .data import Demo
-from .modules import GRID
+from .frames import recurrent_steps
 
-VIEW_EXTENT = 4.0  #: metres across the egocentric view the grid covers
 NEAR = 0.3  #: a cell counts as on the patient within this distance of its outline (m)
-
-
-def cell_offsets(grid: int = GRID, extent: float = VIEW_EXTENT) -> np.ndarray:
-    """(grid * grid, 2): each cell's centre in the robot frame (forward, left), row-major with
-    row 0 at the top of the image (ahead) and column 0 on the robot's left."""
-    c = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0  # -1 .. 1
-    across, up = np.meshgrid(c, -c)  # across: image right (the robot's right); up: ahead
-    half = extent / 2.0
-    return np.stack([up.ravel() * half, -across.ravel() * half], 1)
-
-
-def to_world(pose, offsets: np.ndarray) -> np.ndarray:
-    x, y, th = pose
-    c, s = math.cos(th), math.sin(th)
-    return np.stack([x + c * offsets[:, 0] - s * offsets[:, 1], y + s * offsets[:, 0] + c * offsets[:, 1]], 1)
-
-
-def in_view(pose, point, extent: float = VIEW_EXTENT) -> bool:
-    x, y, th = pose
-    dx, dy = point[0] - x, point[1] - y
-    f, l = math.cos(th) * dx + math.sin(th) * dy, -math.sin(th) * dx + math.cos(th) * dy
-    return abs(f) < extent / 2 and abs(l) < extent / 2
 
 
 def referent_share(attention: np.ndarray, cells_world: np.ndarray, patient_xy, radius: float) -> tuple[float, float]:
@@ -147,35 +123,9 @@ def _record_leaves(rows: dict, specs: list, poses, cells: np.ndarray, plan, out)
 
 
 @torch.no_grad()
-def collect(net: torch.nn.Module, demos: list[Demo]) -> dict:
-    """Run an egocentric network along each demonstration; gather what the diagnostics need."""
-    net.eval()
-    offsets = cell_offsets()
-    rows = _rows()
-    for d in demos:
-        hidden, current = None, -1
-        for t in range(d.steps + 1):
-            c = int(d.clause[t])
-            plan = d.plans[min(c, len(d.plans) - 1)]
-            if c != current or hidden is None:
-                hidden, current = net.initial_hidden(plan, 1), c
-            out = net.step(plan, d.images[t:t + 1], d.proprio[t:t + 1], hidden)
-            hidden = out.hidden
-            cells = None
-            if d.patient is not None and d.robot is not None and not math.isnan(float(d.patient[t, 0])):
-                pose = d.robot[t].tolist()
-                if in_view(pose, d.patient[t].tolist()):
-                    cells = to_world(pose, offsets)
-            _record(rows, d, t, plan, out, cells)
-    return rows
-
-
-@torch.no_grad()
 def collect_scene(net: torch.nn.Module, demos, batch: int = 32) -> dict:
     """`collect` for the scene-view networks: demonstrations run recurrently, several at a time
     (the whole map is in view, so every frame counts for referent attention), leaves included."""
-    from .scene_train import recurrent_steps
-
     net.eval()
     rows = _rows()
     for k0 in range(0, len(demos), batch):
@@ -224,18 +174,16 @@ def summarise(rows: dict) -> dict:
     return out
 
 
-def diagnose(net: torch.nn.Module, demos: list[Demo]) -> dict:
+def diagnose(net: torch.nn.Module, demos: list) -> dict:
     """The diagnostics of `net` on `demos` (n: the translating steps the agreement averages)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        scene = getattr(net, "view", "egocentric") == "scene"
-        out = summarise(collect_scene(net, demos) if scene else collect(net, demos))
+        out = summarise(collect_scene(net, demos))
     finally:
         torch.set_num_threads(threads)
     out["demonstrations"] = len(demos)
     return out
 
 
-__all__ = ["cell_offsets", "collect", "cosine", "diagnose", "in_view", "referent_share", "stop_auc", "summarise",
-           "to_world"]
+__all__ = ["collect_scene", "cosine", "diagnose", "referent_share", "stop_auc", "summarise"]

@@ -11,64 +11,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 
 from .. import _core
 from ..language.tree import parse_sexpr
-from .data import MOVE_SCALE
-from .modules import confidence_from_spread, confidence_of
-from .networks import Plan
+from .basics import GRIPPER, MOVE_SCALE, Plan, confidence_of
+from .cache import SceneCache
 
-_GRIP = {"keep": 0, "open": 1, "close": 2}
 #: q is exp(log-likelihood) clipped to this range, so no node is ever unreachable or all-dominant.
 LOG_Q_RANGE = (-8.0, 4.0)
-
-
-class ModelGuide(_core.Guide):
-    def __init__(self, net: torch.nn.Module, tree: str):
-        super().__init__()
-        self.net = net.eval()
-        self.plans = [Plan.of(c) for c in parse_sexpr(tree).clauses]
-        self.needs_observation = True
-
-    @torch.no_grad()
-    def outputs(self, queries):
-        """The network's raw outputs for a batch of queries, grouped by clause: a list of
-        (clause, indices, Output) — what `evaluate` turns into answers."""
-        groups: dict[int, list[int]] = {}
-        for i, (parent, obs, move, clause, state) in enumerate(queries):
-            groups.setdefault(min(clause, len(self.plans) - 1), []).append(i)
-        result = []
-        for clause, idx in groups.items():
-            plan = self.plans[clause]
-            hidden = []
-            for i in idx:
-                parent = queries[i][0]
-                if parent is not None and parent[0] == clause:
-                    hidden.append(parent[1])
-                else:
-                    hidden.append(torch.zeros(plan.words, 64))
-            image = torch.from_numpy(np.stack([queries[i][1] for i in idx]))
-            proprio = torch.from_numpy(np.stack([_proprio(queries[i][4]) for i in idx]))
-            out = self.net.step(plan, image, proprio, torch.stack(hidden, 1))
-            result.append((clause, idx, out))
-        return result
-
-    def evaluate(self, queries):
-        answers = [None] * len(queries)
-        for clause, idx, out in self.outputs(queries):
-            stop = torch.sigmoid(out.stop_logit).tolist()
-            conf = confidence_from_spread(out.log_std).tolist()
-            mean, log_std = out.mean.tolist(), out.log_std.tolist()
-            log_grip = torch.log_softmax(out.grip_logits, 1).tolist()
-            std = out.log_std.exp().tolist()
-            grip = torch.softmax(out.grip_logits, 1).tolist()
-            for k, i in enumerate(idx):
-                parent, _, move, _, _ = queries[i]
-                answers[i] = _answer(parent, move, clause, out.hidden[:, k].clone(), mean[k], log_std[k], std[k], log_grip[k],
-                                     grip[k], stop[k], conf[k])
-        return answers
 
 
 class SceneModelGuide(_core.Guide):
@@ -77,7 +28,6 @@ class SceneModelGuide(_core.Guide):
 
     def __init__(self, net: torch.nn.Module, tree: str, world: _core.World):
         super().__init__()
-        from .scene import SceneCache
 
         self.net = net.eval()
         self.plans = [Plan.of(c) for c in parse_sexpr(tree).clauses]
@@ -105,13 +55,13 @@ class SceneModelGuide(_core.Guide):
             norm = top + math.log(sum(math.exp(v - top) for v in logits))
             log_grip = [v - norm for v in logits]
             stop = 1.0 / (1.0 + math.exp(-r[9])) if r[9] > -700 else 0.0
-            state, stop, q, conf, proposal = _answer(parent, move, c, outs.frame_hidden(i), mean, log_std, std, log_grip,
+            state, stop, q, conf, proposal = node_answer(parent, move, c, outs.frame_hidden(i), mean, log_std, std, log_grip,
                                                      [math.exp(v) for v in log_grip], stop, confidence_of(std))
             answers.append((state + (outs.scene_rows[i],), stop, q, conf, proposal))
         return answers
 
 
-def _answer(parent, move, clause, hidden, mean, log_std, std, log_grip, grip, stop, conf):
+def node_answer(parent, move, clause, hidden, mean, log_std, std, log_grip, grip, stop, conf):
     """A guide's answer for one node. q is the move's likelihood under the parent's proposal, kept
     in plain floats in the guide state, so a child's q is a few float operations."""
     q = 1.0
@@ -123,10 +73,10 @@ def _answer(parent, move, clause, hidden, mean, log_std, std, log_grip, grip, st
 
 
 def _log_likelihood(proposal, move) -> float:
-    """modules.move_log_likelihood for one move, on a proposal kept as floats (mean, log std,
+    """basics.move_log_likelihood for one move, on a proposal kept as floats (mean, log std,
     log gripper probabilities)."""
     mean, log_std, log_grip = proposal
-    ll = log_grip[_GRIP[move[3]]] - 1.5 * _LOG_2PI
+    ll = log_grip[GRIPPER[move[3]]] - 1.5 * _LOG_2PI
     for j in range(3):
         z = (move[j] / MOVE_SCALE[j] - mean[j]) / math.exp(log_std[j])
         ll -= 0.5 * z * z + log_std[j]
@@ -134,9 +84,3 @@ def _log_likelihood(proposal, move) -> float:
 
 
 _LOG_2PI = math.log(2.0 * math.pi)
-_MAX_OPENING = _core.constants()["max_opening"]
-
-
-def _proprio(state) -> np.ndarray:
-    """World.proprio without the World: the query carries the state, not its world."""
-    return np.array([state.opening / _MAX_OPENING, 0.0 if state.holding_index is None else 1.0], dtype=np.float32)

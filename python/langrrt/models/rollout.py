@@ -12,8 +12,8 @@ import torch
 
 from .. import _core
 from ..language.tree import parse_sexpr
-from .data import MOVE_SCALE
-from .networks import Plan
+from .basics import MOVE_SCALE, Plan
+from .cache import SceneCache
 
 MAX_STEPS = 100  #: step limit of a greedy rollout
 _GRIPPER = ("keep", "open", "close")
@@ -28,18 +28,9 @@ def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_
     stop_prob = 0.0
     t0 = time.perf_counter()
     c = _core.constants()
-    cache = None
-    if getattr(net, "view", "") == "scene":
-        from .scene import SceneCache
-
-        cache = SceneCache(net, world)
+    cache = SceneCache(net, world)
     for _ in range(max_steps):
-        if cache is not None:
-            out = cache.step([plans[clause]], [state], [hidden[:, 0]])[0]
-        else:
-            image = torch.from_numpy(world.observe(state)[None])
-            proprio = torch.from_numpy(world.proprio(state)[None])
-            out = net.step(plans[clause], image, proprio, hidden)
+        out = cache.step([plans[clause]], [state], [hidden[:, 0]])[0]
         hidden = out.hidden
         stop_prob = float(torch.sigmoid(out.stop_logit)[0])
         if stop_prob >= threshold:

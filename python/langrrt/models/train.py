@@ -1,15 +1,19 @@
-"""`langrrt train`: two-phase training from demonstrations (command, path) alone.
+"""Training the scene-view networks (issue: grounding): fast, batched across trees, the recurrence kept.
 
-Phase 1: CNN, lexicon and proposal trained to maximise the likelihood of the demonstrated moves
-and gripper commands (Adam, lr 1e-3). Phase 2: all of that frozen, the proposal layer fine-tuned
-for the stop probability only (binary cross-entropy: the state completing a clause positive,
-every other state negative; Adam, lr 1e-3). Demonstrations with the same tree are batched
-together and run step by step along their paths, each word's hidden state carried forward.
+Phase 1 maximises the likelihood of the demonstrated moves and gripper commands, in two stages:
+1a. *frames*: every frame of a batch of demonstrations at once, each word's hidden state zero
+    (many updates, decorrelated frames: this is what makes the maps learn to localise);
+1b. *recurrent*: whole demonstrations step by step, each word's hidden state carried along the
+    path as the planner carries it along a branch (the paper's model).
+An auxiliary loss, switchable (`aux_weight`, 0 turns it off), asks the root's map to cover the
+place where the clause's segment of the demonstration ends: a Gaussian of 0.3 m there. It comes
+from the path alone, like everything else training reads.
+Phase 2 freezes everything but the proposal heads and fits the stop probability, recurrently.
 
-Checkpoints (`checkpoint.pt`) are written atomically after every epoch with the optimiser and
-random state; `--resume` redoes the interrupted epoch from the last checkpoint in the same order
-(epoch orders are drawn from the seed and the epoch), so a killed run continues exactly. Files are
-read back with `torch.load(weights_only=True)`.
+Each batch renders every distinct arrangement of its frames once (C++) and runs the CNN once per
+arrangement; the word modules run once per (word, arity) and tree level on all their
+occurrences. Checkpoints are atomic and resumable, diagnostics on held-out demonstrations are
+recorded after every epoch, and `curves.png` draws them.
 """
 
 from __future__ import annotations
@@ -27,74 +31,99 @@ from torch import nn
 from tqdm import tqdm
 
 from ..io import write_atomic
-from .data import Demo, load_demos
-from .modules import move_log_likelihood
-from .networks import build
+from .basics import move_log_likelihood
+from .data import SceneDemo, load_scene_demos
+from .frames import clause_plan, cnn_bf16, demo_features, recurrent_steps
+from .network import SceneNet
 
 
 @dataclass
-class TrainConfig:
+class SceneTrainConfig:
     arch: str = "compositional"
-    epochs_phase1: int = 4  #: passes over the demonstrations, phase 1
-    epochs_phase2: int = 1  #: passes, phase 2
-    batch: int = 8  #: demonstrations per batch (any trees, similar lengths)
-    lr: float = 1e-3  #: Adam, both phases
-    seed: int = 0  #: initialisation and batch order
-    limit: int | None = None  #: use only the first N demonstrations
-    val_episodes: int = 20  #: held-out train-distribution episodes planned at the end of each phase
-    val_seed: int = 99  #: their seed (the demonstrations use other seeds)
-    val_nodes: int = 500  #: planner budget for validation
-    threads: int = 2  #: torch threads
-    halt_after: int | None = None  #: stop after this many epochs in all, as a killed run would (tests)
+    epochs_frames: int = 3  #: stage 1a epochs
+    epochs_recurrent: int = 1  #: stage 1b epochs
+    epochs_stop: int = 1  #: phase 2 epochs
+    batch: int = 16  #: demonstrations per batch (frames)
+    recurrent_batch: int = 48  #: demonstrations per batch with the recurrence (more: fewer module calls per step)
+    stop_lr: float = 1e-2  #: phase 2's learning rate (only the heads' stop outputs learn)
+    lr: float = 2e-3
+    aux_weight: float = 1.0  #: the auxiliary loss's weight (0: off)
+    grip_weight: float = 1.0  #: weight of the gripper term on the steps that open or close (1: the plain likelihood)
+    clip: float = 20.0  #: gradient norm clip
+    seed: int = 0
+    limit: int | None = None
+    val_limit: int = 200  #: held-out demonstrations for the diagnostics
+    threads: int = 2
+    minutes: float = 0.0  #: stop the current stage's epoch after this many minutes in all (0: no limit)
+    cnn_precision: str = "auto"  #: the CNN's precision in training: auto (bfloat16 where the CPU has it), bf16, fp32
 
 
-def batches(demos: list[Demo], size: int, seed: int, epoch: int) -> list[list[int]]:
-    """Batches of demonstrations of similar length (any trees: the CNN, the costly part, runs on
-    every image of a step at once, the word modules per tree), in an order drawn from (seed, epoch)."""
-    rng = np.random.default_rng([seed, epoch])
-    idx = np.arange(len(demos))
-    rng.shuffle(idx)
-    idx = sorted(idx.tolist(), key=lambda i: demos[i].steps)  # stable: shuffled within a length
-    out = [idx[k:k + size] for k in range(0, len(idx), size)]
-    order = rng.permutation(len(out))
-    return [out[k] for k in order]
+def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
+    """What the frames' loss compares against: the positions (in `frames`) of the frames that
+    move, their moves and gripper commands, every frame's auxiliary target. frames None: every
+    frame of every demonstration, in order (gathered by concatenation)."""
+    if frames is None:
+        moving, k = [], 0
+        for d in demos:
+            moving.append(torch.arange(k, k + d.steps))
+            k += d.steps + 1
+        return (torch.cat(moving), torch.cat([d.moves for d in demos]), torch.cat([d.grips for d in demos]),
+                torch.cat([d.aux for d in demos]))
+    moving = [k for k, (b, t) in enumerate(frames) if t < demos[b].steps]
+    return (torch.tensor(moving, dtype=torch.long),
+            torch.stack([demos[frames[k][0]].moves[frames[k][1]] for k in moving]) if moving else None,
+            torch.stack([demos[frames[k][0]].grips[frames[k][1]] for k in moving]) if moving else None,
+            torch.stack([demos[b].aux[t] for b, t in frames]))
 
 
-def batch_loss(net: nn.Module, demos: list[Demo], phase: int) -> tuple[torch.Tensor, int]:
-    """Summed loss over every step of a batch of demonstrations, and the number of terms."""
-    # Hidden states per (demonstration, clause), created when first needed.
-    hidden: dict[tuple[int, int], torch.Tensor] = {}
-    total = torch.zeros(())
-    count = 0
-    horizon = max(d.steps for d in demos)
-    for t in range(horizon + 1):
-        alive = [b for b, d in enumerate(demos) if t <= d.steps]
-        features = net.cnn(torch.stack([demos[b].images[t] for b in alive]),
-                           torch.stack([demos[b].proprio[t] for b in alive]))
-        groups: dict[tuple[str, int], list[int]] = {}
-        for k, b in enumerate(alive):
-            groups.setdefault((demos[b].tree, int(demos[b].clause[t])), []).append(k)
-        for (_, c), ks in groups.items():
-            bs = [alive[k] for k in ks]
-            plan = demos[bs[0]].plans[c]
-            h = torch.stack([hidden.get((b, c), torch.zeros(plan.words, 64)) for b in bs], 1)
-            out = net.words_step(plan, features[torch.tensor(ks)], h)
-            for j, b in enumerate(bs):
-                hidden[(b, c)] = out.hidden[:, j]
-            if phase == 1:
-                moving = [j for j, b in enumerate(bs) if t < demos[b].steps]
-                if moving:
-                    mk = torch.tensor(moving)
-                    move = torch.stack([demos[bs[j]].moves[t] for j in moving])
-                    grip = torch.stack([demos[bs[j]].grips[t] for j in moving])
-                    ll = move_log_likelihood(out.mean[mk], out.log_std[mk], out.grip_logits[mk], move, grip)
-                    total = total - ll.sum()
-                    count += len(moving)
-            else:
-                target = torch.stack([demos[b].stop[t] for b in bs])
-                total = total + nn.functional.binary_cross_entropy_with_logits(out.stop_logit, target, reduction="sum")
-                count += len(bs)
+def _move_terms(outs, targets, aux_weight, grip_weight=1.0):
+    """The negative log-likelihood of the demonstrated moves (the gripper's term weighted by
+    `grip_weight` where the demonstration opens or closes: 7% of the steps, which a plain
+    likelihood lets the head ignore), plus the auxiliary term; and the number of moves."""
+    moving, move, grip, aux = targets
+    loss = torch.zeros(())
+    if len(moving):
+        logits = outs.grip_logits[moving]
+        loss = -move_log_likelihood(outs.mean[moving], outs.log_std[moving], logits, move, grip).sum()
+        if grip_weight != 1.0:
+            changes = grip != 0
+            if changes.any():
+                log_p = torch.log_softmax(logits[changes], 1).gather(1, grip[changes][:, None])
+                loss = loss - (grip_weight - 1.0) * log_p.sum()
+    if aux_weight > 0:
+        loss = loss - aux_weight * (aux * outs.root_logmaps().clamp_min(-27.6)).sum()
+    return loss, len(moving)
+
+
+def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float, grip_weight: float = 1.0,
+                precision: str = "auto"):
+    """Every frame of the demonstrations at once, each word's hidden state zero."""
+    feats, centres, index, pose, prop = demo_features(net, demos, precision)
+    plans = [clause_plan(d, t) for d in demos for t in range(d.steps + 1)]
+    outs = net.forward_frames(plans, feats, centres, index, pose, prop, None, roots_only=True)
+    return _move_terms(outs, _targets(demos), aux_weight, grip_weight)
+
+
+def recurrent_loss(net: SceneNet, demos: list[SceneDemo], phase: int, aux_weight: float, grip_weight: float = 1.0,
+                   precision: str = "auto"):
+    """The loss over whole demonstrations run recurrently (phase 1: moves, phase 2: stop)."""
+    total, count = torch.zeros(()), 0
+    for frames, _, outs in recurrent_steps(net, demos, precision):
+        t = frames[0][1]
+        if phase == 1:
+            loss, n = _move_terms(outs, _targets(demos, frames), aux_weight, grip_weight)
+            total, count = total + loss, count + n
+        else:
+            logits = outs.stop_logit
+            target = torch.stack([demos[b].stop[t] for b, _ in frames])
+            total = total + nn.functional.binary_cross_entropy_with_logits(logits, target, reduction="sum")
+            count += len(frames)
     return total, count
+
+
+def _batches(n: int, size: int, seed: int, epoch: int) -> list[list[int]]:
+    idx = np.random.default_rng([seed, epoch]).permutation(n).tolist()
+    return [idx[k:k + size] for k in range(0, n, size)]
 
 
 def _save(path: Path, obj) -> None:
@@ -103,149 +132,123 @@ def _save(path: Path, obj) -> None:
     write_atomic(path, buf.getvalue())
 
 
-def load_checkpoint(path: str | Path) -> dict:
-    return torch.load(path, map_location="cpu", weights_only=True)
-
-
-def _optimiser(net: nn.Module, phase: int, lr: float) -> torch.optim.Optimizer:
-    if phase == 1:
-        for p in net.parameters():
-            p.requires_grad_(True)
-        return torch.optim.Adam(net.parameters(), lr=lr)
+def _optimiser(net: SceneNet, stop_only: bool, lr: float):
     for p in net.parameters():
-        p.requires_grad_(False)
-    heads = [m for name, m in net.named_modules() if name.endswith("head") and hasattr(m, "linear")]
-    params = []
-    for h in heads:
-        for p in h.parameters():
-            p.requires_grad_(True)
-            params.append(p)
+        p.requires_grad_(not stop_only)
+    if not stop_only:
+        return torch.optim.Adam(net.parameters(), lr=lr)
+    params = [p for name, p in net.named_parameters() if name.startswith("head") or name.startswith("heads")]
+    for p in params:
+        p.requires_grad_(True)
     return torch.optim.Adam(params, lr=lr)
 
 
-def validate(net: nn.Module, cfg: TrainConfig) -> dict:
-    """Success of the network as planner guide on held-out train-distribution episodes."""
-    from ..planning import plan
-    from ..scenario import generate_episode
-    from .guide import ModelGuide
-
-    if cfg.val_episodes <= 0:
-        return {"episodes": 0}
-    wins = 0
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # batch-1 inference, as langrrt.plan does with a model
-    try:
-        for i in range(cfg.val_episodes):
-            ep = generate_episode("train", cfg.val_seed, i)
-            wins += bool(plan(ep, guide=ModelGuide(net, ep["tree"]), nodes=cfg.val_nodes, seed=0).success)
-    finally:
-        torch.set_num_threads(threads)
-    net.train()
-    return {"episodes": cfg.val_episodes, "seed": cfg.val_seed, "nodes": cfg.val_nodes,
-            "success_rate": round(wins / cfg.val_episodes, 3)}
+STAGES = ("frames", "recurrent", "stop")
 
 
-def train(data: str | Path, out: str | Path, cfg: TrainConfig, resume: bool = False, progress: bool = True,
-          demos: list[Demo] | None = None, command: str = "") -> dict:
+def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_data: str | Path | None = None,
+                resume: bool = False, progress: bool = True, command: str = "", demos=None, val=None) -> dict:
+    from .diagnostics import diagnose
+
     torch.set_num_threads(cfg.threads)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    ckpt_path = out / "checkpoint.pt"
-    demos = demos if demos is not None else load_demos(data, cfg.limit, progress)
+    ckpt = out / "checkpoint.pt"
+    demos = demos if demos is not None else load_scene_demos(data, cfg.limit, progress)
+    if val is None and val_data:
+        val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
-    net = build(cfg.arch)
-    record = {"command": command, "data": str(data), "demonstrations": len(demos), "config": asdict(cfg),
-              "phases": {"1": [], "2": []}, "validation": {}}
-    phase, epoch = 1, 0
-    opt = _optimiser(net, 1, cfg.lr)
-    if resume and ckpt_path.exists():
-        ck = load_checkpoint(ckpt_path)
+    net = SceneNet(cfg.arch)
+    record = {"command": command, "data": str(data), "val_data": str(val_data or ""), "demonstrations": len(demos),
+              "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision)}
+    stage, epoch, elapsed = 0, 0, 0.0
+    opt = _optimiser(net, False, cfg.lr)
+    if resume and ckpt.exists():
+        ck = torch.load(ckpt, map_location="cpu", weights_only=True)
         net.load_state_dict(ck["model"])
-        phase, epoch = ck["phase"], ck["epoch"]
-        opt = _optimiser(net, phase, cfg.lr)
+        stage, epoch, elapsed = ck["stage"], ck["epoch"], ck["elapsed"]
+        opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
         opt.load_state_dict(ck["optim"])
         torch.set_rng_state(ck["torch_rng"])
         record = json.loads(ck["record"])
-    plan_epochs = {1: cfg.epochs_phase1, 2: cfg.epochs_phase2}
-    done_epochs = 0
-    while phase <= 2:
-        while epoch < plan_epochs[phase]:
+        record.setdefault("resumed", []).append({"command": command, "config": asdict(cfg), "at": [STAGES[stage], epoch]})
+    plan_epochs = [cfg.epochs_frames, cfg.epochs_recurrent, cfg.epochs_stop]
+    while stage < len(STAGES):
+        name = STAGES[stage]
+        while epoch < plan_epochs[stage]:
             net.train()
-            order = batches(demos, cfg.batch, cfg.seed, 1000 * phase + epoch)
+            order = _batches(len(demos), cfg.batch if name == "frames" else cfg.recurrent_batch, cfg.seed,
+                             100 * stage + epoch)
             t0, steps, running = time.perf_counter(), 0, 0.0
-            bar = tqdm(order, desc=f"phase {phase} epoch {epoch + 1}/{plan_epochs[phase]}", disable=not progress,
-                       leave=False)
+            bar = tqdm(order, desc=f"{name} {epoch + 1}/{plan_epochs[stage]}", disable=not progress, leave=False)
             for k, b in enumerate(bar):
-                loss, n = batch_loss(net, [demos[i] for i in b], phase)
+                batch = [demos[i] for i in b]
+                if name == "frames":
+                    loss, n = frames_loss(net, batch, cfg.aux_weight, cfg.grip_weight, cfg.cnn_precision)
+                else:
+                    loss, n = recurrent_loss(net, batch, 1 if name == "recurrent" else 2, cfg.aux_weight, cfg.grip_weight,
+                                             cfg.cnn_precision)
                 opt.zero_grad()
                 (loss / max(n, 1)).backward()
-                nn.utils.clip_grad_norm_([p for p in net.parameters() if p.requires_grad], 5.0)
+                nn.utils.clip_grad_norm_([p for p in net.parameters() if p.requires_grad], cfg.clip)
                 opt.step()
                 steps += n
-                value = loss.item() / max(n, 1)
-                running = 0.98 * running + 0.02 * value if k else value
+                v = loss.item() / max(n, 1)
+                running = 0.95 * running + 0.05 * v if k else v
                 bar.set_postfix(loss=f"{running:.3f}")
+                if cfg.minutes and elapsed + time.perf_counter() - t0 > 60 * cfg.minutes * (stage + 1) / len(STAGES):
+                    break
             seconds = time.perf_counter() - t0
+            elapsed += seconds
             epoch += 1
-            record["phases"][str(phase)].append({"epoch": epoch, "loss": round(running, 4),
-                                                 "steps_per_s": round(steps / max(seconds, 1e-9), 1)})
-            _save(ckpt_path, {"model": net.state_dict(), "optim": opt.state_dict(), "phase": phase, "epoch": epoch,
-                              "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
-            done_epochs += 1
-            if cfg.halt_after is not None and done_epochs >= cfg.halt_after:
-                return record
-        record["validation"][str(phase)] = validate(net, cfg)
-        phase, epoch = phase + 1, 0
-        if phase <= 2:
-            opt = _optimiser(net, phase, cfg.lr)
-            _save(ckpt_path, {"model": net.state_dict(), "optim": opt.state_dict(), "phase": phase, "epoch": 0,
-                              "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
-    _save(out / "model.pt", {"arch": cfg.arch, "model": net.state_dict()})
+            entry = {"stage": name, "epoch": epoch, "loss": round(running, 4), "seconds": round(seconds, 1),
+                     "elapsed_minutes": round(elapsed / 60, 2), "steps_per_s": round(steps / max(seconds, 1e-9), 1)}
+            if val:
+                entry["diagnostics"] = diagnose(net, val)
+            record["epochs"].append(entry)
+            if cfg.minutes and elapsed > 60 * cfg.minutes * (stage + 1) / len(STAGES):
+                epoch = plan_epochs[stage]  # the stage's time is spent: no more (one-batch) epochs of it
+            _save(ckpt, {"model": net.state_dict(), "optim": opt.state_dict(), "stage": stage, "epoch": epoch,
+                         "elapsed": elapsed, "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
+        stage, epoch = stage + 1, 0
+        if stage < len(STAGES):
+            opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
+    _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "model": net.state_dict()})
     write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
+    if val:
+        learning_curves(record, out / "curves.png")
     return record
 
 
-def load_model(folder: str | Path) -> nn.Module:
-    """The network saved by `train` in `folder` (model.pt), read with weights_only=True."""
-    path = Path(folder) / "model.pt"
-    if not path.exists():
-        raise FileNotFoundError(f"{folder}: no model.pt")
-    ck = torch.load(path, map_location="cpu", weights_only=True)
-    if ck.get("view") == "scene":
-        from .scene_train import load_scene_model
+def learning_curves(record: dict, path: str | Path) -> None:
+    """Direction agreement and referent attention per epoch (matplotlib, PNG)."""
+    import matplotlib
 
-        return load_scene_model(ck)
-    net = build(ck["arch"])
-    net.load_state_dict(ck["model"])
-    return net.eval()
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
+    eps = [e for e in record["epochs"] if "diagnostics" in e]
+    x = [e["elapsed_minutes"] for e in eps]
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
+    ax[0].plot(x, [e["diagnostics"]["direction_agreement"] for e in eps], "o-", label="direction agreement")
+    ax[0].plot(x, [e["diagnostics"]["stop_auc"] or 0 for e in eps], "s--", label="stop AUC")
+    ax[0].set_xlabel("training time (min)")
+    ax[0].set_ylim(-0.2, 1.0)
+    ax[0].legend(loc="lower right")
+    ax[0].set_title("proposal")
+    ax[1].plot(x, [e["diagnostics"]["referent_attention_root"] for e in eps], "o-", label="root")
+    ax[1].plot(x, [e["diagnostics"]["referent_attention"] for e in eps], "s-", label="patient's phrase")
+    ax[1].plot(x, [e["diagnostics"]["referent_attention_chance"] for e in eps], ":", label="chance")
+    ax[1].set_xlabel("training time (min)")
+    ax[1].set_ylabel("attention mass near the patient")
+    ax[1].legend(loc="upper left")
+    ax[1].set_title("referent attention")
+    fig.suptitle(f"{record['config']['arch']} on the scene view: {record['demonstrations']} demonstrations")
+    fig.tight_layout()
+    from ..render import save_figure
 
-def steps_per_second(arch: str = "compositional", demos: int = 16, steps: int = 12, seconds: float = 2.0) -> float:
-    """Phase-1 training throughput (demonstration steps per second) on synthetic demonstrations
-    of six-word trees: what `langrrt bench` reports."""
-    from ..language import parse
-    from .data import Demo
-    from .networks import Plan
-
-    torch.manual_seed(0)
-    torch.set_num_threads(2)
-    tree = parse("grab the orange ball below the black triangle").tree
-    rng = np.random.default_rng(0)
-    batch = [Demo(str(tree), (Plan.of(tree),), torch.from_numpy(rng.integers(0, 255, (steps + 1, 64, 64, 3), dtype=np.uint8)),
-                  torch.rand(steps + 1, 2), torch.rand(steps, 3) * 2 - 1, torch.randint(0, 3, (steps,)),
-                  torch.zeros(steps + 1, dtype=torch.long), torch.zeros(steps + 1)) for _ in range(demos)]
-    net = build(arch)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
-    done, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds or done == 0:
-        loss, n = batch_loss(net, batch, 1)
-        opt.zero_grad()
-        (loss / n).backward()
-        opt.step()
-        done += n
-    return done / (time.perf_counter() - t0)
+    save_figure(fig, path)
 
 
-__all__ = ["TrainConfig", "batch_loss", "batches", "load_checkpoint", "load_model", "steps_per_second", "train",
-           "validate"]
+__all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "recurrent_loss", "train_scene"]

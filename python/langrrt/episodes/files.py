@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .io import dumps, write_atomic
+from ..io import dumps, write_atomic
 from .verify import VERIFY_NODES, shortcut, verified_episode
 
 

@@ -11,9 +11,9 @@ The network's last bits depend on which vector kernels libtorch, oneDNN and MKL 
 so the suite runs them pinned to AVX2 (ATEN_CPU_CAPABILITY, ONEDNN_MAX_CPU_ISA, MKL_CBWR) and one
 thread: the goldens then hold on any x86-64 machine with AVX2, not only on the one that wrote them.
 
-    python -m langrrt.regress            # compare; a table of what changed; exit 1 on any change
-    python -m langrrt.regress --bless    # rewrite the goldens; the same table shows what moved
-    python -m langrrt.regress --select   # (re)write the episode files (seeds below)
+    python -m langrrt.evaluation.regress            # compare; a table of what changed; exit 1 on any change
+    python -m langrrt.evaluation.regress --bless    # rewrite the goldens; the same table shows what moved
+    python -m langrrt.evaluation.regress --select   # (re)write the episode files (seeds below)
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 SUITE = ROOT / "tests" / "regression"
 PLANNERS = ("rrt", "oracle", "python", "langrrt-plan")
 FIELDS = ("success", "nodes", "path_moves", "path_length_m", "path_sha", "stop_prob")
@@ -52,7 +52,7 @@ SELECTION = [
 def select_episodes() -> list[Path]:
     """Writes the suite's episode files: for each entry the first episode of its split and seed
     (whose verb is the one named, where one is) that has a command."""
-    from .scenario import generate_episode
+    from ..episodes.scenario import generate_episode
 
     folder = SUITE / "episodes"
     folder.mkdir(parents=True, exist_ok=True)
@@ -90,9 +90,9 @@ def run_suite(names: list[str] | None = None, planners: tuple = PLANNERS) -> dic
     """{episode: {planner: outcome}} for the suite's episodes (or those `names`)."""
     import torch
 
-    from . import _core
-    from .export import export_dir, fresh_export
-    from .planning import default_model, plan
+    from .. import _core
+    from ..planning.export import export_dir, fresh_export
+    from ..planning.plan import default_model, plan
 
     torch.set_num_threads(1)
     model = default_model("ours")
@@ -162,7 +162,7 @@ def format_changes(diff) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    ap = argparse.ArgumentParser(prog="python -m langrrt.regress", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m langrrt.evaluation.regress", description=__doc__.split("\n\n")[0])
     ap.add_argument("--bless", action="store_true", help="rewrite the goldens with this run's outcomes")
     ap.add_argument("--select", action="store_true", help="rewrite the episode files from SELECTION")
     ap.add_argument("--golden", default=str(SUITE / "golden.json"), help="the goldens' file")
@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--planners", default=",".join(PLANNERS), help="planners to run (default: all)")
     args = ap.parse_args(argv)
     if any(os.environ.get(k) != v for k, v in PINNED_ENV.items()):  # before torch loads: its kernels are chosen once
-        os.execve(sys.executable, [sys.executable, "-m", "langrrt.regress", *argv], {**os.environ, **PINNED_ENV})
+        os.execve(sys.executable, [sys.executable, "-m", "langrrt.evaluation.regress", *argv], {**os.environ, **PINNED_ENV})
     if args.select:
         for p in select_episodes():
             print(f"wrote {p.relative_to(ROOT)}")

@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from . import _core
-from .maps import generate_map
+from .. import _core
+from ..episodes.maps import generate_map
 
 N_CASES = 200
 
@@ -79,7 +79,7 @@ def _python_rate(fn, n: int, seconds: float) -> float:
 
 def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     """Every figure of the benchmark, as a dict (what `langrrt bench --json` prints)."""
-    from .baselines.pybox2d_world import PyBox2DWorld
+    from ..baselines.pybox2d_world import PyBox2DWorld
 
     if quick:
         seconds = min(seconds, 0.05)
@@ -110,12 +110,9 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     py_ext_rate = _python_rate(py_ext, len(states), seconds)
     py_pipe_rate = _python_rate(py_pipe, len(states), seconds)
     planner = bench_planner(quick)
-    from .models.train import steps_per_second
-
-    training = round(steps_per_second(seconds=0.5 if quick else 5.0), 1)
     scene = bench_scene(seconds, quick)
     cpp = bench_torchscript(quick)
-    return {**planner, **scene, **cpp, "training_steps_per_s": training,
+    return {**planner, **scene, **cpp,
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -143,8 +140,8 @@ class _TrivialGuide(_core.Guide):
 def bench_planner(quick: bool = False) -> dict:
     """Planner figures: overhead against OMPL's RRT, RRT+Oracle nodes/s on test episodes, and the
     per-node cost of a Python guide."""
-    from .planning import plan
-    from .scenario import generate_episode
+    from ..episodes.scenario import generate_episode
+    from ..planning.plan import plan
 
     overhead_nodes = 1000 if quick else 5000
     lang, ompl = _core.bench_planner_overhead(overhead_nodes)
@@ -179,22 +176,20 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
 
     import torch
 
-    from .episodes import write_demos
-    from .models.data import load_demos
-    from .models.guide import ModelGuide, SceneModelGuide
-    from .models.networks import CompositionalNet
-    from .models.scene import SceneNet
-    from .models.scene_data import load_scene_demos
-    from .models.scene_train import frames_loss, recurrent_loss
-    from .models.train import batch_loss
-    from .scenario import generate_episode
+    from ..baselines import egocentric
+    from ..episodes.files import write_demos
+    from ..episodes.scenario import generate_episode
+    from ..models.data import load_scene_demos
+    from ..models.guide import SceneModelGuide
+    from ..models.network import SceneNet
+    from ..models.train import frames_loss, recurrent_loss
 
     m, world, states, _ = bench_workload()
     scene_obs = _core.bench_scene_views(world, states, seconds)
     count = 16 if quick else 64
     with tempfile.TemporaryDirectory() as tmp:
         write_demos("train", count, 7, tmp, progress=False, workers=1)
-        sdemos, edemos = load_scene_demos(tmp), load_demos(tmp)
+        sdemos, edemos = load_scene_demos(tmp), egocentric.load_demos(tmp)
     threads = torch.get_num_threads()
     torch.manual_seed(0)
 
@@ -212,12 +207,12 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
 
     torch.set_num_threads(2)
     try:
-        snet, enet = SceneNet(), CompositionalNet()
+        snet, enet = SceneNet(), egocentric.CompositionalNet()
         sb = [sdemos[k:k + 16] for k in range(0, len(sdemos), 16)]
         eb = [edemos[k:k + 8] for k in range(0, len(edemos), 8)]
         frames = rate(lambda b: frames_loss(snet, b, 1.0), sb)
         recurrent = rate(lambda b: recurrent_loss(snet, b, 1, 1.0), [sdemos[:48]] if len(sdemos) >= 48 else [sdemos])
-        ego = rate(lambda b: batch_loss(enet, b, 1), eb)
+        ego = rate(lambda b: egocentric.batch_loss(enet, b, 1), eb)
         torch.set_num_threads(1)
         tree = "(grab (below (orange ball) (black triangle)))"
         ep = dict(generate_episode("test-56", 11, 0), tree=tree)
@@ -225,7 +220,7 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         nodes = 100 if quick else 500
         with torch.no_grad():
             scene_times = _timed_plan(ep, SceneModelGuide(snet.eval(), tree, w), nodes, w)
-            ego_times = _timed_plan(ep, ModelGuide(enet.eval(), tree), nodes, w)
+            ego_times = _timed_plan(ep, egocentric.ModelGuide(enet.eval(), tree), nodes, w)
     finally:
         torch.set_num_threads(threads)
     median = lambda ts: round(1000 * float(np.median(ts)), 3)  # noqa: E731
@@ -247,9 +242,9 @@ def bench_torchscript(quick: bool = False) -> dict:
     per plan (median, mean, most) and the ratio of the medians. Empty if the export or _torch is missing."""
     import torch
 
-    from .export import fresh_export
-    from .planning import default_model, plan, torch_available
-    from .scenario import generate_episode
+    from ..episodes.scenario import generate_episode
+    from ..planning.export import fresh_export
+    from ..planning.plan import default_model, plan, torch_available
 
     try:
         model = default_model("ours")
@@ -282,7 +277,7 @@ def bench_torchscript(quick: bool = False) -> dict:
 
 def _timed_plan(ep: dict, guide, nodes: int, world) -> list[float]:
     """Plan with `guide`, timing each of its evaluations (one per tree node): seconds per node."""
-    from .planning import plan
+    from ..planning.plan import plan
 
     times: list[float] = []
 
@@ -317,7 +312,6 @@ def format_bench(r: dict) -> str:
         f"({r['planner_overhead_detail']['nodes']} nodes, no physics)",
         f"RRT+Oracle nodes/s {r['oracle_nodes_per_s']:>12,.0f}   (test episodes, 500 nodes, physics and oracle included)",
         f"Python guide       {r['python_guide_us_per_node']:>12.2f} us per node over the null guide",
-        f"training           {r['training_steps_per_s']:>12,.0f}   demonstration steps/s, phase 1, batch 16 (torch threads: 2)",
         f"scene views/s      {r['world_observations_per_s']:>12,.0f}   (256x256, the whole map at 20 px/m)",
         f"scene training     {r['train_steps_per_s']:>12,.0f}   real demonstration steps/s, frames (recurrent: "
         f"{r['train_recurrent_steps_per_s']:,.0f}); egocentric network {r['train_steps_per_s_egocentric']:,.0f}"

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import write_atomic
+from ..io import write_atomic
 
 EXPERIMENTS = {
     "concepts": {"columns": {"two": "test-2", "five_six": "test-56"}, "nodes": 500},
@@ -42,7 +42,7 @@ EVAL_PLAN_SEED = 1  #: the planner seed of every run (the episodes were verified
 def tree_stop_auc(stops: list[float], completes: list[bool]) -> float | None:
     """How the stop probability ranks a tree's nodes (the root left out): the chance a node that
     completes the command is rated above one that does not (ties half). None unless both occur."""
-    from .models.diagnostics import stop_auc
+    from ..models.diagnostics import stop_auc
 
     return stop_auc(stops[1:], completes[1:])
 
@@ -57,9 +57,9 @@ def _canonical(tree: str | None) -> str | None:
 
 def reworded(tree: str, seed: int, index: int) -> dict:
     """The paraphrase experiment's rewording of episode (seed, index) and what the parser makes of it."""
-    from .language.paraphrase import paraphrase
-    from .language.parser import ParseError, parse
-    from .language.tree import parse_sexpr
+    from ..language.paraphrase import paraphrase
+    from ..language.parser import ParseError, parse
+    from ..language.tree import parse_sexpr
 
     text = paraphrase(parse_sexpr(tree), np.random.default_rng([seed, index, 0x5EED]))
     try:
@@ -72,11 +72,10 @@ def reworded(tree: str, seed: int, index: int) -> dict:
 
 def _job(args):
     split, seed, index, planners, nodes, models, budgets, para = args
-    from .planning import plan
-    from .verify import verified_episode
-    from . import _core
-
-    from .language.tree import parse_sexpr
+    from .. import _core
+    from ..episodes.verify import verified_episode
+    from ..language.tree import parse_sexpr
+    from ..planning.plan import plan
 
     ep, _ = verified_episode(split, seed, index)
     world = _core.World(ep["map"])
@@ -195,8 +194,8 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
     folder = None
     if results_dir is not None:
         # One folder per setting that changes an outcome; the models by the digest of their weights.
-        from .export import model_digest
-        from .planning import default_model
+        from ..planning.export import model_digest
+        from ..planning.plan import default_model
 
         digests = {p: model_digest(models.get(p) or default_model(p))[:12] for p in planners if p in ("ours", "bow", "rnn")}
         setting = json.dumps({"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED,
@@ -264,7 +263,7 @@ def budget_plot(res: dict, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .render import save_figure
+    from ..render import save_figure
 
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     fig, axes = plt.subplots(1, len(columns), figsize=(3.4 * len(columns), 3.2), sharey=True, squeeze=False)
@@ -402,7 +401,7 @@ def bar_plot(res: dict, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .render import save_figure
+    from ..render import save_figure
 
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     planners = list(res["results"])

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import _core
-from .planning import default_model, plan
-from .render import render_state, save_png, side_by_side
-from .scenario import generate_episode
+from .. import _core
+from ..episodes.scenario import generate_episode
+from ..planning.plan import default_model, plan
+from ..render import render_state, save_png, side_by_side
 
 
 def _summary(name: str, r) -> str:
@@ -28,8 +28,8 @@ def _standalone(ep: dict, model: str, nodes: int, out: Path) -> None:
     import subprocess
     import sys
 
-    from .export import fresh_export
-    from .io import write_atomic
+    from ..io import write_atomic
+    from ..planning.export import fresh_export
 
     exe = Path(sys.executable).with_name("langrrt-plan")
     exe = str(exe) if exe.exists() else shutil.which("langrrt-plan")

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _core
+from .. import _core
 
 SHAPES = ("block", "cup", "ball", "triangle", "quadrilateral", "house", "cart")
 COLORS = ("red", "green", "blue", "pink", "yellow", "black", "purple", "orange")

@@ -12,17 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from . import _core
-
-PLANNERS = ("rrt", "oracle", "ours", "bow", "rnn")
-#: How a network guides: "torchscript" (the exported lexicon in C++, langrrt._torch: no Python per
-#: node), "python" (the PyTorch modules through a Python guide: development, the parity tests),
-#: "auto" (torchscript when the model has a fresh export, MODEL/torchscript, else python).
-GUIDE_PATHS = ("auto", "torchscript", "python")
-#: Where the shipped default models live (export/default: compositional; export/default-bow: BoW).
-DEFAULT_MODELS = {"ours": "default", "rnn": "default", "bow": "default-bow"}
-#: Defaults of the planner's tunables (declared as OMPL parameters on LangRRT).
-DEFAULTS = _core.planner_defaults()
+from .. import _core
+from .defaults import DEFAULTS, GUIDE_PATHS, PLANNERS, default_model  # noqa: F401 (re-exported)
 
 
 @dataclass
@@ -55,26 +46,12 @@ class PlanResult:
                 "first_success_nodes": self.first_success_nodes, "guide": self.guide or None}
 
 
-def default_model(planner: str) -> str:
-    """The shipped default model's folder (under export/ in the source tree), or
-    $LANGRRT_MODEL_DIR/<name>."""
-    import os
-    from pathlib import Path
-
-    name = DEFAULT_MODELS[planner]
-    root = Path(os.environ.get("LANGRRT_MODEL_DIR", Path(__file__).resolve().parents[2] / "export"))
-    path = root / name
-    if not (path / "model.pt").exists():
-        raise _core.InputError(f"model: no default model at {path} (train one with langrrt train, or pass --model)")
-    return str(path)
-
-
 _MODELS: dict = {}
 
 
 def load_cached(folder: str):
     """A trained network, loaded once per process."""
-    from .models.train import load_model
+    from ..models.loading import load_model
 
     if folder not in _MODELS:
         try:
@@ -133,7 +110,7 @@ _LEXICONS: dict = {}
 def torch_available() -> bool:
     """Whether the C++ TorchScript guide (langrrt._torch) was built."""
     try:
-        from . import _torch  # noqa: F401
+        from .. import _torch  # noqa: F401
     except ImportError:
         return False
     return True
@@ -152,7 +129,7 @@ def _torch_guide(folder: str, tree: str, world, guide_path: str):
                 f"no export of these weights at {export_dir(folder)} (run: langrrt export --model {folder})"
             raise _core.InputError(f"guide: torchscript: {why}")
         return None
-    from . import _torch
+    from .. import _torch
 
     key = str(export)
     if key not in _LEXICONS:
@@ -163,7 +140,7 @@ def _torch_guide(folder: str, tree: str, world, guide_path: str):
 def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params, budgets=(),
                      record_nodes=False) -> PlanResult:
     if planner == "rnn":
-        from .models.rollout import greedy_rollout
+        from ..models.rollout import greedy_rollout
 
         r = greedy_rollout(net, episode, world)
         path = [s.robot_pose + (s.opening,) for s in r["states"]]
@@ -171,10 +148,9 @@ def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, para
                           seconds=r["seconds"], stop_prob=r["stop_prob"], path=path, moves=r["moves"],
                           states=r["states"], tree=[], reason=r["reason"],
                           success_at=[r["success"]] * len(budgets))  # no tree: the budget changes nothing
-    from .models.guide import ModelGuide, SceneModelGuide
+    from ..models.guide import SceneModelGuide
 
-    guide = SceneModelGuide(net, episode["tree"], world) if getattr(net, "view", "") == "scene" \
-        else ModelGuide(net, episode["tree"])
+    guide = SceneModelGuide(net, episode["tree"], world)
     r = _run(world, episode["tree"], guide, nodes, seed, time_limit, params, budgets, record_nodes)
     r.guide = "python"
     return r

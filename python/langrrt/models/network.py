@@ -1,21 +1,4 @@
-"""The scene-view networks (issue: grounding): the compositional network and BoW on the whole map.
-
-The view. Every tree node sees every object: the C++ scene view (`World.observe_scene`: the whole
-map north up at 20 px/m, 256 x 256, without the robot) goes through a light CNN once per
-*arrangement* of objects, lids and door (`State.scene_key`, C++), so nodes that move nothing reuse their
-parent's features. F is (32, 32, 32), a cell 0.4 m. The robot reaches every word through its
-GRU's input: where the word's map lies in the robot's frame (forward, left, in units of 5 m; the
-map's centroid, what pooling the frame's coordinate planes under the map gives) and the
-proprioception (opening, holding).
-
-The words. A word module is the paper's: an attention network over F weighted by each child's
-map plus the word's hidden state, and a GRU fed F pooled under its map. The maps are softmax
-distributions over the cells (a child's map enters its parent in log space, so a word starts
-from what it modifies and learns what to add). The proposal head reads the root's map through
-its centroid in the robot's frame — the direction to the attended place and its distance — and
-the root's hidden state: the mean translation is a learned gain (from the hidden state; negative
-for leave) times the unit direction to the centroid, plus a residual. The likelihood's gradient
-then lands on the attention logits directly.
+"""The scene networks: the compositional network (arch 'compositional') and BoW (arch 'bow').
 
 Batched across trees. `SceneNet.forward_frames` evaluates any number of (plan, features, hidden)
 frames at once: each (word, arity) module runs once per tree level on all its occurrences in the
@@ -27,190 +10,30 @@ arrangement, so the maps are computed once per distinct pair, whatever the frame
 from __future__ import annotations
 
 import math
-from typing import List, Optional, Sequence
+from dataclasses import dataclass
+from typing import List, Sequence
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
-from .. import _core
-from .networks import WORD_ARITIES, Output, Plan, module_key
-
-SCENE_SIZE = 256  #: scene view pixels a side
-SCENE_PPM = 20.0  #: its scale, px per metre (12.8 m a side)
-GRID = 32  #: F is GRID x GRID (0.4 m a cell)
-C_SCENE = 32  #: learned channels of the scene features
-C_ROBOT = 4  #: what a word's GRU reads of the robot: its map's centroid in the robot frame (2), opening, holding
-C_F = C_SCENE + C_ROBOT
-HIDDEN = 64
-ATTENTION = 16
-COORD_SCALE = 5.0  #: metres per unit of the robot-frame planes
-_C = _core.constants()
-STEP = _C["max_step"]
-_MAX_OPENING = _C["max_opening"]
+from .basics import WORD_ARITIES, Plan, module_key
+from .cnn import SceneCNN
+from .head import CentroidHead
+from .view import CELL_OFFSETS, COORD_SCALE, HIDDEN, robot_frame
+from .word import SoftWord
 
 
-def cell_world(centre: tuple[float, float], grid: int = GRID, size: int = SCENE_SIZE, ppm: float = SCENE_PPM) -> np.ndarray:
-    """(grid * grid, 2) world (x, y) of each cell's centre, row-major, row 0 at the top (north)."""
-    half = size / 2 / ppm
-    c = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0
-    xs, ys = np.meshgrid(c * half, -c * half)
-    return np.stack([centre[0] + xs.ravel(), centre[1] + ys.ravel()], 1).astype(np.float32)
+@dataclass
+class Output:
+    """One frame's network output."""
 
-
-#: (G*G, 2) each cell's offset from the view's centre (m): a map's cells are its centre plus these.
-CELL_OFFSETS = torch.from_numpy(cell_world((0.0, 0.0)))
-
-
-def robot_frame(points: Tensor, pose: Tensor) -> Tensor:
-    """World points (N, 2), robot poses (N, 3) -> the points in the robot's frame (N, 2): (forward, left) in metres."""
-    dx, dy = points[:, 0] - pose[:, 0], points[:, 1] - pose[:, 1]
-    c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
-    return torch.stack([c * dx + s * dy, -s * dx + c * dy], 1)
-
-
-class SceneCNN(nn.Module):
-    """Scene view (B, 256, 256, 3) uint8 -> (B, 32, 32, 32): a 4x4 patch embedding of the full-
-    resolution image (no pooling first: objects are 4-6 px), then two 3x3 convolutions."""
-
-    def __init__(self):
-        super().__init__()
-        self.patch = nn.Conv2d(3, 24, 4, stride=4)
-        self.down = nn.Conv2d(24, C_SCENE, 3, stride=2, padding=1)
-        self.mix = nn.Conv2d(C_SCENE, C_SCENE, 3, padding=1)
-
-    def forward(self, image: Tensor) -> Tensor:
-        # The input's centring, (x - 128) / 64, folded into the first convolution: one pass fewer
-        # over the largest tensor.
-        bias = self.patch.bias
-        assert bias is not None  # (for TorchScript)
-        w = self.patch.weight * (1.0 / 64.0)
-        b = bias - 128.0 * w.sum((1, 2, 3))
-        if image.stride(0) != image[0].numel():  # numpy's x[None] has batch stride 0: the convolution's
-            image = image.new_empty(image.shape).copy_(image)  # rounding depends on it, so one layout always
-        x = image.float().permute(0, 3, 1, 2)  # converted in its own layout (a third faster than permuted)
-        x = torch.relu(nn.functional.conv2d(x, w, b, stride=4))
-        x = torch.relu(self.down(x))
-        return torch.relu(self.mix(x))
-
-
-class SoftWord(nn.Module):
-    """A word module with a softmax map: an attention network over the scene features, each
-    child's map and the word's hidden state; a GRU fed the features pooled under its map. Its
-    1x1 convolutions are linear, so their scene part is computed once per (word, arrangement)
-    (`project`): conv(F * m) = m * (W F) + b for a child's map m. The robot enters through the
-    GRU's input (where the attended place lies in the robot's frame, the proprioception) and so
-    through the hidden state, not through the map directly: with the hidden state zero, a map
-    depends on the command and the arrangement alone, and is computed once for all the frames
-    that share them."""
-
-    def __init__(self, arity: int):
-        super().__init__()
-        self.arity = arity
-        self.att = ATTENTION  #: attention channels (an attribute: TorchScript reads no globals)
-        self.inputs = nn.Conv2d(C_SCENE, ATTENTION * (1 + arity), 1)  # F itself, then F under each child's map
-        self.from_hidden = nn.Linear(HIDDEN, ATTENTION)
-        self.out = nn.Conv2d(ATTENTION, 1, 1)
-        self.cell = nn.GRUCell(C_F, HIDDEN)
-        for name, p in self.cell.named_parameters():
-            if "weight_hh" in name:
-                for k in range(3):
-                    nn.init.orthogonal_(p.data[k * HIDDEN:(k + 1) * HIDDEN])
-
-    @torch.jit.export
-    def project(self, scene: Tensor) -> Tensor:
-        """scene features (U, C_SCENE, H, W) -> their part of every input convolution (U, A(1+arity), H*W)
-        (H, W: the grid, or a window of it)."""
-        u, c = scene.shape[0], scene.shape[1]
-        return torch.matmul(self.inputs.weight.view(-1, c), scene.reshape(u, c, -1))
-
-    @torch.jit.export
-    def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:
-        """projected (B, A(1+arity), G*G), child log-maps [(B, G*G)], h (B, H) or None (zero)
-        -> this word's log-map (B, G*G)."""
-        in_bias, out_bias = self.inputs.bias, self.out.bias
-        assert in_bias is not None and out_bias is not None  # (for TorchScript: convolutions with biases)
-        bias = in_bias.unsqueeze(1)
-        hb = self.from_hidden.bias if h is None else nn.functional.linear(h, self.from_hidden.weight, self.from_hidden.bias)
-        z = projected[:, :self.att] + (bias[:self.att] + hb.unsqueeze(-1))
-        for i in range(self.arity):
-            lo, hi = self.att * (i + 1), self.att * (i + 2)
-            m = child_logmaps[i].exp().unsqueeze(1) * float(projected.shape[-1])
-            z = z + m * projected[:, lo:hi] + bias[lo:hi]
-        logits = torch.matmul(self.out.weight.view(1, self.att), torch.relu(z)).squeeze(1) + out_bias
-        if self.arity > 0:
-            logits = logits + child_logmaps[0]
-        return torch.log_softmax(logits, 1)
-
-    @torch.jit.export
-    def gru(self, x: Tensor, h: Tensor) -> Tensor:
-        """The word's GRU cell: pooled input (B, C_F), h (B, H) -> new h."""
-        return torch.gru_cell(x, h, self.cell.weight_ih, self.cell.weight_hh, self.cell.bias_ih, self.cell.bias_hh)
-
-    @torch.jit.ignore
-    def fold(self, projected: Tensor) -> tuple:
-        """One arrangement's projection (A(1+arity), G*G) -> what `attend_one` reads: the F term
-        with every constant folded in, each child's term, and the weights it applies. Cached per
-        (word, arrangement)."""
-        a = ATTENTION
-        bias = self.inputs.bias[:, None]
-        base = projected[:a] + bias[:a] + self.from_hidden.bias[:, None]
-        for i in range(self.arity):
-            base = base + bias[a * (i + 1):a * (i + 2)]
-        kids = tuple(projected[a * (i + 1):a * (i + 2)] for i in range(self.arity))
-        return base, kids, self.out.weight.view(1, a), self.from_hidden.weight, torch.ones(projected.shape[-1])
-
-    @torch.jit.ignore
-    def fold_window(self, parent: tuple, scene: Tensor, window) -> tuple:
-        """`fold` of an arrangement that differs from its parent's only in a window of cells
-        (i0, i1, j0, j1): the parent's folded projection with the window's cells projected afresh."""
-        i0, i1, j0, j1 = window
-        base, kids, _, _, _ = self.fold(self.project(scene[:, i0:i1 + 1, j0:j1 + 1].contiguous()[None])[0])
-        return (paste(parent[0], base, window), tuple(paste(p, k, window) for p, k in zip(parent[1], kids))) + parent[2:]
-
-    @torch.jit.ignore
-    def attend_one(self, folded: tuple, child_maps: List[Tensor], child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
-        """`attend` for one node from its folded projection: its children's maps and log-maps
-        [(1, G*G)], h (1, H) or None -> (1, G*G). The same map in a third of the operations (the
-        output convolution's bias is left out: a softmax does not see a constant)."""
-        base, kids, out_w, w_h, ones = folded
-        z = base if h is None else torch.addr(base, torch.mv(w_h, h[0]), ones)
-        for m, p in zip(child_maps, kids):
-            z = torch.addcmul(z, m, p, value=float(m.shape[-1]))
-        logits = out_w @ torch.relu(z)
-        if self.arity > 0:
-            logits = logits + child_logmaps[0]
-        return torch.log_softmax(logits, 1)
-
-
-class CentroidHead(nn.Module):
-    """Root map + hidden -> the proposal; the move's mean is gain(h) x the unit direction to the
-    map's centroid in the robot frame, plus a residual. It also reads the centroid's distance and
-    bearing and the proprioception (what the stop probability needs most: is the robot there, does
-    it hold something)."""
-
-    def __init__(self):
-        super().__init__()
-        self.step, self.coord_scale = float(STEP), COORD_SCALE  # attributes: TorchScript reads no globals
-        self.linear = nn.Linear(HIDDEN + 6, 11)
-        with torch.no_grad():
-            self.linear.weight[10].zero_()
-            self.linear.bias[10] = 1.0  # the gain: a full step towards the attended place at first
-            self.linear.weight[0:2].zero_()
-            self.linear.bias[0:2] = 0.0
-
-    def forward(self, h: Tensor, centroid: Tensor, proprio: Tensor):
-        """h (B, H), the root map's centroid in the robot frame (B, 2) metres, proprio (B, 2)."""
-        fwd, left = centroid[:, 0], centroid[:, 1]
-        dist = torch.sqrt(fwd * fwd + left * left + self.step * self.step)
-        ux, uy = fwd / dist, left / dist
-        angle = torch.atan2(left, fwd)
-        y = self.linear(torch.cat([h, ux.unsqueeze(1), uy.unsqueeze(1), dist.unsqueeze(1) / self.coord_scale,
-                                   angle.unsqueeze(1) / math.pi, proprio], 1))
-        gain = y[:, 10]
-        mean = torch.stack([gain * ux + y[:, 0], gain * uy + y[:, 1], y[:, 2]], 1)
-        return mean, y[:, 3:6].clamp(-5.0, 2.0), y[:, 6:9], y[:, 9]
-
+    mean: Tensor  #: (B, 3) normalised move mean
+    log_std: Tensor  #: (B, 3)
+    grip_logits: Tensor  #: (B, 3)
+    stop_logit: Tensor  #: (B,)
+    hidden: Tensor  #: (words, B, H)
+    attention: List[Tensor]  #: per word (B, G*G), in post-order
 
 class _PlanInfo:
     """What forward_frames needs of a plan, computed once: each word's height in the tree, its module."""
@@ -530,118 +353,3 @@ class SceneNet(nn.Module):
         stop = torch.zeros(n).index_add(0, frame_t, res[3])
         return FrameOutputs(mean, -0.5 * torch.log(tot), grip, stop, new_h, node_offsets, words, logmaps, node_map)
 
-
-def proprio_of(state) -> list[float]:
-    return [state.opening / _MAX_OPENING, 0.0 if state.holding_index is None else 1.0]
-
-
-__all__ = ["C_F", "CentroidHead", "GRID", "SCENE_PPM", "SCENE_SIZE", "SceneCache", "SceneCNN", "SceneNet", "SoftWord",
-           "FrameOutputs", "cell_world", "proprio_of", "robot_frame"]
-
-
-#: Output cells of SceneCNN each view pixel reaches: cell i reads pixel rows 8i-12 .. 8i+15 (a
-#: 4-px patch, then two 3x3 convolutions, the first of stride 2), so a change to pixel rows y0..y1
-#: changes cells ceil((y0-15)/8) .. floor((y1+12)/8).
-_CELL_PX, _REACH_BEFORE, _REACH_AFTER = 8, 15, 12
-#: Cells of halo around a recomputed window: its crop's own padding reaches two cells in.
-_HALO = 2
-
-
-def changed_window(before: np.ndarray, after: np.ndarray, grid: int = GRID):
-    """The cells (i0, i1, j0, j1), inclusive, whose features can differ between two scene views,
-    or None if the views are equal. The C++ guide computes the same (cpp/torchscript/torch_guide.cpp)."""
-    ne = before != after
-    rows = np.flatnonzero(ne.reshape(ne.shape[0], -1).any(1))
-    if len(rows) == 0:
-        return None
-    cols = np.flatnonzero(ne[rows[0]:rows[-1] + 1].any(0).any(1))
-
-    def span(lo, hi):
-        return max(0, -((_REACH_BEFORE - lo) // _CELL_PX)), min(grid - 1, (hi + _REACH_AFTER) // _CELL_PX)
-
-    (i0, i1), (j0, j1) = span(int(rows[0]), int(rows[-1])), span(int(cols[0]), int(cols[-1]))
-    return i0, i1, j0, j1
-
-
-def paste(full: Tensor, part: Tensor, window, grid: int = GRID) -> Tensor:
-    """A copy of `full` (..., G*G) whose window of cells is `part` (..., h*w)."""
-    i0, i1, j0, j1 = window
-    out = full.clone()
-    out.view(-1, grid, grid)[:, i0:i1 + 1, j0:j1 + 1] = part.reshape(-1, i1 - i0 + 1, j1 - j0 + 1)
-    return out
-
-
-class SceneCache:
-    """Scene features per arrangement for one map, computed when first seen: tree nodes that move
-    nothing share their parent's. A node that moves something (a push, what the robot carries) has
-    its features computed from its parent's: the CNN runs only on the window of cells the change
-    can reach (a crop of the view with a halo), pasted into the parent's features, and each word's
-    projection likewise (`windows`). Equal views share one row."""
-
-    def __init__(self, net: SceneNet, world: _core.World):
-        self.net, self.world = net, world
-        self.centre = torch.tensor([world.scene_centre(SCENE_SIZE, SCENE_PPM)], dtype=torch.float32)
-        self.index: dict[bytes, int] = {}  # arrangement (State.scene_key) -> row of the features
-        self.states: list = []  # per row, a state showing it (to render it again)
-        self.windows: dict[int, tuple] = {}  # row -> (parent row, i0, i1, j0, j1): what differs from the parent
-        self._rows: list[Tensor] = []  # the features, one (C, G, G) per row
-        #: (word, arrangement) -> the word's scene projection; the rows and windows for forward_frames
-        self.projections: dict = {"windows": self.windows, "rows": self._rows}
-
-    def _view(self, state) -> np.ndarray:
-        return self.world.observe_scene(state, SCENE_SIZE, SCENE_PPM)
-
-    @torch.no_grad()
-    def lookup(self, states, parents=None) -> Tensor:
-        """Rows of `features()` for each state; `parents[i]`, the row of the state's tree parent
-        (or None), lets a new arrangement be computed from its parent's."""
-        rows = []
-        for i, s in enumerate(states):
-            key = s.scene_key()
-            row = self.index.get(key)
-            if row is None:
-                parent = None if parents is None else parents[i]
-                row = self.index[key] = self._compute(s, parent)
-            rows.append(row)
-        return torch.tensor(rows)
-
-    def _compute(self, state, parent: int | None) -> int:
-        image = self._view(state)
-        window = None
-        if parent is not None:
-            window = changed_window(self._view(self.states[parent]), image)
-            if window is None:
-                return parent  # the same view: the same features
-            i0, i1, j0, j1 = window
-            if (i1 - i0 + 1) * (j1 - j0 + 1) > GRID * GRID // 4:
-                window = None  # most of the view: the whole CNN is as cheap
-        if window is None:
-            feats = self.net.cnn(torch.from_numpy(image[None]))[0].contiguous()
-        else:
-            i0, i1, j0, j1 = window
-            a0, a1, b0, b1 = max(0, i0 - _HALO), min(GRID - 1, i1 + _HALO), max(0, j0 - _HALO), min(GRID - 1, j1 + _HALO)
-            crop = np.ascontiguousarray(image[_CELL_PX * a0:_CELL_PX * (a1 + 1), _CELL_PX * b0:_CELL_PX * (b1 + 1)])
-            part = self.net.cnn(torch.from_numpy(crop[None]))[0, :, i0 - a0:i1 - a0 + 1, j0 - b0:j1 - b0 + 1]
-            feats = paste(self._rows[parent].view(C_SCENE, -1), part, window).view(C_SCENE, GRID, GRID)
-        self._rows.append(feats)
-        self.states.append(state)
-        row = len(self._rows) - 1
-        if window is not None:
-            self.windows[row] = (parent,) + window
-        return row
-
-    def features(self) -> Tensor:
-        return torch.stack(self._rows)
-
-    @torch.no_grad()
-    def step(self, plans, states, hidden, parents=None) -> "FrameOutputs":
-        """The network on (plan, state, hidden) triples; `parents` as in lookup."""
-        idx = self.lookup(states, parents)
-        pose = torch.tensor([s.robot_pose for s in states], dtype=torch.float32)
-        prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
-        # The rows are read through projections["rows"]; one node needs no stacked copy of them all.
-        feats = self._rows[0][None] if len(states) == 1 else torch.stack(self._rows)
-        outs = self.net.forward_frames(plans, feats, self.centre.expand(len(self._rows), 2), idx, pose, prop, hidden,
-                                       self.projections)
-        outs.scene_rows = idx.tolist()  #: each frame's row (a node's children compute theirs from it)
-        return outs

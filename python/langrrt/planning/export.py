@@ -28,8 +28,8 @@ from pathlib import Path
 
 import torch
 
-from . import _core
-from .models.data import MOVE_SCALE
+from .. import _core
+from ..models.basics import MOVE_SCALE
 
 FORMAT_VERSION = 1
 
@@ -54,10 +54,20 @@ def load_script(path: str | os.PathLike):
 
 def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     """Export the scene-view model in folder `model` to folder `out`; returns the manifest."""
-    from .models.scene import (ATTENTION, C_ROBOT, C_SCENE, CELL_OFFSETS, COORD_SCALE, GRID, HIDDEN, SCENE_PPM,
-                               SCENE_SIZE, SceneNet)
-    from .models.train import load_model
-    from .planning import DEFAULTS
+    from ..models.loading import load_model
+    from ..models.network import SceneNet
+    from ..models.view import (
+        ATTENTION,
+        C_ROBOT,
+        C_SCENE,
+        CELL_OFFSETS,
+        COORD_SCALE,
+        GRID,
+        HIDDEN,
+        SCENE_PPM,
+        SCENE_SIZE,
+    )
+    from .defaults import DEFAULTS
 
     try:
         net = load_model(model)

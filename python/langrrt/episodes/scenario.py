@@ -18,12 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
-from .language.grammar import command_text, sample_command
-from .language.lexicon import COLORS, NOUNS, RELATIONS, SIZES, VERBS
-from .language.tree import Node
-from .maps import COLORS as MAP_COLORS
-from .maps import SHAPES, SPLITS, _r, _wrap, make_layout, shape_radius
+from .. import _core
+from ..language.grammar import command_text, sample_command
+from ..language.lexicon import COLORS, NOUNS, RELATIONS, SIZES, VERBS
+from ..language.tree import Node
+from .maps import COLORS as MAP_COLORS, SHAPES, SPLITS, _r, _wrap, make_layout, shape_radius
 
 _RELATION_AXIS = {"left_of": math.pi, "on_the_left_of": math.pi, "right_of": 0.0, "on_the_right_of": 0.0,
                   "above": math.pi / 2, "top_of": math.pi / 2, "below": -math.pi / 2, "bottom_of": -math.pi / 2}

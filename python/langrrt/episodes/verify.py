@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from . import _core
+from .. import _core
 from .expert import MAX_MOVES, solve
 from .scenario import generate_episode
 

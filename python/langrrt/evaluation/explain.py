@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from . import _core
-from .language.tree import parse_sexpr
-from .models.networks import Plan
+from .. import _core
+from ..language.tree import parse_sexpr
+from ..models.basics import Plan
 
 
 @dataclass
@@ -37,7 +37,8 @@ class Snapshot:
 
 def along_path(net, episode: dict, world: _core.World, states: list, threshold: float) -> list[Snapshot]:
     """The network along `states` (a path from the start), as the guide ran it."""
-    from .models.scene import GRID, SceneCache
+    from ..models.cache import SceneCache
+    from ..models.view import GRID
 
     clauses = parse_sexpr(episode["tree"]).clauses
     plans = [Plan.of(c) for c in clauses]
@@ -82,8 +83,8 @@ def figure(world: _core.World, result, snapshots: list[Snapshot], title: str, pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .models.scene import SCENE_PPM, SCENE_SIZE
-    from .render import render_state, save_figure
+    from ..models.view import SCENE_PPM, SCENE_SIZE
+    from ..render import render_state, save_figure
 
     shown = [snapshots[0], snapshots[-1]] if len(snapshots) > 1 else [snapshots[0]]
     scenes = [world.observe_scene(s.state, SCENE_SIZE, SCENE_PPM) for s in shown]  # what the network saw there
@@ -143,7 +144,7 @@ def figure(world: _core.World, result, snapshots: list[Snapshot], title: str, pa
 
 def explain(episode: dict, out: str | Path, model: str | None = None, nodes: int = 500, seed: int = 1) -> dict:
     """Plan `episode` with the learned planner and draw its attention maps; returns what was drawn."""
-    from .planning import DEFAULTS, default_model, load_cached, plan
+    from ..planning.plan import DEFAULTS, default_model, load_cached, plan
 
     if not episode.get("tree"):
         raise _core.InputError("tree: explain needs an episode with a command")

@@ -32,8 +32,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from . import _core
-from .language.tree import parse_sexpr
+from .. import _core
+from ..language.tree import parse_sexpr
 
 _C = _core.constants()
 _SHAPES = {s["name"]: s for s in _core.shape_table()}

@@ -1,0 +1,72 @@
+"""The network on demonstrations' frames, as training and the diagnostics both run it: the scene
+features of a batch's arrangements (in bfloat16 where the CPU has it), and whole demonstrations
+step by step with each word's hidden state carried."""
+
+from __future__ import annotations
+
+import torch
+
+from .data import SceneDemo, render_scenes
+from .network import SceneNet
+
+
+def bf16_supported() -> bool:
+    """Whether this CPU runs bfloat16 convolutions natively (AVX512-BF16 or AMX): where it does
+    not, bfloat16 is emulated and slower than float32."""
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
+def cnn_bf16(precision: str) -> bool:
+    """Training's CNN precision, 'auto' (bfloat16 where the CPU has it), 'bf16' or 'fp32'."""
+    if precision not in ("auto", "bf16", "fp32"):
+        raise ValueError(f"cnn precision: expected auto, bf16 or fp32, not {precision!r}")
+    return precision == "bf16" or (precision == "auto" and bf16_supported())
+
+
+def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"):
+    """For every frame of `demos` in order (demonstration by demonstration, t = 0..T): the scene
+    features of their distinct arrangements, the views' centres, each frame's index into them,
+    its robot pose and proprioception. With bfloat16 (mixed precision: float32 weights, bfloat16
+    convolutions; on AMX half the CNN's time, a third of a frames step) the features are cast
+    back to float32: everything after the CNN, and inference, stays float32."""
+    items, centres, index = [], [], []
+    for d in demos:
+        index.append(d.scene + len(items))
+        items.extend((d.world, s) for s in d.scene_states)
+        centres.extend([d.centre] * len(d.scene_states))
+    images = render_scenes(items)
+    if cnn_bf16(precision):
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            feats = net.cnn(images)
+        feats = feats.float()
+    else:
+        feats = net.cnn(images)
+    return (feats, torch.stack(centres), torch.cat(index), torch.cat([d.robot for d in demos]),
+            torch.cat([d.proprio for d in demos]))
+
+
+def clause_plan(d: SceneDemo, t: int):
+    return d.plans[min(int(d.clause[t]), len(d.plans) - 1)]
+
+
+def recurrent_steps(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"):
+    """Whole demonstrations step by step, each word's hidden state carried (fresh when a clause
+    starts), as the planner carries it along a branch: yields (frames, plans, outputs) per step."""
+    frames_all = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
+    feats, centres, index_all, pose_all, prop_all = demo_features(net, demos, precision)
+    pos = {f: k for k, f in enumerate(frames_all)}
+    hidden: dict[tuple[int, int], torch.Tensor] = {}
+    # Each (word, arrangement)'s scene projection, once for all the steps; the features as rows.
+    projections: dict = {"rows": feats.unbind(0)}
+    for t in range(max(d.steps for d in demos) + 1):
+        frames = [(b, t) for b, d in enumerate(demos) if t <= d.steps]
+        ks = torch.tensor([pos[f] for f in frames])
+        plans = [clause_plan(demos[b], t) for b, _ in frames]
+        hs = [hidden.get((b, int(demos[b].clause[t])), torch.zeros(p.words, 64)) for (b, _), p in zip(frames, plans)]
+        outs = net.forward_frames(plans, feats, centres, index_all[ks], pose_all[ks], prop_all[ks], hs, projections)
+        for i, (b, _) in enumerate(frames):
+            hidden[(b, int(demos[b].clause[t]))] = outs.frame_hidden(i)
+        yield frames, plans, outs

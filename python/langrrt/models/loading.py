@@ -1,0 +1,31 @@
+"""Reading a trained model back: `model.pt` as `langrrt train` writes it, with weights_only=True."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from .. import _core
+from .network import SceneNet
+
+
+def load_model(folder: str | Path) -> SceneNet:
+    """The network saved by `langrrt train` in `folder` (model.pt)."""
+    path = Path(folder) / "model.pt"
+    if not path.exists():
+        raise FileNotFoundError(f"{folder}: no model.pt")
+    ck = torch.load(path, map_location="cpu", weights_only=True)
+    if ck.get("view") != "scene":
+        raise _core.InputError(f"model: {path}: an egocentric-view model (that family was retired; retrain with langrrt train)")
+    return from_checkpoint(ck)
+
+
+def from_checkpoint(ck: dict) -> SceneNet:
+    """A network from a checkpoint's architecture and weights, in eval mode."""
+    net = SceneNet(ck["arch"])
+    net.load_state_dict(ck["model"])
+    return net.eval()
+
+
+__all__ = ["from_checkpoint", "load_model"]

@@ -1,0 +1,118 @@
+"""A word module: one per (lexicon word, arity), the words talking only through attention maps.
+
+The words. A word module is the paper's: an attention network over F weighted by each child's
+map plus the word's hidden state, and a GRU fed F pooled under its map. The maps are softmax
+distributions over the cells (a child's map enters its parent in log space, so a word starts
+from what it modifies and learns what to add). The proposal head reads the root's map through
+its centroid in the robot's frame — the direction to the attended place and its distance — and
+the root's hidden state: the mean translation is a learned gain (from the hidden state; negative
+for leave) times the unit direction to the centroid, plus a residual. The likelihood's gradient
+then lands on the attention logits directly.
+"""
+
+from __future__ import annotations
+
+from typing import List, Optional
+
+import torch
+from torch import Tensor, nn
+
+from .view import ATTENTION, C_F, C_SCENE, GRID, HIDDEN
+
+
+class SoftWord(nn.Module):
+    """A word module with a softmax map: an attention network over the scene features, each
+    child's map and the word's hidden state; a GRU fed the features pooled under its map. Its
+    1x1 convolutions are linear, so their scene part is computed once per (word, arrangement)
+    (`project`): conv(F * m) = m * (W F) + b for a child's map m. The robot enters through the
+    GRU's input (where the attended place lies in the robot's frame, the proprioception) and so
+    through the hidden state, not through the map directly: with the hidden state zero, a map
+    depends on the command and the arrangement alone, and is computed once for all the frames
+    that share them."""
+
+    def __init__(self, arity: int):
+        super().__init__()
+        self.arity = arity
+        self.att = ATTENTION  #: attention channels (an attribute: TorchScript reads no globals)
+        self.inputs = nn.Conv2d(C_SCENE, ATTENTION * (1 + arity), 1)  # F itself, then F under each child's map
+        self.from_hidden = nn.Linear(HIDDEN, ATTENTION)
+        self.out = nn.Conv2d(ATTENTION, 1, 1)
+        self.cell = nn.GRUCell(C_F, HIDDEN)
+        for name, p in self.cell.named_parameters():
+            if "weight_hh" in name:
+                for k in range(3):
+                    nn.init.orthogonal_(p.data[k * HIDDEN:(k + 1) * HIDDEN])
+
+    @torch.jit.export
+    def project(self, scene: Tensor) -> Tensor:
+        """scene features (U, C_SCENE, H, W) -> their part of every input convolution (U, A(1+arity), H*W)
+        (H, W: the grid, or a window of it)."""
+        u, c = scene.shape[0], scene.shape[1]
+        return torch.matmul(self.inputs.weight.view(-1, c), scene.reshape(u, c, -1))
+
+    @torch.jit.export
+    def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:
+        """projected (B, A(1+arity), G*G), child log-maps [(B, G*G)], h (B, H) or None (zero)
+        -> this word's log-map (B, G*G)."""
+        in_bias, out_bias = self.inputs.bias, self.out.bias
+        assert in_bias is not None and out_bias is not None  # (for TorchScript: convolutions with biases)
+        bias = in_bias.unsqueeze(1)
+        hb = self.from_hidden.bias if h is None else nn.functional.linear(h, self.from_hidden.weight, self.from_hidden.bias)
+        z = projected[:, :self.att] + (bias[:self.att] + hb.unsqueeze(-1))
+        for i in range(self.arity):
+            lo, hi = self.att * (i + 1), self.att * (i + 2)
+            m = child_logmaps[i].exp().unsqueeze(1) * float(projected.shape[-1])
+            z = z + m * projected[:, lo:hi] + bias[lo:hi]
+        logits = torch.matmul(self.out.weight.view(1, self.att), torch.relu(z)).squeeze(1) + out_bias
+        if self.arity > 0:
+            logits = logits + child_logmaps[0]
+        return torch.log_softmax(logits, 1)
+
+    @torch.jit.export
+    def gru(self, x: Tensor, h: Tensor) -> Tensor:
+        """The word's GRU cell: pooled input (B, C_F), h (B, H) -> new h."""
+        return torch.gru_cell(x, h, self.cell.weight_ih, self.cell.weight_hh, self.cell.bias_ih, self.cell.bias_hh)
+
+    @torch.jit.ignore
+    def fold(self, projected: Tensor) -> tuple:
+        """One arrangement's projection (A(1+arity), G*G) -> what `attend_one` reads: the F term
+        with every constant folded in, each child's term, and the weights it applies. Cached per
+        (word, arrangement)."""
+        a = ATTENTION
+        bias = self.inputs.bias[:, None]
+        base = projected[:a] + bias[:a] + self.from_hidden.bias[:, None]
+        for i in range(self.arity):
+            base = base + bias[a * (i + 1):a * (i + 2)]
+        kids = tuple(projected[a * (i + 1):a * (i + 2)] for i in range(self.arity))
+        return base, kids, self.out.weight.view(1, a), self.from_hidden.weight, torch.ones(projected.shape[-1])
+
+    @torch.jit.ignore
+    def fold_window(self, parent: tuple, scene: Tensor, window) -> tuple:
+        """`fold` of an arrangement that differs from its parent's only in a window of cells
+        (i0, i1, j0, j1): the parent's folded projection with the window's cells projected afresh."""
+        i0, i1, j0, j1 = window
+        base, kids, _, _, _ = self.fold(self.project(scene[:, i0:i1 + 1, j0:j1 + 1].contiguous()[None])[0])
+        return (paste(parent[0], base, window), tuple(paste(p, k, window) for p, k in zip(parent[1], kids))) + parent[2:]
+
+    @torch.jit.ignore
+    def attend_one(self, folded: tuple, child_maps: List[Tensor], child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
+        """`attend` for one node from its folded projection: its children's maps and log-maps
+        [(1, G*G)], h (1, H) or None -> (1, G*G). The same map in a third of the operations (the
+        output convolution's bias is left out: a softmax does not see a constant)."""
+        base, kids, out_w, w_h, ones = folded
+        z = base if h is None else torch.addr(base, torch.mv(w_h, h[0]), ones)
+        for m, p in zip(child_maps, kids):
+            z = torch.addcmul(z, m, p, value=float(m.shape[-1]))
+        logits = out_w @ torch.relu(z)
+        if self.arity > 0:
+            logits = logits + child_logmaps[0]
+        return torch.log_softmax(logits, 1)
+
+
+
+def paste(full: Tensor, part: Tensor, window, grid: int = GRID) -> Tensor:
+    """A copy of `full` (..., G*G) whose window of cells is `part` (..., h*w)."""
+    i0, i1, j0, j1 = window
+    out = full.clone()
+    out.view(-1, grid, grid)[:, i0:i1 + 1, j0:j1 + 1] = part.reshape(-1, i1 - i0 + 1, j1 - j0 + 1)
+    return out
