@@ -191,14 +191,15 @@ def cmd_train(args) -> int:
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
     if args.val_data and not Path(args.val_data).is_dir():
         raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
+    val_episodes = _episodes(args.val_episodes, "--val-episodes", args.val_episode_limit) if args.val_episodes else None
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
-                           grip_weight=args.grip_weight, cnn_precision=args.cnn_precision,
+                           grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     command = _command_line()
     try:
         record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
-                             progress=not args.quiet, command=command)
+                             progress=not args.quiet, command=command, val_episodes=val_episodes)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
     for e in record["epochs"]:
@@ -286,21 +287,66 @@ def cmd_diagnose(args) -> int:
     from .models.diagnostics import diagnose
     from .planning.plan import load_cached
 
-    if not Path(args.data).is_dir():
+    if not args.data and not args.episodes:
+        raise UsageError("diagnose: give --data (demonstrations), --episodes (episode files), or both")
+    if args.data and not Path(args.data).is_dir():
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
     net = load_cached(args.model)
+    episodes = None
     try:
-        demos = load_scene_demos(args.data, args.limit)
+        demos = load_scene_demos(args.data, args.limit) if args.data else []
+        if args.episodes:
+            episodes = _episodes(args.episodes, "--episodes", args.episode_limit)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
-    r = diagnose(net, demos)
-    r["model"], r["data"] = args.model, args.data
+    r = diagnose(net, demos, episodes)
+    r["model"], r["data"], r["episodes"] = args.model, args.data, args.episodes
     if args.json:
         print(json.dumps(r))
         return 0
     fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
+    if demos:
+        _print_demo_diagnostics(r, fmt)
+    if "start" in r:
+        st = r["start"]
+        print(f"at the start of {st['episodes']} episodes:")
+        _print_objects(st, fmt)
+        cl = st["closed_loop_reach"]
+        print(f"closed-loop reach (greedy, the oracle as stop, {cl['steps']} moves): {fmt(cl['all'])}  (" +
+              ", ".join(f"{v} {fmt(a)}" for v, a in cl["per_verb"].items()) + ")")
+        sr = st["stop_at_reach"]
+        print(f"stop probability where the command is reached: {fmt(sr['mean'])} (above 0.5: {fmt(sr['above_half'])}; "
+              f"{sr['n']} states)")
+    return 0
+
+
+def _episodes(folder: str, flag: str, limit: int | None) -> list[dict]:
+    """The episode files of `folder` (langrrt maps), each with a command."""
+    from .io import load_episode
+
+    if not Path(folder).is_dir():
+        raise UsageError(f"{flag}: {folder} is not a folder of episode files")
+    files = sorted(Path(folder).glob("*.json"))[:limit]
+    if not files:
+        raise UsageError(f"{flag}: {folder}: no episode files (*.json)")
+    episodes = [load_episode(f) for f in files]
+    for f, ep in zip(files, episodes):
+        if not ep.get("tree"):
+            raise UsageError(f"{flag}: {f}: an episode without a command (tree)")
+    return episodes
+
+
+def _print_objects(r: dict, fmt) -> None:
+    """Object accuracy and share per word class, beside chance."""
+    for kind, acc in r["object_accuracy"].items():
+        print(f"  {kind:15s} object accuracy {fmt(acc)}  share {fmt(r['object_share'][kind])}  "
+              f"(chance {fmt(r['object_chance'][kind])}; {r['object_frames'][kind]} maps)")
+
+
+def _print_demo_diagnostics(r: dict, fmt) -> None:
     print(f"{r['demonstrations']} demonstrations, {r['n']} translating steps")
-    print(f"direction agreement: {fmt(r['direction_agreement'])}  (" +
+    print(f"direction agreement: {fmt(r['direction_agreement'])}, a constant full step ahead "
+          f"{fmt(r['direction_agreement_baseline'])}  (" +
           ", ".join(f"{v} {fmt(a)}" for v, a in r["direction_agreement_per_verb"].items()) + ")")
     print(f"referent attention: patient's phrase {fmt(r['referent_attention'])}, root {fmt(r['referent_attention_root'])}"
           f" (chance {fmt(r['referent_attention_chance'])}; {r['referent_frames']} frames with the patient in view)")
@@ -311,7 +357,10 @@ def cmd_diagnose(args) -> int:
     for kind, v in r.get("leaf_attention", {}).items():
         print(f"{kind} leaves on their own objects: {fmt(v['share'])} (chance {fmt(v['chance'])}, {v['ratio']}x; "
               f"{v['frames']} frames)")
-    return 0
+    print(f"grip close precision {fmt(r['grip_close_precision'])}, recall {fmt(r['grip_close_recall'])} "
+          f"(against the states where closing grasps: {r['grip_close_states']})")
+    print("at demonstration states:")
+    _print_objects(r, fmt)
 
 
 def cmd_demo(args) -> int:
@@ -404,6 +453,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--cnn-precision", choices=["auto", "bf16", "fp32"], default="auto",
                    help="the CNN's precision in training (auto: bfloat16 where the CPU runs it natively; "
                         "inference is always float32)")
+    t.add_argument("--word-scene", choices=["all", "leaves"], default="all",
+                   help="which words read the scene features themselves: all (default), or leaves (the paper's: a word "
+                        "with children sees the scene only through its children's maps)")
+    t.add_argument("--val-episodes", help="held-out episodes (langrrt maps): object accuracy at their starts and "
+                                         "closed-loop reach after every epoch")
+    t.add_argument("--val-episode-limit", type=_positive, default=70, help="only the first N of --val-episodes")
     t.add_argument("--val-data", help="held-out demonstrations: diagnostics after every epoch, and curves.png")
     t.add_argument("--minutes", type=float, default=0.0, help="time budget of the whole run (0: none)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
@@ -449,10 +504,12 @@ def build_parser() -> argparse.ArgumentParser:
     xp.add_argument("--json", action="store_true")
     xp.set_defaults(func=cmd_explain)
 
-    dg = sub.add_parser("diagnose", help="a model's direction agreement, referent attention, gripper accuracy, stop AUC")
+    dg = sub.add_parser("diagnose", help="a model's direction agreement, object accuracy, closed-loop reach, gripper, stop AUC")
     dg.add_argument("--model", required=True, help="a folder written by langrrt train (model.pt)")
-    dg.add_argument("--data", required=True, help="held-out demonstrations (langrrt demos, another seed)")
+    dg.add_argument("--data", help="held-out demonstrations (langrrt demos, another seed)")
     dg.add_argument("--limit", type=_positive, help="only the first N demonstrations")
+    dg.add_argument("--episodes", help="held-out episodes (langrrt maps): maps at their start states, closed-loop reach")
+    dg.add_argument("--episode-limit", type=_positive, help="only the first N episodes")
     dg.add_argument("--json", action="store_true")
     dg.set_defaults(func=cmd_diagnose)
 

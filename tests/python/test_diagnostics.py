@@ -10,7 +10,8 @@ import pytest
 from conftest import obj, room
 
 import langrrt
-from langrrt.models.diagnostics import cosine, referent_share, stop_auc
+from langrrt.models.diagnostics import _rows, cosine, referent_share, stop_auc, summarise
+from langrrt.models.objects import ObjectScores, radii_of, score_map, visible, word_referents
 from langrrt.models.view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
 
 
@@ -22,6 +23,83 @@ def test_a_perfect_predictor_agrees_and_ranks_perfectly():
     assert stop_auc([0.1, 0.9], [1, 0]) == 0.0
     assert stop_auc([0.5, 0.5], [1, 0]) == 0.5  # a tie counts a half
     assert stop_auc([0.5, 0.5], [0, 0]) is None
+
+
+def _scene(world):
+    return cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM))
+
+
+def test_a_map_all_on_the_referent_has_object_accuracy_one_and_share_one():
+    m = room(obj(0, "ball", 3.0, 1.0, color="red"), obj(1, "block", 1.5, 3.0, color="red"),
+             obj(2, "ball", 2.5, 3.2, color="blue"))
+    world = langrrt.World(m)
+    cells, specs = _scene(world), m["objects"]
+    poses, radii = np.asarray(world.initial_state().object_poses), radii_of(specs)
+    on = np.hypot(cells[:, 0] - 3.0, cells[:, 1] - 1.0) <= 0.3
+    probs = on / on.sum()
+    assert score_map(probs, cells, poses, radii, [0, 1, 2], {0}) == (True, 1.0, pytest.approx(1 / 3))
+    acc, share, _ = score_map(probs, cells, poses, radii, [0, 1, 2], {2})  # the same map, another referent
+    assert not acc and share == 0.0
+    assert score_map(probs, cells, poses, radii, [1, 2], {0}) is None  # no referent in view: not scored
+    # A uniform map's share is about the referent's share of the area near any object.
+    acc, share, _ = score_map(np.full(len(cells), 1 / len(cells)), cells, poses, radii, [0, 1, 2], {0})
+    assert 0.1 < share < 0.6
+
+
+def test_words_refer_to_what_the_oracle_and_their_attribute_say():
+    m = room(obj(0, "ball", 3.0, 1.0, color="red"), obj(1, "block", 1.5, 3.0, color="red"),
+             obj(2, "ball", 2.5, 3.2, color="blue"), obj(3, "cup", 3.4, 3.4, color="red", size="big"))
+    world = langrrt.World(m)
+    clause = langrrt.language.parse_sexpr("(push (red ball) (towards (left_of block cup)))").clauses[0]
+    refs = word_referents(world, clause, m["objects"])
+    # post-order: ball, red, block, cup, left_of, towards, push
+    assert refs[0] == {"noun": {0, 2}}
+    assert refs[1] == {"patient_phrase": {0}, "colour": {0, 1, 3}}
+    assert refs[4] == {"relation": {1}} and refs[5] == {} and refs[6] == {"clause_root": {0}}
+    scores = ObjectScores()
+    cells = _scene(world)
+    maps = [np.where(np.hypot(cells[:, 0] - 3.0, cells[:, 1] - 1.0) <= 0.3, 1.0, 0.0) for _ in refs]
+    scores.add(refs, maps, cells, np.asarray(world.initial_state().object_poses), radii_of(m["objects"]),
+               visible(m["objects"]))
+    s = scores.summary()
+    assert s["object_accuracy"]["patient_phrase"] == 1.0 and s["object_share"]["clause_root"] == 1.0
+    assert s["object_accuracy"]["relation"] == 0.0 and s["object_chance"]["colour"] == 0.75
+    assert s["object_frames"]["noun"] == 3  # ball, block, cup
+
+
+def test_a_constant_forward_predictor_agrees_as_much_as_the_baseline():
+    rows = _rows()
+    rng = np.random.default_rng(1)
+    for move in rng.normal(size=(40, 2)) + [0.8, 0.0]:
+        rows["pred"].append(np.array([0.7, 0.0]))
+        rows["move"].append(move)
+        rows["verb"].append("approach")
+    rows["stop_score"], rows["stop_label"] = [0.9, 0.1], [True, False]
+    out = summarise(rows)
+    assert out["direction_agreement"] == out["direction_agreement_baseline"]
+    assert 0 < out["direction_agreement_baseline"] < 1
+    assert out["grip_close_precision"] is None and out["grip_close_recall"] is None  # no gripper states
+    rows["close_pred"], rows["close_grasps"] = [True, True, True, False], [True, False, False, True]
+    out = summarise(rows)
+    assert out["grip_close_precision"] == pytest.approx(1 / 3, abs=1e-4) and out["grip_close_recall"] == 0.5
+
+
+def test_closing_grasps_where_the_world_says_and_the_rollout_reaches_with_the_oracle_as_stop():
+    """The ground truth of grip_close_*: the world's own grasp. And closed-loop reach on a scene the
+    robot completes by standing still: the start state already is reached after no move."""
+    from langrrt.models.network import SceneNet
+    from langrrt.models.rollout import greedy_rollout
+
+    w = langrrt.World(room(obj(0, "triangle", 1.11, 2.0)))
+    assert w.extend(w.initial_state(), (0, 0, 0, "close")).holding_index == 0
+    far = langrrt.World(room(obj(0, "triangle", 3.0, 3.0)))
+    assert far.extend(far.initial_state(), (0, 0, 0, "close")).holding_index is None
+    ep = {"map": room(obj(0, "ball", 3.2, 3.2)), "tree": "(leave ball)"}
+    world = langrrt.World(ep["map"])
+    r = greedy_rollout(SceneNet().eval(), ep, world, max_steps=5, oracle_stop=True)
+    judged = langrrt.Oracle(world, ep["tree"]).judge(r["states"])["satisfied"]
+    assert r["reached"] == judged and len(r["moves"]) <= 5
+    assert len(r["stop_at_reach"]) == (1 if r["reached"] else 0)
 
 
 def test_a_map_all_on_the_patient_has_referent_attention_one():
@@ -52,21 +130,37 @@ def test_grid_cells_are_where_the_scene_view_draws_things(bx, by):
 
 
 def test_langrrt_diagnose_prints_every_figure(tmp_path):
-    data = tmp_path / "d"
+    data, eps = tmp_path / "d", tmp_path / "e"
     r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--count", "4", "--seed", "21", "--out", str(data),
                         "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    r = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(Path(__file__).resolve().parents[2] / "export" / "default-bow"), "--data", str(data),
-                        "--json"], capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "langrrt", "maps", "--split", "test-2", "--count", "3", "--seed", "21",
+                        "--out", str(eps), "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    model = str(Path(__file__).resolve().parents[2] / "export" / "default-bow")
+    r = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", model, "--data", str(data),
+                        "--episodes", str(eps), "--json"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     for key in ("direction_agreement", "direction_agreement_per_verb", "referent_attention", "referent_attention_root",
-                "gripper_accuracy", "stop_auc", "n", "close_probability_at_closes", "close_probability_elsewhere"):
-        assert key in d
+                "gripper_accuracy", "stop_auc", "n", "close_probability_at_closes", "close_probability_elsewhere",
+                "direction_agreement_baseline", "object_accuracy", "object_share", "object_chance",
+                "grip_close_precision", "grip_close_recall", "start"):
+        assert key in d, key
     assert -1 <= d["direction_agreement"] <= 1 and d["n"] > 0 and d["demonstrations"] == 4
-    bad = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", str(tmp_path), "--data", str(data)],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2 and "no model.pt" in bad.stderr and bad.stderr.count("\n") == 1
+    assert 0 <= d["object_accuracy"]["patient_phrase"] <= 1 and 0 < d["object_chance"]["patient_phrase"] < 1
+    start = d["start"]
+    assert start["episodes"] == 3 and set(start["object_accuracy"]) >= {"patient_phrase", "clause_root"}
+    assert sum(start["closed_loop_reach"]["episodes_per_verb"].values()) == 3
+    assert 0 <= start["closed_loop_reach"]["all"] <= 1 and "n" in start["stop_at_reach"]
+    text = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", model, "--episodes", str(eps)],
+                          capture_output=True, text=True)
+    assert text.returncode == 0 and "closed-loop reach" in text.stdout and "patient_phrase" in text.stdout
+    for args, msg in ((["--model", str(tmp_path), "--data", str(data)], "no model.pt"),
+                      (["--model", model], "give --data"),
+                      (["--model", model, "--episodes", str(data / "nothing")], "not a folder of episode files")):
+        bad = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", *args], capture_output=True, text=True)
+        assert bad.returncode == 2 and msg in bad.stderr and bad.stderr.count("\n") == 1, bad.stderr
 
 
 def test_the_tree_stop_auc_ranks_completing_nodes_over_the_rest_ties_half():

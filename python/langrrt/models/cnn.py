@@ -32,3 +32,7 @@ class SceneCNN(nn.Module):
         x = torch.relu(self.down(x))
         return torch.relu(self.mix(x))
 
+
+
+#: The scene CNNs by name (benchmarks/feature_probe.py probes any of them).
+CNNS = {"patch": SceneCNN}

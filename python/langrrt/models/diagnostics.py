@@ -27,7 +27,9 @@ import math
 import numpy as np
 import torch
 
+from ..language.tree import parse_sexpr
 from .frames import recurrent_steps
+from .objects import ObjectScores, radii_of, visible, word_referents
 
 NEAR = 0.3  #: a cell counts as on the patient within this distance of its outline (m)
 
@@ -72,7 +74,7 @@ def stop_auc(scores, labels) -> float | None:
 def _rows() -> dict:
     return {"pred": [], "move": [], "verb": [], "grip_pred": [], "grip": [], "stop_score": [], "stop_label": [],
             "att_np": [], "att_root": [], "chance": [], "leaf": {"noun": [], "color": []},
-            "close_at_close": [], "close_elsewhere": []}
+            "close_at_close": [], "close_elsewhere": [], "close_pred": [], "close_grasps": []}
 
 
 def _record(rows: dict, d, t: int, plan, out, cells: np.ndarray | None) -> None:
@@ -128,15 +130,28 @@ def collect_scene(net: torch.nn.Module, demos, batch: int = 32) -> dict:
     (the whole map is in view, so every frame counts for referent attention), leaves included."""
     net.eval()
     rows = _rows()
+    objects = ObjectScores()
     for k0 in range(0, len(demos), batch):
         ds = demos[k0:k0 + batch]
         specs = [d.world.map_json()["objects"] for d in ds]
+        clauses = [parse_sexpr(d.tree).clauses for d in ds]
+        refs = [[word_referents(d.world, c, sp) for c in cs] for d, cs, sp in zip(ds, clauses, specs)]
+        radii = [radii_of(sp) for sp in specs]
         for frames, plans, outs in recurrent_steps(net, ds):
             for (b, t), plan, o in zip(frames, plans, outs):
                 d = ds[b]
                 cells = d.cells.numpy()
-                _record_leaves(rows, specs[b], d.states[t].object_poses, cells, plan, o)
+                state = d.states[t]
+                _record_leaves(rows, specs[b], state.object_poses, cells, plan, o)
                 _record(rows, d, t, plan, o, None if math.isnan(float(d.patient[t, 0])) else cells)
+                c = min(int(d.clause[t]), len(refs[b]) - 1)
+                objects.add(refs[b][c], [a[0].numpy() for a in o.attention], cells, np.asarray(state.object_poses),
+                            radii[b], visible(specs[b]))
+                if state.holding_index is None:  # would closing here grasp? the world's own test
+                    closed = d.world.extend(state, (0.0, 0.0, 0.0, "close"))
+                    rows["close_grasps"].append(closed is not None and closed.holding_index is not None)
+                    rows["close_pred"].append(int(o.grip_logits[0].argmax()) == 2)
+    rows["objects"] = objects.summary()
     return rows
 
 
@@ -151,6 +166,8 @@ def summarise(rows: dict) -> dict:
     auc = stop_auc(rows["stop_score"], rows["stop_label"])
     out = {
         "direction_agreement": mean(cos),
+        # The trivial baseline on the same steps: a full step straight ahead, always.
+        "direction_agreement_baseline": mean(cosine(np.tile([1.0, 0.0], (int(translating.sum()), 1)), move[translating])),
         "direction_agreement_per_verb": per_verb,
         "referent_attention": mean(rows["att_np"]),
         "referent_attention_root": mean(rows["att_root"]),
@@ -163,6 +180,12 @@ def summarise(rows: dict) -> dict:
         "stop_auc": None if auc is None else round(auc, 4),
         "n": int(translating.sum()),
     }
+    out.update(rows.get("objects", {}))
+    pred, grasps = np.array(rows.get("close_pred", []), bool), np.array(rows.get("close_grasps", []), bool)
+    hits = int((pred & grasps).sum())
+    out["grip_close_precision"] = round(hits / int(pred.sum()), 4) if pred.any() else None
+    out["grip_close_recall"] = round(hits / int(grasps.sum()), 4) if grasps.any() else None
+    out["grip_close_states"] = {"predicted": int(pred.sum()), "grasping": int(grasps.sum()), "of": len(pred)}
     if rows.get("leaf"):
         out["leaf_attention"] = {}
         for kind, vals in rows["leaf"].items():
@@ -174,16 +197,57 @@ def summarise(rows: dict) -> dict:
     return out
 
 
-def diagnose(net: torch.nn.Module, demos: list) -> dict:
-    """The diagnostics of `net` on `demos` (n: the translating steps the agreement averages)."""
+@torch.no_grad()
+def at_start(net: torch.nn.Module, episodes: list[dict], reach_steps: int = 100) -> dict:
+    """On held-out episodes: every clause's word maps at the episode's start state (hidden states
+    zero) scored against the map's objects, and the closed-loop reach: the network driving
+    greedily from the start, the oracle as its stop, at most `reach_steps` moves; `stop_at_reach`,
+    the network's stop probability at the states that completed a clause."""
+    from .. import _core
+    from .basics import Plan
+    from .cache import SceneCache
+    from .rollout import greedy_rollout
+    from .view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
+
+    net.eval()
+    objects = ObjectScores()
+    reach: dict[str, list[bool]] = {}
+    stops: list[float] = []
+    for ep in episodes:
+        world = _core.World(ep["map"])
+        specs = ep["map"]["objects"]
+        s0 = world.initial_state()
+        cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
+        cache = SceneCache(net, world)
+        for clause in parse_sexpr(ep["tree"]).clauses:
+            out = cache.step([Plan.of(clause)], [s0], None)[0]
+            objects.add(word_referents(world, clause, specs), [a[0].numpy() for a in out.attention], cells,
+                        np.asarray(s0.object_poses), radii_of(specs), visible(specs))
+        r = greedy_rollout(net, ep, world, max_steps=reach_steps, oracle_stop=True)
+        reach.setdefault(parse_sexpr(ep["tree"]).clauses[0].word, []).append(bool(r["reached"]))
+        stops.extend(r["stop_at_reach"])
+    every = [v for vs in reach.values() for v in vs]
+    mean = lambda xs: round(float(np.mean(xs)), 4) if len(xs) else None  # noqa: E731
+    return {"episodes": len(episodes), **objects.summary(),
+            "closed_loop_reach": {"all": mean(every), "per_verb": {v: mean(x) for v, x in sorted(reach.items())},
+                                  "episodes_per_verb": {v: len(x) for v, x in sorted(reach.items())},
+                                  "steps": reach_steps},
+            "stop_at_reach": {"mean": mean(stops), "above_half": mean([p > 0.5 for p in stops]), "n": len(stops)}}
+
+
+def diagnose(net: torch.nn.Module, demos: list, episodes: list[dict] | None = None) -> dict:
+    """The diagnostics of `net` on `demos` (n: the translating steps the agreement averages), and
+    with `episodes`, at their start states and driving from them (`start`)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        out = summarise(collect_scene(net, demos))
+        out = summarise(collect_scene(net, demos)) if demos else {}
+        if episodes:
+            out["start"] = at_start(net, episodes)
     finally:
         torch.set_num_threads(threads)
     out["demonstrations"] = len(demos)
     return out
 
 
-__all__ = ["collect_scene", "cosine", "diagnose", "referent_share", "stop_auc", "summarise"]
+__all__ = ["at_start", "collect_scene", "cosine", "diagnose", "referent_share", "stop_auc", "summarise"]

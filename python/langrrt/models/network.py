@@ -117,17 +117,26 @@ class FrameOutputs:
     __getitem__ = output
 
 
+#: Which words read the scene features themselves: "all" (every word: F itself beside F under each
+#: child's map) or "leaves" (the paper's: a word with children sees the scene only through its
+#: children's maps).
+WORD_SCENE = ("all", "leaves")
+
+
 class SceneNet(nn.Module):
     """The compositional network (arch 'compositional') or BoW (arch 'bow') on the scene view."""
 
     view = "scene"
 
-    def __init__(self, arch: str = "compositional"):
+    def __init__(self, arch: str = "compositional", word_scene: str = "all"):
         super().__init__()
-        self.arch = arch
+        if word_scene not in WORD_SCENE:
+            raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
+        self.arch, self.word_scene = arch, word_scene
         self.cnn = SceneCNN()
         if arch == "compositional":
-            self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): SoftWord(a) for w, a in WORD_ARITIES})
+            sees = word_scene == "all"
+            self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): SoftWord(a, sees) for w, a in WORD_ARITIES})
             self.head = CentroidHead()
         elif arch == "bow":
             words = sorted({w for w, _ in WORD_ARITIES})

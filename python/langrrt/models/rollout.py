@@ -20,7 +20,12 @@ _GRIPPER = ("keep", "open", "close")
 
 
 @torch.no_grad()
-def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_STEPS, threshold: float = 0.5):
+def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_STEPS, threshold: float = 0.5,
+                   oracle_stop: bool = False):
+    """Drive greedily from the episode's start. With `oracle_stop` (the diagnostics'
+    closed-loop reach) the oracle, not the network, decides when a clause is done, and the result
+    also holds `reached` (the command completed within the steps) and `stop_at_reach` (the
+    network's stop probability at each state that completed a clause)."""
     plans = [Plan.of(c) for c in parse_sexpr(episode["tree"]).clauses]
     state = world.initial_state()
     states, moves = [state], []
@@ -29,22 +34,39 @@ def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_
     t0 = time.perf_counter()
     c = _core.constants()
     cache = SceneCache(net, world)
-    for _ in range(max_steps):
+    oracle = _core.Oracle(world, episode["tree"]) if oracle_stop else None
+    progress = oracle.start(state) if oracle is not None else None
+    reached, stops = False, []
+    # With the oracle as stop the state after the last move is judged too (one evaluation more).
+    for _ in range(max_steps + 1 if oracle is not None else max_steps):
         out = cache.step([plans[clause]], [state], [hidden[:, 0]])[0]
         hidden = out.hidden
         stop_prob = float(torch.sigmoid(out.stop_logit)[0])
-        if stop_prob >= threshold:
+        if oracle is not None:
+            if len(states) > 1:
+                before = progress.clause
+                progress = oracle.advance(progress, state)
+                if progress.clause > before:
+                    stops.append(stop_prob)
+            elif progress.clause > 0:  # done at the start already
+                stops.append(stop_prob)
+            if progress.satisfied:
+                reached = True
+                break
+            if progress.clause > clause:  # the oracle moved on: the next clause, fresh hidden states
+                clause = min(progress.clause, len(plans) - 1)
+                hidden = net.initial_hidden(plans[clause], 1)
+                out = cache.step([plans[clause]], [state], [hidden[:, 0]])[0]
+                hidden = out.hidden
+        elif stop_prob >= threshold:
             if clause == len(plans) - 1:
                 break
             clause += 1
             hidden = net.initial_hidden(plans[clause], 1)
             continue
-        m = out.mean[0].numpy() * MOVE_SCALE
-        norm = float(np.hypot(m[0], m[1]))
-        if norm > c["max_step"]:
-            m[:2] *= c["max_step"] / norm
-        m[2] = float(np.clip(m[2], -c["max_turn"], c["max_turn"]))
-        move = (float(m[0]), float(m[1]), float(m[2]), _GRIPPER[int(out.grip_logits[0].argmax())])
+        if len(moves) == max_steps:
+            break
+        move = _greedy_move(out, c)
         nxt = world.extend(state, move)
         if nxt is None:  # greedy: no other way round
             break
@@ -52,5 +74,18 @@ def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_
         states.append(state)
         moves.append(move)
     verdict = _core.Oracle(world, episode["tree"]).judge(states)
-    return {"success": verdict["satisfied"], "states": states, "moves": moves, "stop_prob": stop_prob,
-            "seconds": time.perf_counter() - t0, "reason": verdict["reason"]}
+    r = {"success": verdict["satisfied"], "states": states, "moves": moves, "stop_prob": stop_prob,
+         "seconds": time.perf_counter() - t0, "reason": verdict["reason"]}
+    if oracle is not None:
+        r.update(reached=reached, stop_at_reach=stops)
+    return r
+
+
+def _greedy_move(out, c: dict) -> tuple:
+    """The proposal's mean move, within the step bounds, and its likeliest gripper command."""
+    m = out.mean[0].numpy() * MOVE_SCALE
+    norm = float(np.hypot(m[0], m[1]))
+    if norm > c["max_step"]:
+        m[:2] *= c["max_step"] / norm
+    m[2] = float(np.clip(m[2], -c["max_turn"], c["max_turn"]))
+    return (float(m[0]), float(m[1]), float(m[2]), _GRIPPER[int(out.grip_logits[0].argmax())])

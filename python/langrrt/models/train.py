@@ -56,6 +56,7 @@ class SceneTrainConfig:
     threads: int = 2
     minutes: float = 0.0  #: stop the current stage's epoch after this many minutes in all (0: no limit)
     cnn_precision: str = "auto"  #: the CNN's precision in training: auto (bfloat16 where the CPU has it), bf16, fp32
+    word_scene: str = "all"  #: which words read the scene features themselves: all, or leaves (the paper's)
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -147,7 +148,10 @@ STAGES = ("frames", "recurrent", "stop")
 
 
 def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_data: str | Path | None = None,
-                resume: bool = False, progress: bool = True, command: str = "", demos=None, val=None) -> dict:
+                resume: bool = False, progress: bool = True, command: str = "", demos=None, val=None,
+                val_episodes: list[dict] | None = None) -> dict:
+    """Trains a scene network; after every epoch the diagnostics on `val` (demonstrations) and,
+    with `val_episodes`, at those episodes' start states and driving from them."""
     from .diagnostics import diagnose
 
     torch.set_num_threads(cfg.threads)
@@ -159,7 +163,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
-    net = SceneNet(cfg.arch)
+    net = SceneNet(cfg.arch, cfg.word_scene)
     record = {"command": command, "data": str(data), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision)}
     stage, epoch, elapsed = 0, 0, 0.0
@@ -204,8 +208,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             epoch += 1
             entry = {"stage": name, "epoch": epoch, "loss": round(running, 4), "seconds": round(seconds, 1),
                      "elapsed_minutes": round(elapsed / 60, 2), "steps_per_s": round(steps / max(seconds, 1e-9), 1)}
-            if val:
-                entry["diagnostics"] = diagnose(net, val)
+            if val or val_episodes:
+                entry["diagnostics"] = diagnose(net, val or [], val_episodes)
             record["epochs"].append(entry)
             if cfg.minutes and elapsed > 60 * cfg.minutes * (stage + 1) / len(STAGES):
                 epoch = plan_epochs[stage]  # the stage's time is spent: no more (one-batch) epochs of it
@@ -214,15 +218,16 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         stage, epoch = stage + 1, 0
         if stage < len(STAGES):
             opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
-    _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "model": net.state_dict()})
+    _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "model": net.state_dict()})
     write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
-    if val:
+    if val or val_episodes:
         learning_curves(record, out / "curves.png")
     return record
 
 
 def learning_curves(record: dict, path: str | Path) -> None:
-    """Direction agreement and referent attention per epoch (matplotlib, PNG)."""
+    """The diagnostics per epoch (matplotlib, PNG): the proposal beside its trivial baseline, which
+    object the maps pick out beside chance, and (with validation episodes) the closed-loop reach."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -230,25 +235,46 @@ def learning_curves(record: dict, path: str | Path) -> None:
 
     eps = [e for e in record["epochs"] if "diagnostics" in e]
     x = [e["elapsed_minutes"] for e in eps]
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
-    ax[0].plot(x, [e["diagnostics"]["direction_agreement"] for e in eps], "o-", label="direction agreement")
-    ax[0].plot(x, [e["diagnostics"]["stop_auc"] or 0 for e in eps], "s--", label="stop AUC")
-    ax[0].set_xlabel("training time (min)")
+    get = lambda e, *keys: _dig(e["diagnostics"], keys)  # noqa: E731
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    ax[0].plot(x, [get(e, "direction_agreement") for e in eps], "o-", label="direction agreement")
+    ax[0].plot(x, [get(e, "direction_agreement_baseline") for e in eps], ":", label="constant full step ahead")
+    ax[0].plot(x, [get(e, "stop_auc") for e in eps], "s--", label="stop AUC")
     ax[0].set_ylim(-0.2, 1.0)
-    ax[0].legend(loc="lower right")
-    ax[0].set_title("proposal")
-    ax[1].plot(x, [e["diagnostics"]["referent_attention_root"] for e in eps], "o-", label="root")
-    ax[1].plot(x, [e["diagnostics"]["referent_attention"] for e in eps], "s-", label="patient's phrase")
-    ax[1].plot(x, [e["diagnostics"]["referent_attention_chance"] for e in eps], ":", label="chance")
-    ax[1].set_xlabel("training time (min)")
-    ax[1].set_ylabel("attention mass near the patient")
-    ax[1].legend(loc="upper left")
-    ax[1].set_title("referent attention")
+    ax[0].legend(loc="lower right", fontsize=8)
+    ax[0].set_title("proposal (demonstration states)")
+    where = "start" if any(get(e, "start") for e in eps) else None
+    for kind, style in (("patient_phrase", "o-"), ("clause_root", "s-"), ("noun", "^-"), ("colour", "v-")):
+        ys = [get(e, *((where,) if where else ()), "object_accuracy", kind) for e in eps]
+        ax[1].plot(x, ys, style, label=kind.replace("_", " "))
+    ax[1].plot(x, [get(e, *((where,) if where else ()), "object_chance", "patient_phrase") for e in eps], ":",
+               label="chance (patient)")
+    ax[1].set_ylim(0, 1)
+    ax[1].legend(loc="upper left", fontsize=8)
+    ax[1].set_title("object accuracy (" + ("episode starts" if where else "demonstration states") + ")")
+    reach = [get(e, "start", "closed_loop_reach", "all") for e in eps]
+    if any(r is not None for r in reach):
+        ax[2].plot(x, reach, "o-", label="closed-loop reach, all verbs")
+        ax[2].set_ylim(0, 1)
+    ax[2].plot(x, [get(e, "referent_attention_root") for e in eps], "s--", label="root's mass near the patient")
+    ax[2].legend(loc="upper left", fontsize=8)
+    ax[2].set_title("driving and attention")
+    for a in ax:
+        a.set_xlabel("training time (min)")
     fig.suptitle(f"{record['config']['arch']} on the scene view: {record['demonstrations']} demonstrations")
     fig.tight_layout()
     from ..render import save_figure
 
     save_figure(fig, path)
+
+
+def _dig(d, keys):
+    """d[k0][k1]... or None where a key is missing (older records lack the newer diagnostics)."""
+    for k in keys:
+        if not isinstance(d, dict) or k not in d or d[k] is None:
+            return None
+        d = d[k]
+    return d
 
 
 __all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "recurrent_loss", "train_scene"]

@@ -30,11 +30,19 @@ class SoftWord(nn.Module):
     depends on the command and the arrangement alone, and is computed once for all the frames
     that share them."""
 
-    def __init__(self, arity: int):
+    def __init__(self, arity: int, sees_scene: bool = True):
         super().__init__()
         self.arity = arity
         self.att = ATTENTION  #: attention channels (an attribute: TorchScript reads no globals)
         self.inputs = nn.Conv2d(C_SCENE, ATTENTION * (1 + arity), 1)  # F itself, then F under each child's map
+        # The paper's word with children sees the scene only through what its children attend to:
+        # sees_scene=False keeps its F-itself rows at zero (a mask on the projection, not stored
+        # weights, so a model's file says nothing of it and every word keeps one layout).
+        mask = torch.ones(ATTENTION * (1 + arity), 1)
+        self.sees_scene = sees_scene or arity == 0
+        if not self.sees_scene:
+            mask[:ATTENTION] = 0.0
+        self.register_buffer("input_mask", mask, persistent=False)
         self.from_hidden = nn.Linear(HIDDEN, ATTENTION)
         self.out = nn.Conv2d(ATTENTION, 1, 1)
         self.cell = nn.GRUCell(C_F, HIDDEN)
@@ -48,7 +56,10 @@ class SoftWord(nn.Module):
         """scene features (U, C_SCENE, H, W) -> their part of every input convolution (U, A(1+arity), H*W)
         (H, W: the grid, or a window of it)."""
         u, c = scene.shape[0], scene.shape[1]
-        return torch.matmul(self.inputs.weight.view(-1, c), scene.reshape(u, c, -1))
+        w = self.inputs.weight.view(-1, c)
+        if not self.sees_scene:  # (a copy changes the GEMM's rounding: words that see the scene keep the weights)
+            w = w * self.input_mask
+        return torch.matmul(w, scene.reshape(u, c, -1))
 
     @torch.jit.export
     def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:

@@ -1,0 +1,215 @@
+"""Localisation probes on a scene CNN's features (issue: grounding): can the features say where
+the one object of a shape, or of a colour, is? A diagnostic only, with object positions as
+labels; it chooses a CNN in minutes instead of by whole trainings.
+
+For each shape (7) and each colour (8), a 1x1 head maps the features to a softmax over the grid's
+cells, trained by cross-entropy on the cell of the one object with that attribute (maps where
+one object alone has it). On held-out maps a probe is right when its argmax cell lies nearest
+that object. Beside the figures: chance, one in the map's visible objects.
+
+    python benchmarks/feature_probe.py --model export/default            # the shipped CNN, frozen
+    python benchmarks/feature_probe.py --cnn patch --train-cnn --minutes 4   # an architecture, trained on the labels
+    python benchmarks/feature_probe.py --crops --minutes 2.5                 # object-centred crop classifier (shape)
+
+Maps: `--train-maps` of the train split (seed 1) and `--test-maps` of the test split (seed 2),
+the scene view of each map's initial state. One torch thread unless `--threads`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+import torch
+from torch import nn
+
+from langrrt import _core
+from langrrt.episodes.maps import COLORS, SHAPES, generate_map
+from langrrt.models.cnn import CNNS
+from langrrt.models.view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
+
+ATTRS = [("shape", s) for s in SHAPES] + [("color", c) for c in COLORS]
+
+
+def load_maps(split: str, seed: int, count: int):
+    """Scene views (N, S, S, 3) uint8 and per map: visible object centres (n, 2), their specs, the cells' world xy."""
+    views, objs, cells = [], [], []
+    for i in range(count):
+        m = generate_map(split, seed, i)
+        world = _core.World(m)
+        s = world.initial_state()
+        views.append(world.observe_scene(s, SCENE_SIZE, SCENE_PPM))
+        vis = [k for k, o in enumerate(m["objects"]) if o["inside"] is None]
+        objs.append((np.asarray(s.object_poses)[vis, :2], [m["objects"][k] for k in vis]))
+        cells.append(cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID))
+    return np.stack(views), objs, cells
+
+
+def targets(objs, cells):
+    """(N, A) target cell per map and attribute, -1 where not exactly one visible object has it;
+    and (N, A) that object's index among the map's visible objects."""
+    n = len(objs)
+    cell, which = np.full((n, len(ATTRS)), -1), np.full((n, len(ATTRS)), -1)
+    for i, ((xy, specs), cw) in enumerate(zip(objs, cells)):
+        for a, (field, value) in enumerate(ATTRS):
+            ks = [k for k, o in enumerate(specs) if o[field] == value]
+            if len(ks) == 1:
+                k = ks[0]
+                cell[i, a] = int(np.argmin(np.hypot(cw[:, 0] - xy[k, 0], cw[:, 1] - xy[k, 1])))
+                which[i, a] = k
+    return cell, which
+
+
+def accuracy(logits: torch.Tensor, objs, cells, which) -> dict:
+    """Per attribute kind: the share of (map, attribute) pairs whose argmax cell is nearest the object; chance beside."""
+    peak = logits.argmax(-1).numpy()  # (N, A)
+    hits = {"shape": [], "color": []}
+    chance = {"shape": [], "color": []}
+    for i, ((xy, _), cw) in enumerate(zip(objs, cells)):
+        for a, (field, _) in enumerate(ATTRS):
+            if which[i, a] < 0:
+                continue
+            p = cw[peak[i, a]]
+            hits[field].append(int(np.argmin(np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1]))) == which[i, a])
+            chance[field].append(1.0 / len(xy))
+    return {k: {"accuracy": round(float(np.mean(v)), 4), "chance": round(float(np.mean(chance[k])), 4), "n": len(v)}
+            for k, v in hits.items()}
+
+
+class Probe(nn.Module):
+    """A 1x1 convolution per attribute: features (B, C, G, G) -> logits over the cells (B, A, G*G)."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.head = nn.Conv2d(channels, len(ATTRS), 1)
+
+    def forward(self, f):
+        return self.head(f).flatten(2)
+
+
+def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batch: int = 32, lr: float = 3e-3) -> dict:
+    views, objs, cells = train
+    cell, _ = targets(objs, cells)
+    tviews, tobjs, tcells = test
+    _, twhich = targets(tobjs, tcells)
+    with torch.no_grad():
+        channels = cnn(torch.from_numpy(views[:1])).shape[1]
+    probe = Probe(channels)
+    params = list(probe.parameters()) + (list(cnn.parameters()) if train_cnn else [])
+    opt = torch.optim.Adam(params, lr=lr)
+    cached = None
+    if not train_cnn:  # frozen: the features once
+        with torch.no_grad():
+            cached = torch.cat([cnn(torch.from_numpy(views[k:k + 64])) for k in range(0, len(views), 64)])
+    y = torch.from_numpy(cell)
+    rng = np.random.default_rng(0)
+    t0, steps = time.perf_counter(), 0
+    while time.perf_counter() - t0 < 60 * minutes:
+        idx = rng.choice(len(views), batch, replace=False)
+        f = cached[idx] if cached is not None else cnn(torch.from_numpy(views[idx]))
+        logits = probe(f)  # (B, A, G*G)
+        t = y[idx]
+        mask = t >= 0
+        loss = nn.functional.cross_entropy(logits[mask], t[mask])
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        steps += 1
+    with torch.no_grad():
+        logits = torch.cat([probe(cnn(torch.from_numpy(tviews[k:k + 64]))) for k in range(0, len(tviews), 64)])
+    return {**accuracy(logits, tobjs, tcells, twhich), "steps": steps, "minutes": round((time.perf_counter() - t0) / 60, 2),
+            "cnn_trained": train_cnn}
+
+
+class CropNet(nn.Module):
+    """Three 3x3 layers and a max over the crop: an object-centred crop -> its shape's logits."""
+
+    def __init__(self, size: int):
+        super().__init__()
+        self.net = nn.Sequential(nn.Conv2d(3, 16, 3, padding=1), nn.ReLU(), nn.Conv2d(16, 32, 3, padding=1), nn.ReLU(),
+                                 nn.Conv2d(32, 32, 3, padding=1), nn.ReLU())
+        self.out = nn.Linear(32, len(SHAPES))
+
+    def forward(self, x):
+        x = (x.permute(0, 3, 1, 2).float() - 128.0) / 64.0
+        return self.out(self.net(x).amax((2, 3)))
+
+
+def crops(views, objs, cells, size: int):
+    """Object-centred crops (size x size px) of every visible object, and their shape labels."""
+    out, labels = [], []
+    half = size // 2
+    pad = np.pad(views, ((0, 0), (half, half), (half, half), (0, 0)))
+    for i, ((xy, specs), cw) in enumerate(zip(objs, cells)):
+        # pixel of a world point: the view's centre is cells' mean
+        cx, cy = cw[:, 0].mean(), cw[:, 1].mean()
+        for (x, y), o in zip(xy, specs):
+            col = int(round(SCENE_SIZE / 2 + (x - cx) * SCENE_PPM))
+            row = int(round(SCENE_SIZE / 2 - (y - cy) * SCENE_PPM))
+            out.append(pad[i, row:row + size, col:col + size])
+            labels.append(SHAPES.index(o["shape"]))
+    return np.stack(out), np.array(labels), [o["size"] for _, specs in objs for o in specs]
+
+
+def run_crops(minutes: float, train, test, size: int = 24) -> dict:
+    x, y, _ = crops(*train, size)
+    tx, ty, tsize = crops(*test, size)
+    net = CropNet(size)
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    rng = np.random.default_rng(0)
+    t0, steps = time.perf_counter(), 0
+    while time.perf_counter() - t0 < 60 * minutes:
+        idx = rng.choice(len(x), 128, replace=False)
+        loss = nn.functional.cross_entropy(net(torch.from_numpy(x[idx])), torch.from_numpy(y[idx]))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        steps += 1
+    with torch.no_grad():
+        pred = torch.cat([net(torch.from_numpy(tx[k:k + 256])) for k in range(0, len(tx), 256)]).argmax(1).numpy()
+    ok = pred == ty
+    small = np.array([s == "small" for s in tsize])
+    return {"shape": {"accuracy": round(float(ok.mean()), 4), "small": round(float(ok[small].mean()), 4),
+                      "big": round(float(ok[~small].mean()), 4), "chance": round(1 / len(SHAPES), 4), "n": len(ok)},
+            "crop_px": size, "steps": steps, "minutes": round((time.perf_counter() - t0) / 60, 2)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--model", help="a model folder: probe its CNN's features, frozen")
+    ap.add_argument("--cnn", choices=sorted(CNNS), help="an architecture from langrrt.models.cnn.CNNS, freshly initialised")
+    ap.add_argument("--train-cnn", action="store_true", help="train the CNN with the probes (on the labels)")
+    ap.add_argument("--crops", action="store_true", help="the object-centred crop classifier instead")
+    ap.add_argument("--minutes", type=float, default=2.0)
+    ap.add_argument("--train-maps", type=int, default=3000)
+    ap.add_argument("--test-maps", type=int, default=400)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    train, test = load_maps("train", 1, args.train_maps), load_maps("test", 2, args.test_maps)
+    if args.crops:
+        result = {"probe": "crops", **run_crops(args.minutes, train, test)}
+    else:
+        if args.model:
+            from langrrt.models.loading import load_model
+
+            cnn, what = load_model(args.model).cnn, f"model {args.model}"
+        elif args.cnn:
+            cnn, what = CNNS[args.cnn](), f"cnn {args.cnn}"
+        else:
+            ap.error("give --model, --cnn or --crops")
+        for p in cnn.parameters():
+            p.requires_grad_(args.train_cnn)
+        result = {"probe": what, **run_probe(cnn, args.train_cnn, args.minutes, train, test)}
+    result.update(train_maps=args.train_maps, test_maps=args.test_maps)
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
