@@ -52,6 +52,16 @@ def cmd_demos(args) -> int:
     from .episodes.files import write_demos
 
     t0 = time.perf_counter()
+    if args.from_model:
+        from .models.dagger import write_model_demos
+
+        written, zero, failed = write_model_demos(args.from_model, args.split, args.count, args.seed, args.out,
+                                                  per_source=args.states_per_source, progress=not args.quiet,
+                                                  workers=args.workers)
+        print(f"{args.split}: wrote {written} demonstration(s) from {args.from_model}'s states ({zero} of zero moves; "
+              f"{failed} state(s) the expert could not start from or solve) in {args.out} "
+              f"({time.perf_counter() - t0:.1f} s)")
+        return 0
     written, kept = write_demos(args.split, args.count, args.seed, args.out, progress=not args.quiet,
                                 workers=args.workers, verify_nodes=args.verify_nodes)
     print(f"{args.split}: wrote {written} demonstration(s), kept {kept} existing, in {args.out} "
@@ -191,6 +201,8 @@ def cmd_train(args) -> int:
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
     if args.val_data and not Path(args.val_data).is_dir():
         raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
+    if args.extra_data and not Path(args.extra_data).is_dir():
+        raise UsageError(f"--extra-data: {args.extra_data} is not a folder of demonstrations")
     val_episodes = _episodes(args.val_episodes, "--val-episodes", args.val_episode_limit) if args.val_episodes else None
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
@@ -199,15 +211,24 @@ def cmd_train(args) -> int:
     command = _command_line()
     try:
         record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
-                             progress=not args.quiet, command=command, val_episodes=val_episodes)
+                             progress=not args.quiet, command=command, val_episodes=val_episodes,
+                             extra_data=args.extra_data)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
     for e in record["epochs"]:
         d = e.get("diagnostics", {})
-        extra = (f", agreement {d['direction_agreement']}, root attention {d['referent_attention_root']}"
-                 f" (chance {d['referent_attention_chance']})") if d else ""
+        extra = ""
+        if "direction_agreement" in d:
+            extra += (f", agreement {d['direction_agreement']} (constant ahead {d['direction_agreement_baseline']}),"
+                      f" patient phrase on its object {d['object_accuracy'].get('patient_phrase')}"
+                      f" (chance {d['object_chance'].get('patient_phrase')})")
+        if "start" in d:
+            st = d["start"]
+            extra += (f"; at episode starts: patient phrase {st['object_accuracy'].get('patient_phrase')},"
+                      f" closed-loop reach {st['closed_loop_reach']['all']}")
         print(f"{e['stage']} epoch {e['epoch']}: loss {e['loss']}, {e['steps_per_s']} steps/s{extra}")
-    print(f"wrote {args.out}/model.pt and {args.out}/training.json" + (f" and {args.out}/curves.png" if args.val_data else ""))
+    curves = args.val_data or args.val_episodes
+    print(f"wrote {args.out}/model.pt and {args.out}/training.json" + (f" and {args.out}/curves.png" if curves else ""))
     return 0
 
 
@@ -396,6 +417,10 @@ def build_parser() -> argparse.ArgumentParser:
     de.add_argument("--quiet", action="store_true", help="no progress bar")
     de.add_argument("--workers", type=_positive, default=1, help="processes")
     de.add_argument("--verify-nodes", type=_positive, default=VERIFY_NODES)
+    de.add_argument("--from-model", help="a model folder: the expert from states this model reaches (its greedy rollout "
+                                         "and its search tree), the same commands (DAgger-style)")
+    de.add_argument("--states-per-source", type=_positive, default=1,
+                    help="with --from-model: states drawn per episode from the rollout and from the tree, each")
     de.set_defaults(func=cmd_demos)
 
     r = sub.add_parser("render", help="draw an episode's map (and a state, a path) as PNG")
@@ -456,6 +481,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--word-scene", choices=["all", "leaves"], default="all",
                    help="which words read the scene features themselves: all (default), or leaves (the paper's: a word "
                         "with children sees the scene only through its children's maps)")
+    t.add_argument("--extra-data", help="more demonstrations, trained on with --data's (e.g. langrrt demos --from-model)")
     t.add_argument("--val-episodes", help="held-out episodes (langrrt maps): object accuracy at their starts and "
                                          "closed-loop reach after every epoch")
     t.add_argument("--val-episode-limit", type=_positive, default=70, help="only the first N of --val-episodes")

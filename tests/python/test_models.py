@@ -4,7 +4,9 @@ the retired egocentric network that stays as the benchmark's baseline."""
 import math
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -114,3 +116,72 @@ def test_the_egocentric_baseline_trains_and_guides(demo_folder):
     ep = generate_episode("train", 0, 0)
     r = langrrt.plan(ep, guide=egocentric.ModelGuide(net.eval(), ep["tree"]), nodes=20, seed=0)
     assert r.nodes == 20
+
+
+def test_a_map_from_a_state_starts_there_and_what_it_cannot_say_is_refused():
+    from langrrt.models.dagger import map_at
+
+    ep = generate_episode("train", 0, 2)
+    world = langrrt.World(ep["map"])
+    s = world.extend(world.initial_state(), (0.1, 0.02, 0.1, "keep"))
+    m = map_at(world, s)
+    again = langrrt.World(m)
+    assert again.state_to_json(again.initial_state()) == world.state_to_json(s)
+    from conftest import obj, room
+
+    w = langrrt.World(room(obj(0, "triangle", 1.11, 2.0)))
+    held = w.extend(w.initial_state(), (0, 0, 0, "close"))
+    assert held.holding_index == 0 and map_at(w, held) is None  # a map starts holding nothing
+
+
+def test_demonstrations_from_the_models_states_are_the_experts_and_a_done_command_gives_zero_moves():
+    from langrrt.models.dagger import demo_from, model_states
+
+    torch.manual_seed(0)
+    net = SceneNet().eval()
+    ep = generate_episode("train", 0, 4)  # (approach house): its end state holds nothing
+    world = langrrt.World(ep["map"])
+    states = model_states(net, ep, world, np.random.default_rng(0), per_source=2, nodes=30)
+    assert [src for src, _ in states].count("tree") == 2
+    demo = demo_from(ep, world, states[-1][1], seed=0)
+    if demo is not None:  # the expert's path from there satisfies the command
+        w = langrrt.World(demo["episode"]["map"])
+        assert langrrt.Oracle(w, ep["tree"]).judge([w.state_from_json(s) for s in demo["states"]])["satisfied"]
+    # From a state that completes the command: a demonstration of zero moves.
+    done_ep = {"map": ep["map"], "tree": ep["tree"], "referents": ep["referents"]}
+    from langrrt.episodes.expert import solve
+
+    end = solve(done_ep, world).states[-1]
+    zero = demo_from(done_ep, world, end, seed=0)
+    assert zero is not None and zero["moves"] == [] and len(zero["states"]) == 1
+
+
+def test_langrrt_demos_from_a_model_writes_them_and_resumes(tmp_path):
+    model = str(Path(__file__).resolve().parents[2] / "export" / "default")
+    args = [sys.executable, "-m", "langrrt", "demos", "--from-model", model, "--count", "2", "--seed", "5",
+            "--out", str(tmp_path / "d"), "--quiet"]
+    r = subprocess.run(args, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    files = sorted((tmp_path / "d").glob("*.json"))
+    assert files and all("-rollout" in f.name or "-tree" in f.name for f in files)
+    again = subprocess.run(args, capture_output=True, text=True)
+    assert again.returncode == 0 and "wrote 0 demonstration(s)" in again.stdout
+
+
+def test_the_papers_word_module_sees_the_scene_only_through_its_childrens_maps():
+    torch.manual_seed(0)
+    every, leaves = SceneNet(), SceneNet(word_scene="leaves")
+    leaves.load_state_dict(every.state_dict())  # the same weights; the switch is no weight
+    ep = generate_episode("train", 0, 4)
+    world = langrrt.World(ep["map"])
+    s = world.initial_state()
+    plan = Plan.of(parse("grab the red ball").tree)
+    a = SceneCache(every.eval(), world).step([plan], [s], None)[0]
+    b = SceneCache(leaves.eval(), world).step([plan], [s], None)[0]
+    assert torch.equal(a.attention[0], b.attention[0])  # the noun, a leaf: the same map
+    assert not torch.allclose(a.attention[2], b.attention[2])  # the verb no longer reads F itself
+    word = leaves.words["grab_1"]
+    f = torch.rand(1, 32, 32, 32)
+    assert word.project(f)[0, :16].abs().max() == 0 and word.project(f)[0, 16:].abs().max() > 0
+    with pytest.raises(ValueError, match="word scene"):
+        SceneNet(word_scene="none")

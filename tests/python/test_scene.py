@@ -197,6 +197,30 @@ def test_langrrt_train_on_the_scene_view_records_diagnostics_and_plans(demo_fold
     assert all(0 <= v["share"] <= 1 and 0 < v["chance"] < 1 for v in diag["leaf_attention"].values())
 
 
+def test_training_with_extra_demonstrations_validation_episodes_and_the_papers_word_module(demo_folders, tmp_path):
+    eps = tmp_path / "eps"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "maps", "--split", "test-2", "--count", "2", "--seed", "33",
+                        "--out", str(eps), "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "m"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "train", "--data", str(demo_folders["train"]), "--out", str(out),
+                        "--extra-data", str(demo_folders["val"]), "--epochs-frames", "1", "--epochs-recurrent", "0",
+                        "--epochs2", "1", "--batch", "4", "--val-episodes", str(eps), "--word-scene", "leaves",
+                        "--threads", "1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((out / "training.json").read_text())
+    assert rec["demonstrations"] == 16 and rec["extra_data"] == str(demo_folders["val"])
+    start = rec["epochs"][-1]["diagnostics"]["start"]
+    assert start["episodes"] == 2 and "all" in start["closed_loop_reach"] and "patient_phrase" in start["object_accuracy"]
+    assert torch.load(out / "model.pt", weights_only=True)["word_scene"] == "leaves"
+    from langrrt.models.loading import load_model
+
+    assert load_model(out).word_scene == "leaves"
+    bad = subprocess.run([sys.executable, "-m", "langrrt", "train", "--data", str(demo_folders["train"]), "--out",
+                          str(out), "--extra-data", str(tmp_path / "none")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--extra-data" in bad.stderr
+
+
 def test_a_time_budget_ends_each_stage_when_its_share_is_spent(demo_folders, tmp_path):
     from langrrt.models.train import SceneTrainConfig, train_scene
 

@@ -28,6 +28,12 @@ PLAN = Path(sys.executable).with_name("langrrt-plan")
 def exports(tmp_path_factory):
     """Each shipped model exported afresh (the tests do not lean on make setup's copies)."""
     out = {}
+    # The paper's word module (words with children see the scene only through their children's
+    # maps): the default's weights under that switch, a model of its own for these tests.
+    leaves = tmp_path_factory.mktemp("leaves")
+    ck = torch.load(MODELS["compositional"] / "model.pt", weights_only=True)
+    torch.save(dict(ck, word_scene="leaves"), leaves / "model.pt")
+    MODELS["leaves"] = leaves
     for arch, model in MODELS.items():
         folder = tmp_path_factory.mktemp("exp") / arch
         export_model(model, folder)
@@ -52,7 +58,7 @@ def _plans(arch, exports, ep, nodes=120, params=None):
     return py, cpp
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow"])
+@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)

@@ -149,7 +149,7 @@ STAGES = ("frames", "recurrent", "stop")
 
 def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_data: str | Path | None = None,
                 resume: bool = False, progress: bool = True, command: str = "", demos=None, val=None,
-                val_episodes: list[dict] | None = None) -> dict:
+                val_episodes: list[dict] | None = None, extra_data: str | Path | None = None) -> dict:
     """Trains a scene network; after every epoch the diagnostics on `val` (demonstrations) and,
     with `val_episodes`, at those episodes' start states and driving from them."""
     from .diagnostics import diagnose
@@ -159,12 +159,14 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     out.mkdir(parents=True, exist_ok=True)
     ckpt = out / "checkpoint.pt"
     demos = demos if demos is not None else load_scene_demos(data, cfg.limit, progress)
+    if extra_data:  # e.g. demonstrations from the planner's states (langrrt demos --from-model)
+        demos = demos + load_scene_demos(extra_data, None, progress)
     if val is None and val_data:
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
     net = SceneNet(cfg.arch, cfg.word_scene)
-    record = {"command": command, "data": str(data), "val_data": str(val_data or ""), "demonstrations": len(demos),
+    record = {"command": command, "data": str(data), "extra_data": str(extra_data or ""), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision)}
     stage, epoch, elapsed = 0, 0, 0.0
     opt = _optimiser(net, False, cfg.lr)
