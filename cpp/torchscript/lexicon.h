@@ -45,6 +45,7 @@ class Lexicon {
   torch::jit::Module& cnn() { return cnn_; }
 
   std::string folder;             ///< where it was loaded from
+  std::string cnn_name = "patch"; ///< the scene CNN (the window arithmetic of incremental features is patch's)
   int view_size = 256;            ///< the scene view's pixels a side
   double px_per_m = 20.0;         ///< its scale
   int grid = 32;                  ///< the features are grid x grid

@@ -72,7 +72,9 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
   ones_ = at::ones({lex_->grid * lex_->grid}, at::kFloat);
   image_.resize(static_cast<size_t>(spec_.size) * spec_.size * 3);
   parent_image_.resize(image_.size());
-  incremental_ = spec_.size == SceneReach{}.cell_px * lex_->grid;
+  // The window arithmetic (world/scene_window.h) is the patch CNN's receptive field; any other
+  // CNN runs on the whole view of each new arrangement.
+  incremental_ = lex_->cnn_name == "patch" && spec_.size == SceneReach{}.cell_px * lex_->grid;
 }
 
 int TorchGuide::sceneRow(const WorldState& s, int parent) {

@@ -207,6 +207,7 @@ def cmd_train(args) -> int:
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
                            grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
+                           cnn=args.cnn,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     command = _command_line()
     try:
@@ -478,6 +479,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--cnn-precision", choices=["auto", "bf16", "fp32"], default="auto",
                    help="the CNN's precision in training (auto: bfloat16 where the CPU runs it natively; "
                         "inference is always float32)")
+    t.add_argument("--cnn", choices=["patch", "overlap", "strided", "dense"], default="patch",
+                   help="the scene CNN: patch (4x4 patches, the shipped one), overlap (8x8 windows of stride 4 and a "
+                        "max per cell), strided or dense (3x3 detectors from full resolution; slow)")
     t.add_argument("--word-scene", choices=["all", "leaves"], default="all",
                    help="which words read the scene features themselves: all (default), or leaves (the paper's: a word "
                         "with children sees the scene only through its children's maps)")

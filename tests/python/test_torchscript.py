@@ -34,6 +34,14 @@ def exports(tmp_path_factory):
     ck = torch.load(MODELS["compositional"] / "model.pt", weights_only=True)
     torch.save(dict(ck, word_scene="leaves"), leaves / "model.pt")
     MODELS["leaves"] = leaves
+    # Another scene CNN (no incremental windows: its features are computed on the whole view).
+    other = tmp_path_factory.mktemp("overlap")
+    torch.manual_seed(3)
+    from langrrt.models.network import SceneNet
+
+    torch.save({"arch": "compositional", "view": "scene", "cnn": "overlap", "model": SceneNet(cnn="overlap").state_dict()},
+               other / "model.pt")
+    MODELS["overlap"] = other
     for arch, model in MODELS.items():
         folder = tmp_path_factory.mktemp("exp") / arch
         export_model(model, folder)
@@ -58,7 +66,7 @@ def _plans(arch, exports, ep, nodes=120, params=None):
     return py, cpp
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves"])
+@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)

@@ -9,6 +9,7 @@ import torch
 from torch import Tensor
 
 from .. import _core
+from .cnn import SceneCNN
 from .network import FrameOutputs, SceneNet
 from .view import C_SCENE, GRID, SCENE_PPM, SCENE_SIZE, proprio_of
 from .word import paste
@@ -23,6 +24,9 @@ class SceneCache:
 
     def __init__(self, net: SceneNet, world: _core.World):
         self.net, self.world = net, world
+        #: whether a changed window can be recomputed alone: the window arithmetic is the shipped
+        #: CNN's receptive field (world/scene_window.h); other CNNs run on the whole view
+        self.incremental = isinstance(net.cnn, SceneCNN)
         self.centre = torch.tensor([world.scene_centre(SCENE_SIZE, SCENE_PPM)], dtype=torch.float32)
         self.index: dict[bytes, int] = {}  # arrangement (State.scene_key) -> row of the features
         self.states: list = []  # per row, a state showing it (to render it again)
@@ -51,7 +55,7 @@ class SceneCache:
     def _compute(self, state, parent: int | None) -> int:
         image = self._view(state)
         window = None
-        if parent is not None:
+        if parent is not None and self.incremental:
             window = _core.scene_window(self._view(self.states[parent]), image, GRID)
             if window is None:
                 return parent  # the same view: the same features

@@ -85,5 +85,26 @@ class StridedDenseCNN(nn.Module):
         return torch.relu(self.mix(x))
 
 
+class OverlapCNN(nn.Module):
+    """Windows that hold a whole object: an 8x8 convolution of stride 4 (the windows overlap by
+    half, so every object up to 5 px lies wholly inside one), a 1x1 convolution combining the
+    templates, a 2x2 max-pool to the grid (the best-placed window of each cell, as an
+    object-centred crop would be), and a 3x3 convolution across cells."""
+
+    view_ppm = 20.0
+
+    def __init__(self, templates: int = 48):
+        super().__init__()
+        self.patch = nn.Conv2d(3, templates, 8, stride=4, padding=2)
+        self.combine = nn.Conv2d(templates, templates, 1)
+        self.mix = nn.Conv2d(templates, C_SCENE, 3, padding=1)
+
+    def forward(self, image: Tensor) -> Tensor:
+        x = torch.relu(self.patch(_centred(image)))
+        x = torch.relu(self.combine(x))
+        x = nn.functional.max_pool2d(x, 2)
+        return torch.relu(self.mix(x))
+
+
 #: The scene CNNs by name (benchmarks/feature_probe.py probes any of them).
-CNNS = {"patch": SceneCNN, "dense": DenseCNN, "strided": StridedDenseCNN}
+CNNS = {"patch": SceneCNN, "dense": DenseCNN, "strided": StridedDenseCNN, "overlap": OverlapCNN}

@@ -23,7 +23,7 @@ def load_model(folder: str | Path) -> SceneNet:
 
 def from_checkpoint(ck: dict) -> SceneNet:
     """A network from a checkpoint's architecture and weights, in eval mode."""
-    net = SceneNet(ck["arch"], ck.get("word_scene", "all"))
+    net = SceneNet(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", "patch"))
     net.load_state_dict(ck["model"])
     return net.eval()
 

@@ -18,7 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from .basics import WORD_ARITIES, Plan, module_key
-from .cnn import SceneCNN
+from .cnn import CNNS
 from .head import CentroidHead
 from .view import CELL_OFFSETS, COORD_SCALE, HIDDEN, robot_frame
 from .word import SoftWord
@@ -128,12 +128,14 @@ class SceneNet(nn.Module):
 
     view = "scene"
 
-    def __init__(self, arch: str = "compositional", word_scene: str = "all"):
+    def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = "patch"):
         super().__init__()
         if word_scene not in WORD_SCENE:
             raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
-        self.arch, self.word_scene = arch, word_scene
-        self.cnn = SceneCNN()
+        if cnn not in CNNS:
+            raise ValueError(f"cnn: expected one of {', '.join(CNNS)}, not {cnn!r}")
+        self.arch, self.word_scene, self.cnn_name = arch, word_scene, cnn
+        self.cnn = CNNS[cnn]()
         if arch == "compositional":
             sees = word_scene == "all"
             self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): SoftWord(a, sees) for w, a in WORD_ARITIES})

@@ -57,6 +57,7 @@ class SceneTrainConfig:
     minutes: float = 0.0  #: stop the current stage's epoch after this many minutes in all (0: no limit)
     cnn_precision: str = "auto"  #: the CNN's precision in training: auto (bfloat16 where the CPU has it), bf16, fp32
     word_scene: str = "all"  #: which words read the scene features themselves: all, or leaves (the paper's)
+    cnn: str = "patch"  #: the scene CNN (models.cnn.CNNS)
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -165,7 +166,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
-    net = SceneNet(cfg.arch, cfg.word_scene)
+    net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn)
     record = {"command": command, "data": str(data), "extra_data": str(extra_data or ""), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision)}
     stage, epoch, elapsed = 0, 0, 0.0
@@ -220,7 +221,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         stage, epoch = stage + 1, 0
         if stage < len(STAGES):
             opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
-    _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "model": net.state_dict()})
+    _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
+                             "model": net.state_dict()})
     write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
     if val or val_episodes:
         learning_curves(record, out / "curves.png")

@@ -101,6 +101,7 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
         manifest = {
             "format_version": FORMAT_VERSION,
             "architecture": net.arch,
+            "cnn": net.cnn_name,  # the window arithmetic of incremental features holds for "patch" alone
             "lexicon": lexicon,
             "heads": heads,
             "observation": {"view": "scene", "size": SCENE_SIZE, "px_per_m": SCENE_PPM,
