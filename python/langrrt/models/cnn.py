@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import torch
 from torch import Tensor, nn
 
@@ -40,48 +42,28 @@ def _centred(image: Tensor) -> Tensor:
     return (image.float().permute(0, 3, 1, 2) - 128.0) / 64.0
 
 
-class DenseCNN(nn.Module):
-    """Shape detectors at full resolution, then a max over each cell: three 3x3 convolutions on the
-    256 x 256 view (a 7-px receptive field: a whole object), an 8 x 8 max-pool to the grid (each
-    cell holds the strongest response of its 0.4 m, wherever the object lies in it: as an
-    object-centred crop would), and a 3x3 convolution across cells."""
+class DetectorCNN(nn.Module):
+    """Shape detectors from full resolution, then a max over each cell: a 3x3 convolution on the
+    256 x 256 view, a 3x3 of stride `stride` and a 3x3 (a receptive field of 7 px, or 11 px with
+    stride 2: a whole object), a max-pool to the grid (each cell holds the strongest response of
+    its 0.4 m, wherever the object lies in it, as an object-centred crop would), and a 3x3
+    convolution across cells. 13x (stride 2) to 27x (stride 1) the patch CNN's cost."""
 
     view_ppm = 20.0
 
-    def __init__(self, widths=(16, 16, 32)):
-        super().__init__()
-        a, b, c = widths
-        self.c1 = nn.Conv2d(3, a, 3, padding=1)
-        self.c2 = nn.Conv2d(a, b, 3, padding=1)
-        self.c3 = nn.Conv2d(b, c, 3, padding=1)
-        self.mix = nn.Conv2d(c, C_SCENE, 3, padding=1)
-
-    def forward(self, image: Tensor) -> Tensor:
-        x = torch.relu(self.c1(_centred(image)))
-        x = torch.relu(self.c2(x))
-        x = torch.relu(self.c3(x))
-        x = nn.functional.max_pool2d(x, 8)
-        return torch.relu(self.mix(x))
-
-
-class StridedDenseCNN(nn.Module):
-    """DenseCNN's detectors cheaper: one 3x3 at full resolution, a 3x3 of stride 2 and a 3x3 at
-    half resolution (a 11-px receptive field), a 4 x 4 max-pool to the grid, a 3x3 across cells."""
-
-    view_ppm = 20.0
-
-    def __init__(self):
+    def __init__(self, stride: int = 1):
         super().__init__()
         self.c1 = nn.Conv2d(3, 16, 3, padding=1)
-        self.c2 = nn.Conv2d(16, 32, 3, stride=2, padding=1)
-        self.c3 = nn.Conv2d(32, 32, 3, padding=1)
+        self.c2 = nn.Conv2d(16, 16 * stride, 3, stride=stride, padding=1)
+        self.c3 = nn.Conv2d(16 * stride, 32, 3, padding=1)
         self.mix = nn.Conv2d(32, C_SCENE, 3, padding=1)
+        self.pool = 8 // stride  #: the max-pool's size, to the 32 x 32 grid
 
     def forward(self, image: Tensor) -> Tensor:
         x = torch.relu(self.c1(_centred(image)))
         x = torch.relu(self.c2(x))
         x = torch.relu(self.c3(x))
-        x = nn.functional.max_pool2d(x, 4)
+        x = nn.functional.max_pool2d(x, self.pool)
         return torch.relu(self.mix(x))
 
 
@@ -107,4 +89,4 @@ class OverlapCNN(nn.Module):
 
 
 #: The scene CNNs by name (benchmarks/feature_probe.py probes any of them).
-CNNS = {"patch": SceneCNN, "dense": DenseCNN, "strided": StridedDenseCNN, "overlap": OverlapCNN}
+CNNS = {"patch": SceneCNN, "overlap": OverlapCNN, "dense": DetectorCNN, "strided": functools.partial(DetectorCNN, 2)}

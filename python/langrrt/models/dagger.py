@@ -98,9 +98,14 @@ def demo_from(episode: dict, world: _core.World, state, seed: int, max_moves: in
         if not result.success:
             return None
         moves, states = shortcut(w, ep["tree"], result.moves, np.random.default_rng(seed))
-    return {"version": 1, "episode": ep, "moves": [list(mv) for mv in moves],
-            "states": [w.state_to_json(s) for s in states], "planned_moves": len(moves),
-            "verified_after_shortening": True}
+    js = [w.state_to_json(s) for s in states]
+    try:  # a state the loader refuses (objects the physics left a hair inside each other) spoils the file
+        for s in js:
+            w.state_from_json(s)
+    except _core.InputError:
+        return None
+    return {"version": 1, "episode": ep, "moves": [list(mv) for mv in moves], "states": js,
+            "planned_moves": len(moves), "verified_after_shortening": True}
 
 
 def write_model_demos(model: str, split: str, count: int, seed: int, out: str | Path, per_source: int = 1,

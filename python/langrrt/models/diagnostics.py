@@ -1,8 +1,15 @@
 """Diagnostics cheaper than a success rate (DESIGN §6), for any model on held-out
-demonstrations: what `langrrt diagnose` prints and training records per epoch.
+demonstrations and episodes: what `langrrt diagnose` prints and training records per epoch.
 
 - *direction agreement*: the cosine between the proposal's mean translation (forward, lateral)
-  and the demonstrated one, over the steps that translate; overall and per verb;
+  and the demonstrated one, over the steps that translate; overall and per verb; beside it the
+  trivial baseline, a constant full step straight ahead on the same steps;
+- *object accuracy, share* (models/objects.py): which of the map's objects each word's map picks
+  out, per word class, beside chance; at demonstration states and (`at_start`) at held-out
+  episodes' start states;
+- *closed-loop reach* (`at_start`): the network driving greedily from each episode's start, the
+  oracle as its stop, per verb of the first clause; the stop probability where it reaches;
+- *grip close precision, recall*: the head's "close" against the states where closing grasps;
 - *referent attention*: the share of an attention map's mass on the cells within 0.3 m of the
   clause's patient (beyond its radius), over the frames where the patient is in view, for the
   patient's noun phrase and for the root; beside it the chance level, the share a uniform map
