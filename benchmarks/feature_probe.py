@@ -108,7 +108,7 @@ def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batc
     rng = np.random.default_rng(0)
     t0, steps = time.perf_counter(), 0
     while time.perf_counter() - t0 < 60 * minutes:
-        idx = rng.choice(len(views), batch, replace=False)
+        idx = rng.choice(len(views), min(batch, len(views)), replace=False)
         f = cached[idx] if cached is not None else cnn(torch.from_numpy(views[idx]))
         logits = probe(f)  # (B, A, G*G)
         t = y[idx]
@@ -162,7 +162,7 @@ def run_crops(minutes: float, train, test, size: int = 24) -> dict:
     rng = np.random.default_rng(0)
     t0, steps = time.perf_counter(), 0
     while time.perf_counter() - t0 < 60 * minutes:
-        idx = rng.choice(len(x), 128, replace=False)
+        idx = rng.choice(len(x), min(128, len(x)), replace=False)
         loss = nn.functional.cross_entropy(net(torch.from_numpy(x[idx])), torch.from_numpy(y[idx]))
         opt.zero_grad()
         loss.backward()

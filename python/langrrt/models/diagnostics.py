@@ -36,9 +36,7 @@ import torch
 
 from ..language.tree import parse_sexpr
 from .frames import recurrent_steps
-from .objects import ObjectScores, radii_of, visible, word_referents
-
-NEAR = 0.3  #: a cell counts as on the patient within this distance of its outline (m)
+from .objects import NEAR, ObjectScores, radii_of, visible, word_referents
 
 
 def referent_share(attention: np.ndarray, cells_world: np.ndarray, patient_xy, radius: float) -> tuple[float, float]:

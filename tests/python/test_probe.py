@@ -1,0 +1,48 @@
+"""benchmarks/feature_probe.py: its scoring on constructed cases, and a short run end to end."""
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+spec = importlib.util.spec_from_file_location("feature_probe", BENCH / "feature_probe.py")
+probe = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(probe)
+
+
+def test_a_probe_peaked_on_each_unique_object_scores_one_and_elsewhere_zero():
+    _, objs, cells = probe.load_maps("test", 2, 6)
+    target, which = probe.targets(objs, cells)
+    assert (target >= 0).any() and ((target >= 0) == (which >= 0)).all()
+    logits = torch.full((len(objs), len(probe.ATTRS), len(cells[0])), -5.0)
+    for i in range(len(objs)):
+        for a in range(len(probe.ATTRS)):
+            if target[i, a] >= 0:
+                logits[i, a, target[i, a]] = 5.0
+    right = probe.accuracy(logits, objs, cells, which)
+    assert right["shape"]["accuracy"] == 1.0 and right["color"]["accuracy"] == 1.0
+    assert 0 < right["shape"]["chance"] < 1
+    # Each peak moved to another object's cell (where there is one): never right.
+    wrong = logits.clone()
+    for i, (xy, _) in enumerate(objs):
+        for a in range(len(probe.ATTRS)):
+            if which[i, a] >= 0 and len(xy) > 1:
+                k = (which[i, a] + 1) % len(xy)
+                cell = int(np.argmin(np.hypot(cells[i][:, 0] - xy[k, 0], cells[i][:, 1] - xy[k, 1])))
+                wrong[i, a] = -5.0
+                wrong[i, a, cell] = 5.0
+    assert probe.accuracy(wrong, objs, cells, which)["shape"]["accuracy"] < 0.2
+
+
+def test_a_short_probe_run_prints_its_figures():
+    model = str(Path(__file__).resolve().parents[2] / "export" / "default")
+    r = subprocess.run([sys.executable, str(BENCH / "feature_probe.py"), "--model", model, "--minutes", "0.02",
+                        "--train-maps", "30", "--test-maps", "10"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert 0 <= out["shape"]["accuracy"] <= 1 and out["steps"] >= 1 and out["cnn_trained"] is False
