@@ -28,6 +28,19 @@ MOVE_SCALE = np.array([_C["max_step"], _C["max_step"], _C["max_turn"]])
 GRIPPER = {"keep": 0, "open": 1, "close": 2}
 
 
+def post_order(clause: Node) -> list[Node]:
+    """The clause's nodes children first: the order a Plan compiles them in."""
+    out: list[Node] = []
+
+    def visit(n: Node) -> None:
+        for c in n.children:
+            visit(c)
+        out.append(n)
+
+    visit(clause)
+    return out
+
+
 def module_key(word: str, arity: int) -> str:
     return f"{word}/{arity}"
 
@@ -41,16 +54,10 @@ class Plan:
 
     @staticmethod
     def of(clause: Node) -> "Plan":
-        keys, children = [], []
-
-        def visit(n: Node) -> int:
-            kids = [visit(c) for c in n.children]
-            keys.append(module_key(n.word, len(n.children)))
-            children.append(tuple(kids))
-            return len(keys) - 1
-
-        visit(clause)
-        return Plan(tuple(keys), tuple(children))
+        nodes = post_order(clause)
+        at = {id(n): k for k, n in enumerate(nodes)}
+        return Plan(tuple(module_key(n.word, len(n.children)) for n in nodes),
+                    tuple(tuple(at[id(c)] for c in n.children) for n in nodes))
 
     @property
     def words(self) -> int:
@@ -75,4 +82,4 @@ def confidence_of(std: list) -> float:
 
 
 __all__ = ["GRIPPER", "MOVE_SCALE", "Plan", "WORD_ARITIES", "confidence_from_spread", "confidence_of", "module_key",
-           "move_log_likelihood"]
+           "move_log_likelihood", "post_order"]

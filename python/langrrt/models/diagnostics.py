@@ -228,7 +228,7 @@ def at_start(net: torch.nn.Module, episodes: list[dict], reach_steps: int = 100)
             out = cache.step([Plan.of(clause)], [s0], None)[0]
             objects.add(word_referents(world, clause, specs), [a[0].numpy() for a in out.attention], cells,
                         np.asarray(s0.object_poses), radii_of(specs), visible(specs))
-        r = greedy_rollout(net, ep, world, max_steps=reach_steps, oracle_stop=True)
+        r = greedy_rollout(net, ep, world, max_steps=reach_steps, oracle_stop=True, cache=cache)
         reach.setdefault(parse_sexpr(ep["tree"]).clauses[0].word, []).append(bool(r["reached"]))
         stops.extend(r["stop_at_reach"])
     every = [v for vs in reach.values() for v in vs]

@@ -23,24 +23,12 @@ import numpy as np
 from .. import _core
 from ..language.lexicon import CLASSES
 from ..language.tree import Node
+from .basics import post_order
 
 NEAR = 0.3  #: metres beyond an object's outline within which a cell counts as on it
 WORD_CLASSES = ("patient_phrase", "clause_root", "noun", "colour", "size", "relation")
 _ATTRIBUTE = {"noun": "shape", "colour": "color", "size": "size"}
 _RADIUS = {t["name"]: t for t in _core.shape_table()}
-
-
-def post_order(clause: Node) -> list[Node]:
-    """The clause's nodes in the order `Plan.of` compiles them (children first)."""
-    out: list[Node] = []
-
-    def visit(n: Node) -> None:
-        for c in n.children:
-            visit(c)
-        out.append(n)
-
-    visit(clause)
-    return out
 
 
 def word_referents(world: _core.World, clause: Node, objects: list) -> list[dict]:

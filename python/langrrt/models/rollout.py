@@ -21,11 +21,12 @@ _GRIPPER = ("keep", "open", "close")
 
 @torch.no_grad()
 def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_STEPS, threshold: float = 0.5,
-                   oracle_stop: bool = False):
+                   oracle_stop: bool = False, cache: SceneCache | None = None):
     """Drive greedily from the episode's start. With `oracle_stop` (the diagnostics'
     closed-loop reach) the oracle, not the network, decides when a clause is done, and the result
     also holds `reached` (the command completed within the steps) and `stop_at_reach` (the
-    network's stop probability at each state that completed a clause)."""
+    network's stop probability at each state that completed a clause). `cache`: the map's scene
+    features if the caller has them already."""
     plans = [Plan.of(c) for c in parse_sexpr(episode["tree"]).clauses]
     state = world.initial_state()
     states, moves = [state], []
@@ -33,7 +34,7 @@ def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_
     stop_prob = 0.0
     t0 = time.perf_counter()
     c = _core.constants()
-    cache = SceneCache(net, world)
+    cache = cache if cache is not None else SceneCache(net, world)
     oracle = _core.Oracle(world, episode["tree"]) if oracle_stop else None
     progress = oracle.start(state) if oracle is not None else None
     reached, stops = False, []
