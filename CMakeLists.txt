@@ -52,6 +52,7 @@ add_library(langrrt_planner STATIC
   cpp/planner/run.cpp
   cpp/planner/navigate.cpp
   cpp/planner/bench.cpp
+  cpp/planner/benchmark_log.cpp
 )
 target_include_directories(langrrt_planner PUBLIC ${OMPL_INCLUDE_DIRS})
 target_link_libraries(langrrt_planner PUBLIC langrrt_language ${OMPL_LIBRARIES})

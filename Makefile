@@ -19,9 +19,9 @@ APT_PACKAGES := build-essential cmake python3-dev python3-venv \
   libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libpng-dev \
   wordnet-base wordnet-sense-index
 
-# Python packages; torch pinned to the CPU build (an unpinned torch pulls a CUDA build of GBs).
+# Python packages (ray: the optional backend, langrrt[ray], so that its tests run); torch pinned to the CPU build (an unpinned torch pulls a CUDA build of GBs).
 PY_PACKAGES := torch==2.13.0 numpy nltk tqdm pytest hypothesis box2d==2.3.10 pillow \
-  pybind11 scikit-build-core gymnasium matplotlib
+  pybind11 scikit-build-core gymnasium matplotlib ray
 
 DEPS_STAMP := $(VENV)/.deps-stamp
 PKG_STAMP := $(VENV)/.package-stamp

@@ -7,6 +7,7 @@
 #include <chrono>
 
 #include "planner/bench.h"
+#include "planner/benchmark_log.h"
 #include "world/errors.h"
 #include "planner/planner.h"
 #include "planner/run.h"
@@ -217,6 +218,21 @@ void bindPlanner(py::module_& m) {
         return std::make_pair(o.langrrt_nodes_per_s, o.ompl_rrt_nodes_per_s);
       },
       py::arg("nodes") = 5000, "(LangRRT nodes/s, ompl::geometric::RRT nodes/s) on the same SE(2) world.");
+  m.def(
+      "benchmark_log",
+      [](const std::string& name, const std::string& setup, const std::map<std::string, std::string>& parameters,
+         std::uint32_t seed, double max_time, double max_mem, unsigned run_count, double total_seconds,
+         double start_time,
+         const std::vector<std::tuple<std::string, std::map<std::string, std::string>,
+                                      std::vector<std::map<std::string, std::string>>>>& planners) {
+        LoggedExperiment e{name, setup, parameters, seed, max_time, max_mem, run_count, total_seconds, start_time, {}};
+        for (const auto& [pname, common, runs] : planners) e.planners.push_back({pname, common, runs});
+        return benchmarkLog(e);
+      },
+      py::arg("name"), py::arg("setup"), py::arg("parameters"), py::arg("seed"), py::arg("max_time"),
+      py::arg("max_mem"), py::arg("run_count"), py::arg("total_seconds"), py::arg("start_time"), py::arg("planners"),
+      "OMPL's benchmark log of one experiment (ompl::tools::Benchmark writes it): planners are\n"
+      "(name, {setting: value}, [{'property TYPE': value} per run]).");
   m.def("planner_defaults", []() {
     // Read off a planner, so the documented defaults cannot drift from the code.
     Map empty;

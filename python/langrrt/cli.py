@@ -33,6 +33,14 @@ def _int_at_least(minimum: int, what: str):
 
 
 _positive = _int_at_least(1, "a count")
+
+
+def _backend_flags(p) -> None:
+    """--backend and --ray-address (langrrt.parallel), for the commands that run a task per episode."""
+    p.add_argument("--backend", choices=["local", "ray"], default="local",
+                   help="local: --workers processes on this machine; ray: tasks on Ray (the langrrt[ray] extra), a "
+                        "local instance with --workers CPUs unless --ray-address names a cluster")
+    p.add_argument("--ray-address", help="with --backend ray: a running cluster to join (e.g. HOST:6379, or auto)")
 _seed = _int_at_least(0, "a seed")
 
 
@@ -40,7 +48,8 @@ def cmd_maps(args) -> int:
     from .episodes.files import write_maps
 
     written, kept = write_maps(args.split, args.count, args.seed, args.out, progress=not args.quiet,
-                               workers=args.workers, verify_nodes=args.verify_nodes)
+                               workers=args.workers, verify_nodes=args.verify_nodes, backend=args.backend,
+                               ray_address=args.ray_address)
     check = f"verified by the expert within {args.verify_nodes} moves" if args.verify_nodes else "not verified"
     print(f"{args.split}: wrote {written} episode(s) ({check}), kept {kept} existing, in {args.out}")
     return 0
@@ -57,13 +66,15 @@ def cmd_demos(args) -> int:
 
         written, zero, failed = write_model_demos(args.from_model, args.split, args.count, args.seed, args.out,
                                                   per_source=args.states_per_source, progress=not args.quiet,
-                                                  workers=args.workers)
+                                                  workers=args.workers, backend=args.backend,
+                                                  ray_address=args.ray_address)
         print(f"{args.split}: wrote {written} demonstration(s) from {args.from_model}'s states ({zero} of zero moves; "
               f"{failed} state(s) the expert could not start from or solve) in {args.out} "
               f"({time.perf_counter() - t0:.1f} s)")
         return 0
     written, kept = write_demos(args.split, args.count, args.seed, args.out, progress=not args.quiet,
-                                workers=args.workers, verify_nodes=args.verify_nodes)
+                                workers=args.workers, verify_nodes=args.verify_nodes, backend=args.backend,
+                                ray_address=args.ray_address)
     print(f"{args.split}: wrote {written} demonstration(s), kept {kept} existing, in {args.out} "
           f"({time.perf_counter() - t0:.1f} s, {args.workers} worker(s))")
     return 0
@@ -239,12 +250,13 @@ def cmd_eval(args) -> int:
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
     if args.all:
-        if args.experiment or args.budgets or args.plot or args.budget_plot:
+        if args.experiment or args.budgets or args.plot or args.budget_plot or args.ompl_log:
             raise UsageError("--all: runs every experiment with its own budgets and figures (no --experiment, "
-                             "--budgets, --plot or --budget-plot)")
+                             "--budgets, --plot, --budget-plot or --ompl-log)")
         readme = Path(__file__).resolve().parents[2] / "README.md"
         res = run_all(args.count, args.seed, args.workers, models, args.results or "out/eval", args.docs,
-                      readme if readme.exists() else None, progress=not args.json)
+                      readme if readme.exists() else None, progress=not args.json, backend=args.backend,
+                      ray_address=args.ray_address)
         print(json.dumps(res) if args.json else "\n\n".join(format_table(r) for r in res.values()))
         return 0
     if not args.experiment:
@@ -259,7 +271,8 @@ def cmd_eval(args) -> int:
         raise UsageError("--budget-plot: needs --budgets")
     try:
         res = run_eval(args.experiment, planners, args.nodes, args.count, args.seed, args.workers, models,
-                       progress=not args.json, budgets=budgets, results_dir=args.results)
+                       progress=not args.json, budgets=budgets, results_dir=args.results, backend=args.backend,
+                       ray_address=args.ray_address, ompl_log=args.ompl_log)
     except ValueError as e:
         raise UsageError(str(e)) from None
     if args.plot:
@@ -406,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--out", required=True)
     m.add_argument("--quiet", action="store_true", help="no progress bar")
     m.add_argument("--workers", type=_positive, default=1, help="processes")
+    _backend_flags(m)
     m.add_argument("--verify-nodes", type=_seed, default=VERIFY_NODES,
                    help=f"keep only episodes the expert carries out in this many moves (default {VERIFY_NODES}; 0: no check)")
     m.set_defaults(func=cmd_maps)
@@ -417,6 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
     de.add_argument("--out", required=True)
     de.add_argument("--quiet", action="store_true", help="no progress bar")
     de.add_argument("--workers", type=_positive, default=1, help="processes")
+    _backend_flags(de)
     de.add_argument("--verify-nodes", type=_positive, default=VERIFY_NODES)
     de.add_argument("--from-model", help="a model folder: the expert from states this model reaches (its greedy rollout "
                                          "and its search tree), the same commands (DAgger-style)")
@@ -508,12 +523,16 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--count", type=_positive, default=200, help="episodes per column")
     ev.add_argument("--seed", type=_seed, default=3000)
     ev.add_argument("--workers", type=_positive, default=1)
+    _backend_flags(ev)
     ev.add_argument("--model", help="model folder for ours and rnn (default: export/default)")
     ev.add_argument("--bow-model", help="model folder for bow (default: export/default-bow)")
     ev.add_argument("--plot", help="write a bar chart PNG here")
     ev.add_argument("--budgets", help="node budgets, e.g. 50,100,200,500,1000,2000: one run at the largest, the success "
                                       "at each recorded (the table's budget among them)")
     ev.add_argument("--budget-plot", help="write the success-against-budget PNG here (needs --budgets)")
+    ev.add_argument("--ompl-log", help="also write the runs in OMPL's benchmark log format: one file per column "
+                    "(FILE with the column's name before its suffix where there are several), for "
+                    "ompl_benchmark_statistics.py and Planner Arena")
     ev.add_argument("--json", action="store_true")
     ev.set_defaults(func=cmd_eval)
 

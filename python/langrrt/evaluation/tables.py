@@ -4,7 +4,6 @@ on the same episodes and planner seed, success judged by the oracle on the retur
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -98,7 +97,11 @@ def _job(args):
         success = dict(zip(budgets, r.success_at))[nodes] if budgets else r.success
         first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
         # RNN-Only builds no tree: its path is all it has.
-        out[p] = {"success": bool(success), "first_success_nodes": None if p == "rnn" else first, "guide": r.guide}
+        out[p] = {"success": bool(success), "first_success_nodes": None if p == "rnn" else first, "guide": r.guide,
+                  # What an OMPL benchmark log records of a run (--ompl-log); never in the summary,
+                  # which stays the same bytes on any machine and backend.
+                  "seconds": round(r.seconds, 6), "nodes": r.nodes, "iterations": r.iterations,
+                  "path_length": round(path_length(r.path), 6)}
         if budgets:
             out[p]["success_at"] = [bool(v) for v in r.success_at]
         if record:  # the tree of the table's budget: its first `nodes` nodes (it grows the same way)
@@ -108,6 +111,12 @@ def _job(args):
             if not rw["exact"]:
                 out[p].update(first_success_nodes=None, tree_stop_auc=None)
     return out
+
+
+def path_length(path: list) -> float:
+    """The robot's distance travelled along a path of (x, y, theta, opening) configurations, in m."""
+    xy = np.asarray([p[:2] for p in path], dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
 
 
 def _load_done(folder: Path | None, key: str) -> dict | None:
@@ -169,14 +178,22 @@ def summarise_column(runs: list[dict], planners: list[str]) -> dict:
 
 def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int, seed: int, workers: int = 1,
              models: dict | None = None, progress: bool = True, budgets: list[int] | None = None,
-             results_dir: str | Path | None = None) -> dict:
+             results_dir: str | Path | None = None, backend: str = "local", ray_address: str | None = None,
+             ompl_log: str | Path | None = None) -> dict:
     """Every planner on the same `count` episodes per column. With `budgets`, each plan runs once
     at the largest and the success it would have had at every budget is recorded as well
     (`budget_curve` per column), the table's budget among them. With `results_dir`, each
     episode's outcome is written there as it finishes (atomically), and a rerun with the same
-    settings reads the finished ones instead of planning them again: a killed run resumes."""
+    settings reads the finished ones instead of planning them again: a killed run resumes.
+    `backend`: where the episodes run (langrrt.parallel: "local", `workers` processes, or "ray");
+    the result is the same. `ompl_log`: also write the runs as OMPL benchmark logs (ompl_log.py)."""
+    import time
+
     from tqdm import tqdm
 
+    from ..parallel import check_backend, run_tasks
+
+    check_backend(backend)
     if experiment not in EXPERIMENTS:
         raise ValueError(f"experiment: unknown experiment {experiment!r} (expected {', '.join(EXPERIMENTS)})")
     for p in planners:
@@ -218,20 +235,21 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
         bar = tqdm(total=count, initial=count - len(todo), desc=f"{experiment} {column}", disable=not progress, leave=False)
         jobs = [(split, seed, i, planners, nodes, models, budgets, para) for i in todo]
 
-        def finished(i, r):
-            runs[i] = r
+        def finished(k, r):
+            runs[todo[k]] = r
             if folder is not None:
-                write_atomic(folder / f"{column}-{i}.json", (json.dumps(r) + "\n").encode())
+                write_atomic(folder / f"{column}-{todo[k]}.json", (json.dumps(r) + "\n").encode())
             bar.update()
 
-        if workers > 1 and jobs:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for i, r in zip(todo, pool.map(_job, jobs)):
-                    finished(i, r)
-        else:
-            for i, j in zip(todo, jobs):
-                finished(i, _job(j))
+        column_started = time.time()
+        run_tasks(_job, jobs, finished, workers, backend, ray_address)
         bar.close()
+        if ompl_log is not None:
+            from .ompl_log import write_column_log
+
+            write_column_log(ompl_log, list(spec["columns"]), experiment, column, split, runs,
+                             {p: NAMES[p] for p in planners}, nodes, seed, EVAL_PLAN_SEED, column_started,
+                             time.time() - column_started)
         for p, entry in summarise_column(runs, planners).items():
             if budgets:
                 entry["budget_curve"] = {"budgets": budgets, "success_rate": [
@@ -357,7 +375,8 @@ ALL_BUDGETS = {"concepts": [50, 100, 200, 500, 1000, 2000], "generalisation": [5
 
 
 def run_all(count: int, seed: int, workers: int, models: dict, results_dir: str | Path, docs: str | Path,
-            readme: str | Path | None, progress: bool = True) -> dict:
+            readme: str | Path | None, progress: bool = True, backend: str = "local",
+            ray_address: str | None = None) -> dict:
     """Every experiment with every planner: the JSON under results_dir, the bar charts and budget
     curves under docs/, docs/tables.md, and the README's tables between their markers
     (<!-- table:NAME --> ... <!-- /table:NAME -->). Resumes from results_dir."""
@@ -367,7 +386,8 @@ def run_all(count: int, seed: int, workers: int, models: dict, results_dir: str 
                    f"(`langrrt eval --all --count {count} --seed {seed}`); per-episode results resume from `{results_dir}`.\n"]
     for name in EXPERIMENTS:
         budgets = ALL_BUDGETS.get(name)
-        res = run_eval(name, list(PLANNERS), None, count, seed, workers, models, progress, budgets, results_dir)
+        res = run_eval(name, list(PLANNERS), None, count, seed, workers, models, progress, budgets, results_dir,
+                       backend, ray_address)
         write_atomic(Path(results_dir) / f"{name}.json", (json.dumps(res, indent=1) + "\n").encode())
         bar_plot(res, str(docs / f"{name}.png"))
         if budgets:

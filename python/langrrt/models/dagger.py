@@ -12,6 +12,7 @@ else: train on the union of a folder of these and the plain demonstrations by li
 from __future__ import annotations
 
 import copy
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -109,58 +110,67 @@ def demo_from(episode: dict, world: _core.World, state, seed: int, max_moves: in
 
 
 def write_model_demos(model: str, split: str, count: int, seed: int, out: str | Path, per_source: int = 1,
-                      progress: bool = True, workers: int = 1) -> tuple[int, int, int]:
+                      progress: bool = True, workers: int = 1, backend: str = "local",
+                      ray_address: str | None = None) -> tuple[int, int, int]:
     """For episodes 0..count-1 of (split, seed) (the episodes `langrrt demos` makes), the expert
     from up to `per_source` states of the model's rollout and of its tree each; files named
     <episode>-<source><k>.json, written atomically; an episode whose states were all tried is
-    skipped (resume: a marker <episode>.done). `workers` processes, each loading the model once.
-    Returns (written, zero-move ones among them, states the expert could not start from or failed)."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
+    skipped (resume: a marker <episode>.done). One task an episode (langrrt.parallel: `workers`
+    processes, or Ray), each process loading the model once. Returns (written, zero-move ones
+    among them, states the expert could not start from or failed)."""
     from tqdm import tqdm
 
+    from ..parallel import check_backend, run_tasks
+
+    check_backend(backend)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     todo = [i for i in range(count) if not (out / (episode_name(split, seed, i)[:-len(".json")] + ".done")).exists()]
-    chunks = [todo[k::max(1, workers)] for k in range(max(1, workers))]
     totals = np.zeros(3, dtype=int)
     bar = tqdm(total=len(todo), desc=f"demos from {Path(model).name}", disable=not progress, leave=False)
-    if workers <= 1:
-        totals += _chunk(model, split, seed, str(out), per_source, todo, bar.update)
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for f in as_completed([pool.submit(_chunk, model, split, seed, str(out), per_source, c) for c in chunks if c]):
-                totals += f.result()
-                bar.update(0)
+
+    def done(k: int, result: tuple[list[tuple[str, bytes]], int, int]) -> None:
+        files, zero, failed = result
+        stem = episode_name(split, seed, todo[k])[:-len(".json")]
+        for name, data in files:
+            write_atomic(out / name, data)
+        write_atomic(out / f"{stem}.done", b"")  # after its demonstrations: a rerun never loses one
+        totals[:] += (len(files), zero, failed)
+        bar.update()
+
+    run_tasks(_episode_demos, [(str(model), split, seed, per_source, i) for i in todo], done, workers, backend,
+              ray_address)
     bar.close()
     return int(totals[0]), int(totals[1]), int(totals[2])
 
 
-def _chunk(model: str, split: str, seed: int, out: str, per_source: int, indices: list[int], tick=None) -> np.ndarray:
-    """write_model_demos on some episodes, in one process: (written, zero-move, failed)."""
+@functools.lru_cache(maxsize=2)
+def _model(folder: str):
+    """The model, loaded once per process (a pool's or a Ray worker's)."""
     from .loading import load_model
 
     torch.set_num_threads(1)
-    net = load_model(model)
-    out_p = Path(out)
-    written = zero = failed = 0
-    for index in indices:
-        stem = episode_name(split, seed, index)[:-len(".json")]
-        ep, _ = verified_episode(split, seed, index)
-        world = _core.World(ep["map"])
-        rng = np.random.default_rng([seed, index, 7])
-        for k, (source, state) in enumerate(model_states(net, ep, world, rng, per_source)):
-            demo = demo_from(ep, world, state, seed=int(rng.integers(1 << 30)))
-            if demo is None:
-                failed += 1
-                continue
-            write_atomic(out_p / f"{stem}-{source}{k}.json", dumps(demo))
-            written += 1
+    return load_model(folder)
+
+
+def _episode_demos(args) -> tuple[list[tuple[str, bytes]], int, int]:
+    """write_model_demos's task for one episode: its files' (name, bytes), how many of them have
+    zero moves, and how many of its states the expert could not start from or failed."""
+    model, split, seed, per_source, index = args
+    net = _model(model)
+    stem = episode_name(split, seed, index)[:-len(".json")]
+    ep, _ = verified_episode(split, seed, index)
+    world = _core.World(ep["map"])
+    rng = np.random.default_rng([seed, index, 7])
+    files, zero, failed = [], 0, 0
+    for k, (source, state) in enumerate(model_states(net, ep, world, rng, per_source)):
+        demo = demo_from(ep, world, state, seed=int(rng.integers(1 << 30)))
+        if demo is None:
+            failed += 1
+        else:
+            files.append((f"{stem}-{source}{k}.json", dumps(demo)))
             zero += not demo["moves"]
-        write_atomic(out_p / f"{stem}.done", b"")
-        if tick is not None:
-            tick()
-    return np.array([written, zero, failed])
+    return files, zero, failed
 
 
 __all__ = ["demo_from", "map_at", "model_states", "write_model_demos"]
