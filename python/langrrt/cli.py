@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -227,6 +228,13 @@ def cmd_train(args) -> int:
                              extra_data=args.extra_data)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
+    finally:
+        import torch.distributed as dist
+
+        if dist.is_initialized():  # under torchrun
+            dist.destroy_process_group()
+    if int(os.environ.get("RANK", "0")) != 0:
+        return 0  # rank 0 reports (and wrote everything)
     for e in record["epochs"]:
         d = e.get("diagnostics", {})
         extra = ""

@@ -112,7 +112,8 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     planner = bench_planner(quick)
     scene = bench_scene(seconds, quick)
     cpp = bench_torchscript(quick)
-    return {**planner, **scene, **cpp,
+    ranks = bench_ranks(seconds, quick)
+    return {**planner, **scene, **cpp, **ranks,
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -236,6 +237,50 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     }
 
 
+def _rank_throughput(ranks, folder: str, seconds: float) -> float:
+    """Frames-stage training steps (demonstrated moves) per second over all ranks, each rank on
+    one torch thread with its shard of every 16-demonstration batch (the real train_step)."""
+    import torch
+
+    from ..models.data import load_scene_demos
+    from ..models.network import SceneNet
+    from ..models.train import SceneTrainConfig, _optimiser, train_step
+
+    torch.set_num_threads(1)
+    demos = load_scene_demos(folder)
+    torch.manual_seed(0)
+    net = SceneNet()
+    cfg = SceneTrainConfig()
+    opt = _optimiser(net, False, cfg.lr)
+    batches = [demos[k:k + 16] for k in range(0, len(demos), 16)]
+    for b in batches:  # warm up (oneDNN builds its kernels per input shape on first sight)
+        train_step(net, opt, b, "frames", cfg, ranks)
+    done, k, t0 = 0, 0, time.perf_counter()
+    while not ranks.any(time.perf_counter() - t0 > seconds) or done == 0:
+        done += train_step(net, opt, batches[k % len(batches)], "frames", cfg, ranks)[1]
+        k += 1
+    return done / (time.perf_counter() - t0)
+
+
+def bench_ranks(seconds: float = 1.0, quick: bool = False) -> dict:
+    """Training throughput on one rank and on two (gloo, one thread each: what `torchrun
+    --nproc-per-node 2` runs), the same batches, side by side."""
+    import tempfile
+
+    from ..episodes.files import write_demos
+    from ..models.distributed import spawn
+
+    count = 16 if quick else 64
+    with tempfile.TemporaryDirectory() as tmp:
+        write_demos("train", count, 7, tmp, progress=False, workers=1)
+        span = 0.3 if quick else 4 * seconds
+        one = spawn(_rank_throughput, 1, tmp, span)
+        two = spawn(_rank_throughput, 2, tmp, span)
+    return {"train_steps_per_s_1_rank": round(one, 1), "train_steps_per_s_2_ranks": round(two, 1),
+            "train_ranks_speedup": round(two / one, 2),
+            "ranks_workload": {"demonstrations": count, "batch": 16, "threads_per_rank": 1, "backend": "gloo"}}
+
+
 def bench_torchscript(quick: bool = False) -> dict:
     """A 500-node plan with the default model through the C++ TorchScript guide (langrrt._torch,
     what langrrt-plan runs) against the Python guide, on the same episodes and one core: seconds
@@ -319,6 +364,9 @@ def format_bench(r: dict) -> str:
         f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network; "
         f"egocentric {r['node_eval_ms_egocentric']:.3f} ms ({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
     ]
+    if "train_steps_per_s_2_ranks" in r:
+        lines.append(f"training, ranks    {r['train_steps_per_s_2_ranks']:>12,.0f}   steps/s on two gloo ranks (torchrun), "
+                     f"one rank {r['train_steps_per_s_1_rank']:,.0f}   x{r['train_ranks_speedup']}   (one thread a rank)")
     if "plan_cpp_s" in r:
         w = r["plan_workload"]
         lines.append(f"500-node plan      {r['plan_cpp_s']:>12.3f} s median, C++ TorchScript guide (mean {r['plan_cpp_s_mean']:.3f}, "

@@ -33,6 +33,7 @@ from tqdm import tqdm
 from ..io import write_atomic
 from .basics import move_log_likelihood
 from .data import SceneDemo, load_scene_demos
+from .distributed import Ranks, from_environment
 from .frames import clause_plan, cnn_bf16, demo_features, recurrent_steps
 from .network import SceneNet
 
@@ -148,13 +149,42 @@ def _optimiser(net: SceneNet, stop_only: bool, lr: float):
 STAGES = ("frames", "recurrent", "stop")
 
 
+def train_step(net: SceneNet, opt, batch: list[SceneDemo], stage: str, cfg: SceneTrainConfig,
+               ranks: Ranks = Ranks()) -> tuple[float, int]:
+    """One optimiser step of `stage` on `batch`, this rank taking its shard of it: the loss summed
+    over the batch, divided by the batch's moves (all ranks'), its gradient all-reduced; returns
+    (the summed loss, the moves), both over every rank."""
+    part = ranks.shard(batch)
+    loss, n = torch.zeros(()), 0
+    if part and stage == "frames":
+        loss, n = frames_loss(net, part, cfg.aux_weight, cfg.grip_weight, cfg.cnn_precision)
+    elif part:
+        loss, n = recurrent_loss(net, part, 1 if stage == "recurrent" else 2, cfg.aux_weight, cfg.grip_weight,
+                                 cfg.cnn_precision)
+    total = int(ranks.sum(n))
+    opt.zero_grad()
+    if loss.requires_grad:
+        (loss / max(total, 1)).backward()
+    params = [p for p in net.parameters() if p.requires_grad]
+    ranks.all_reduce_gradients(params)
+    nn.utils.clip_grad_norm_(params, cfg.clip)
+    opt.step()
+    return ranks.sum(loss.item()), total
+
+
 def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_data: str | Path | None = None,
                 resume: bool = False, progress: bool = True, command: str = "", demos=None, val=None,
-                val_episodes: list[dict] | None = None, extra_data: str | Path | None = None) -> dict:
+                val_episodes: list[dict] | None = None, extra_data: str | Path | None = None,
+                ranks: Ranks | None = None) -> dict:
     """Trains a scene network; after every epoch the diagnostics on `val` (demonstrations) and,
-    with `val_episodes`, at those episodes' start states and driving from them."""
+    with `val_episodes`, at those episodes' start states and driving from them. Under torchrun
+    (`ranks`, by default from the environment) every rank trains on its shard of each batch;
+    rank 0 alone writes the checkpoints, the record and the model, and a checkpoint resumes
+    with any number of ranks (the batches are the same, only their sharding differs)."""
     from .diagnostics import diagnose
 
+    ranks = ranks or from_environment()
+    progress = progress and ranks.main
     torch.set_num_threads(cfg.threads)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -167,8 +197,10 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
     net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn)
+    ranks.broadcast_parameters(net)
     record = {"command": command, "data": str(data), "extra_data": str(extra_data or ""), "val_data": str(val_data or ""), "demonstrations": len(demos),
-              "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision)}
+              "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision),
+              "world_size": ranks.world}
     stage, epoch, elapsed = 0, 0, 0.0
     opt = _optimiser(net, False, cfg.lr)
     if resume and ckpt.exists():
@@ -179,7 +211,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         opt.load_state_dict(ck["optim"])
         torch.set_rng_state(ck["torch_rng"])
         record = json.loads(ck["record"])
-        record.setdefault("resumed", []).append({"command": command, "config": asdict(cfg), "at": [STAGES[stage], epoch]})
+        record.setdefault("resumed", []).append({"command": command, "config": asdict(cfg), "at": [STAGES[stage], epoch],
+                                                 "world_size": ranks.world})
     plan_epochs = [cfg.epochs_frames, cfg.epochs_recurrent, cfg.epochs_stop]
     while stage < len(STAGES):
         name = STAGES[stage]
@@ -190,42 +223,38 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             t0, steps, running = time.perf_counter(), 0, 0.0
             bar = tqdm(order, desc=f"{name} {epoch + 1}/{plan_epochs[stage]}", disable=not progress, leave=False)
             for k, b in enumerate(bar):
-                batch = [demos[i] for i in b]
-                if name == "frames":
-                    loss, n = frames_loss(net, batch, cfg.aux_weight, cfg.grip_weight, cfg.cnn_precision)
-                else:
-                    loss, n = recurrent_loss(net, batch, 1 if name == "recurrent" else 2, cfg.aux_weight, cfg.grip_weight,
-                                             cfg.cnn_precision)
-                opt.zero_grad()
-                (loss / max(n, 1)).backward()
-                nn.utils.clip_grad_norm_([p for p in net.parameters() if p.requires_grad], cfg.clip)
-                opt.step()
+                loss, n = train_step(net, opt, [demos[i] for i in b], name, cfg, ranks)
                 steps += n
-                v = loss.item() / max(n, 1)
+                v = loss / max(n, 1)
                 running = 0.95 * running + 0.05 * v if k else v
                 bar.set_postfix(loss=f"{running:.3f}")
-                if cfg.minutes and elapsed + time.perf_counter() - t0 > 60 * cfg.minutes * (stage + 1) / len(STAGES):
+                if cfg.minutes and ranks.any(elapsed + time.perf_counter() - t0
+                                             > 60 * cfg.minutes * (stage + 1) / len(STAGES)):
                     break
             seconds = time.perf_counter() - t0
             elapsed += seconds
             epoch += 1
             entry = {"stage": name, "epoch": epoch, "loss": round(running, 4), "seconds": round(seconds, 1),
                      "elapsed_minutes": round(elapsed / 60, 2), "steps_per_s": round(steps / max(seconds, 1e-9), 1)}
-            if val or val_episodes:
+            if (val or val_episodes) and ranks.main:
                 entry["diagnostics"] = diagnose(net, val or [], val_episodes)
             record["epochs"].append(entry)
-            if cfg.minutes and elapsed > 60 * cfg.minutes * (stage + 1) / len(STAGES):
+            if cfg.minutes and ranks.any(elapsed > 60 * cfg.minutes * (stage + 1) / len(STAGES)):
                 epoch = plan_epochs[stage]  # the stage's time is spent: no more (one-batch) epochs of it
-            _save(ckpt, {"model": net.state_dict(), "optim": opt.state_dict(), "stage": stage, "epoch": epoch,
-                         "elapsed": elapsed, "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
+            if ranks.main:
+                _save(ckpt, {"model": net.state_dict(), "optim": opt.state_dict(), "stage": stage, "epoch": epoch,
+                             "elapsed": elapsed, "torch_rng": torch.get_rng_state(), "record": json.dumps(record)})
+            ranks.barrier()  # (the other ranks wait out rank 0's diagnostics and checkpoint)
         stage, epoch = stage + 1, 0
         if stage < len(STAGES):
             opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
-    _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
-                             "model": net.state_dict()})
-    write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
-    if val or val_episodes:
-        learning_curves(record, out / "curves.png")
+    if ranks.main:
+        _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
+                                 "model": net.state_dict()})
+        write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
+        if val or val_episodes:
+            learning_curves(record, out / "curves.png")
+    ranks.barrier()
     return record
 
 
@@ -281,4 +310,4 @@ def _dig(d, keys):
     return d
 
 
-__all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "recurrent_loss", "train_scene"]
+__all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "recurrent_loss", "train_scene", "train_step"]
