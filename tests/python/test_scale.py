@@ -208,3 +208,31 @@ def test_the_ompl_log_parses_back_to_the_evaluation(local_eval):
 def test_the_ompl_log_is_refused_a_name_with_spaces():
     with pytest.raises(langrrt.InputError, match="one word"):
         langrrt._core.benchmark_log("two words", "", {}, 1, 0.0, 0.0, 0, 0.0, 0.0, [("p", {}, [])])
+
+
+def test_maps_join_a_running_cluster_by_its_address(tmp_path):
+    """`ray start --head` (as on a cluster's head machine), then `--ray-address` on the command."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    log = open(tmp_path / "head.log", "w")
+    head = subprocess.Popen([str(Path(sys.executable).parent / "ray"), "start", "--head", "--block", "--port", str(port),
+                             "--num-cpus", "2", "--include-dashboard=false", "--disable-usage-stats"],
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while "Ray runtime started" not in (tmp_path / "head.log").read_text():
+            assert head.poll() is None and time.monotonic() < deadline, (tmp_path / "head.log").read_text()[-2000:]
+            time.sleep(0.2)
+        args = ["maps", "--split", "test-2", "--count", "3", "--seed", "5", "--quiet"]
+        r = subprocess.run([sys.executable, "-m", "langrrt", *args, "--out", str(tmp_path / "ray"), "--backend", "ray",
+                            "--ray-address", f"127.0.0.1:{port}"], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-2000:]
+    finally:
+        os.killpg(head.pid, signal.SIGKILL)  # the head and its daemons (a SIGTERM's clean stop takes 30 s)
+        head.wait()
+        log.close()
+    write_maps("test-2", 3, 5, tmp_path / "local", progress=False)
+    assert _files(tmp_path / "ray") == _files(tmp_path / "local") and len(_files(tmp_path / "local")) == 3
