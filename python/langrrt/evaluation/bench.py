@@ -237,16 +237,16 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     }
 
 
-def _rank_throughput(ranks, folder: str, seconds: float) -> float:
+def _rank_throughput(ranks, folder: str, seconds: float, threads: int = 1) -> float:
     """Frames-stage training steps (demonstrated moves) per second over all ranks, each rank on
-    one torch thread with its shard of every 16-demonstration batch (the real train_step)."""
+    `threads` torch threads with its shard of every 16-demonstration batch (the real train_step)."""
     import torch
 
     from ..models.data import load_scene_demos
     from ..models.network import SceneNet
     from ..models.train import SceneTrainConfig, _optimiser, train_step
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(threads)
     demos = load_scene_demos(folder)
     torch.manual_seed(0)
     net = SceneNet()
@@ -264,7 +264,8 @@ def _rank_throughput(ranks, folder: str, seconds: float) -> float:
 
 def bench_ranks(seconds: float = 1.0, quick: bool = False) -> dict:
     """Training throughput on one rank and on two (gloo, one thread each: what `torchrun
-    --nproc-per-node 2` runs), the same batches, side by side."""
+    --nproc-per-node 2` runs), the same batches, side by side; and one rank on two threads (what
+    `langrrt train` does by default on a two-core machine)."""
     import tempfile
 
     from ..episodes.files import write_demos
@@ -276,8 +277,9 @@ def bench_ranks(seconds: float = 1.0, quick: bool = False) -> dict:
         span = 0.3 if quick else 4 * seconds
         one = spawn(_rank_throughput, 1, tmp, span)
         two = spawn(_rank_throughput, 2, tmp, span)
+        threaded = spawn(_rank_throughput, 1, tmp, span, 2)
     return {"train_steps_per_s_1_rank": round(one, 1), "train_steps_per_s_2_ranks": round(two, 1),
-            "train_ranks_speedup": round(two / one, 2),
+            "train_ranks_speedup": round(two / one, 2), "train_steps_per_s_1_rank_2_threads": round(threaded, 1),
             "ranks_workload": {"demonstrations": count, "batch": 16, "threads_per_rank": 1, "backend": "gloo"}}
 
 
@@ -366,7 +368,8 @@ def format_bench(r: dict) -> str:
     ]
     if "train_steps_per_s_2_ranks" in r:
         lines.append(f"training, ranks    {r['train_steps_per_s_2_ranks']:>12,.0f}   steps/s on two gloo ranks (torchrun), "
-                     f"one rank {r['train_steps_per_s_1_rank']:,.0f}   x{r['train_ranks_speedup']}   (one thread a rank)")
+                     f"one rank {r['train_steps_per_s_1_rank']:,.0f}   x{r['train_ranks_speedup']}   (one thread a rank; "
+                     f"one rank on two threads {r['train_steps_per_s_1_rank_2_threads']:,.0f})")
     if "plan_cpp_s" in r:
         w = r["plan_workload"]
         lines.append(f"500-node plan      {r['plan_cpp_s']:>12.3f} s median, C++ TorchScript guide (mean {r['plan_cpp_s_mean']:.3f}, "
