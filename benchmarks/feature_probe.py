@@ -10,6 +10,7 @@ that object. Beside the figures: chance, one in the map's visible objects.
     python benchmarks/feature_probe.py --model export/default            # the shipped CNN, frozen
     python benchmarks/feature_probe.py --cnn patch --train-cnn --minutes 4   # an architecture, trained on the labels
     python benchmarks/feature_probe.py --crops --minutes 2.5                 # object-centred crop classifier (shape)
+    python benchmarks/feature_probe.py --cnn overlap --train-cnn --dense-labels --minutes 20   # every object's cell labelled
 
 Maps: `--train-maps` of the train split (seed 1) and `--test-maps` of the test split (seed 2),
 the scene view of each map's initial state. One torch thread unless `--threads`.
@@ -90,14 +91,49 @@ class Probe(nn.Module):
         return self.head(f).flatten(2)
 
 
-def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batch: int = 32, lr: float = 3e-3) -> dict:
+class DenseProbe(nn.Module):
+    """Per cell, the shape and the colour of what lies there, or nothing (1x1 convolutions), trained
+    on every object's cell at once: dense labels, where Probe has one cell per (map, attribute).
+    Read as a localisation probe by taking each attribute's log-probability over the cells."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.shape = nn.Conv2d(channels, len(SHAPES) + 1, 1)  # (the last class: no object)
+        self.color = nn.Conv2d(channels, len(COLORS) + 1, 1)
+
+    def forward(self, f):
+        s = torch.log_softmax(self.shape(f), 1)[:, :-1].flatten(2)
+        c = torch.log_softmax(self.color(f), 1)[:, :-1].flatten(2)
+        return torch.cat([s, c], 1)  # (B, A, G*G) in ATTRS order
+
+    def loss(self, f, labels):
+        """labels (B, 2, G*G): each cell's shape and colour index, or the no-object class."""
+        s, c = self.shape(f).flatten(2), self.color(f).flatten(2)
+        return (nn.functional.cross_entropy(s, labels[:, 0]) + nn.functional.cross_entropy(c, labels[:, 1]))
+
+
+def cell_labels(objs, cells) -> np.ndarray:
+    """(N, 2, G*G): the shape and colour index of the object whose centre is nearest each cell's
+    centre, for the one cell nearest each object; the no-object class elsewhere."""
+    out = np.empty((len(objs), 2, GRID * GRID), dtype=np.int64)
+    out[:, 0], out[:, 1] = len(SHAPES), len(COLORS)
+    for i, ((xy, specs), cw) in enumerate(zip(objs, cells)):
+        for k, o in enumerate(specs):
+            c = int(np.argmin(np.hypot(cw[:, 0] - xy[k, 0], cw[:, 1] - xy[k, 1])))
+            out[i, 0, c], out[i, 1, c] = SHAPES.index(o["shape"]), COLORS.index(o["color"])
+    return out
+
+
+def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batch: int = 32, lr: float = 3e-3,
+              dense: bool = False) -> dict:
     views, objs, cells = train
     cell, _ = targets(objs, cells)
     tviews, tobjs, tcells = test
     _, twhich = targets(tobjs, tcells)
     with torch.no_grad():
         channels = cnn(torch.from_numpy(views[:1])).shape[1]
-    probe = Probe(channels)
+    probe = DenseProbe(channels) if dense else Probe(channels)
+    labels = torch.from_numpy(cell_labels(objs, cells)) if dense else None
     params = list(probe.parameters()) + (list(cnn.parameters()) if train_cnn else [])
     opt = torch.optim.Adam(params, lr=lr)
     cached = None
@@ -110,10 +146,13 @@ def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batc
     while time.perf_counter() - t0 < 60 * minutes:
         idx = rng.choice(len(views), min(batch, len(views)), replace=False)
         f = cached[idx] if cached is not None else cnn(torch.from_numpy(views[idx]))
-        logits = probe(f)  # (B, A, G*G)
-        t = y[idx]
-        mask = t >= 0
-        loss = nn.functional.cross_entropy(logits[mask], t[mask])
+        if dense:
+            loss = probe.loss(f, labels[idx])
+        else:
+            logits = probe(f)  # (B, A, G*G)
+            t = y[idx]
+            mask = t >= 0
+            loss = nn.functional.cross_entropy(logits[mask], t[mask])
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -121,7 +160,7 @@ def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batc
     with torch.no_grad():
         logits = torch.cat([probe(cnn(torch.from_numpy(tviews[k:k + 64]))) for k in range(0, len(tviews), 64)])
     return {**accuracy(logits, tobjs, tcells, twhich), "steps": steps, "minutes": round((time.perf_counter() - t0) / 60, 2),
-            "cnn_trained": train_cnn}
+            "cnn_trained": train_cnn, "labels": "dense" if dense else "one cell per attribute"}
 
 
 class CropNet(nn.Module):
@@ -183,6 +222,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cnn", choices=sorted(CNNS), help="an architecture from langrrt.models.cnn.CNNS, freshly initialised")
     ap.add_argument("--train-cnn", action="store_true", help="train the CNN with the probes (on the labels)")
     ap.add_argument("--crops", action="store_true", help="the object-centred crop classifier instead")
+    ap.add_argument("--dense-labels", action="store_true",
+                    help="train on every object's cell at once (its shape and colour, or nothing), not one cell "
+                         "per (map, attribute): is the sparse signal, not the CNN, what limits it?")
     ap.add_argument("--minutes", type=float, default=2.0)
     ap.add_argument("--train-maps", type=int, default=3000)
     ap.add_argument("--test-maps", type=int, default=400)
@@ -205,7 +247,8 @@ def main(argv=None) -> int:
             ap.error("give --model, --cnn or --crops")
         for p in cnn.parameters():
             p.requires_grad_(args.train_cnn)
-        result = {"probe": what, **run_probe(cnn, args.train_cnn, args.minutes, train, test)}
+        result = {"probe": what, **run_probe(cnn, args.train_cnn, args.minutes, train, test,
+                                             dense=args.dense_labels)}
     result.update(train_maps=args.train_maps, test_maps=args.test_maps)
     print(json.dumps(result))
     return 0

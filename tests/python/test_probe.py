@@ -46,3 +46,27 @@ def test_a_short_probe_run_prints_its_figures():
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert 0 <= out["shape"]["accuracy"] <= 1 and out["steps"] >= 1 and out["cnn_trained"] is False
+
+
+def test_dense_labels_mark_each_objects_cell_with_its_shape_and_colour_and_nothing_elsewhere():
+    _, objs, cells = probe.load_maps("test", 2, 4)
+    labels = probe.cell_labels(objs, cells)
+    none_shape, none_colour = len(probe.SHAPES), len(probe.COLORS)
+    for i, ((xy, specs), cw) in enumerate(zip(objs, cells)):
+        marked = np.flatnonzero(labels[i, 0] != none_shape)
+        assert (labels[i, 1, marked] != none_colour).all() and len(marked) <= len(specs)
+        for k, o in enumerate(specs):
+            c = int(np.argmin(np.hypot(cw[:, 0] - xy[k, 0], cw[:, 1] - xy[k, 1])))
+            assert c in marked
+        assert (labels[i, 0] == none_shape).sum() == len(cw) - len(marked)
+    # A dense probe whose logits say exactly those labels localises every unique attribute.
+    target, which = probe.targets(objs, cells)
+    head = probe.DenseProbe(4)
+    scores = torch.full((len(objs), len(probe.ATTRS), len(cells[0])), -30.0)
+    for i in range(len(objs)):
+        for c in np.flatnonzero(labels[i, 0] != none_shape):
+            scores[i, labels[i, 0, c], c] = 0.0
+            scores[i, len(probe.SHAPES) + labels[i, 1, c], c] = 0.0
+    assert probe.accuracy(scores, objs, cells, which)["shape"]["accuracy"] == 1.0
+    f = torch.randn(2, 4, 32, 32)
+    assert head(f).shape == (2, len(probe.ATTRS), 1024) and head.loss(f, torch.from_numpy(labels[:2])).item() > 0
