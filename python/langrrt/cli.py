@@ -277,6 +277,12 @@ def cmd_eval(args) -> int:
             raise UsageError(f"--budgets: expected node counts separated by commas, got {args.budgets!r}") from None
     if args.budget_plot and not budgets:
         raise UsageError("--budget-plot: needs --budgets")
+    if args.ompl_log:  # found out before the evaluation, not after its first column
+        folder = Path(args.ompl_log).resolve().parent
+        while not folder.exists():
+            folder = folder.parent
+        if not os.access(folder, os.W_OK) or Path(args.ompl_log).is_dir():
+            raise UsageError(f"--ompl-log: cannot write {args.ompl_log}")
     try:
         res = run_eval(args.experiment, planners, args.nodes, args.count, args.seed, args.workers, models,
                        progress=not args.json, budgets=budgets, results_dir=args.results, backend=args.backend,

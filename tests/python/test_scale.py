@@ -236,3 +236,11 @@ def test_maps_join_a_running_cluster_by_its_address(tmp_path):
         log.close()
     write_maps("test-2", 3, 5, tmp_path / "local", progress=False)
     assert _files(tmp_path / "ray") == _files(tmp_path / "local") and len(_files(tmp_path / "local")) == 3
+
+
+def test_an_ompl_log_that_cannot_be_written_is_refused_before_the_evaluation(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "langrrt", "eval", "--experiment", "concepts", "--planners", "oracle",
+                        "--count", "1", "--results", str(tmp_path / "results"), "--ompl-log", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip() == f"error: --ompl-log: cannot write {tmp_path}"
+    assert not (tmp_path / "results").exists()
