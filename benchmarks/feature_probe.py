@@ -208,12 +208,29 @@ def run_crops(minutes: float, train, test, size: int = 24) -> dict:
         opt.step()
         steps += 1
     with torch.no_grad():
-        pred = torch.cat([net(torch.from_numpy(tx[k:k + 256])) for k in range(0, len(tx), 256)]).argmax(1).numpy()
-    ok = pred == ty
+        scores = torch.cat([net(torch.from_numpy(tx[k:k + 256])) for k in range(0, len(tx), 256)])
+    ok = scores.argmax(1).numpy() == ty
     small = np.array([s == "small" for s in tsize])
     return {"shape": {"accuracy": round(float(ok.mean()), 4), "small": round(float(ok[small].mean()), 4),
                       "big": round(float(ok[~small].mean()), 4), "chance": round(1 / len(SHAPES), 4), "n": len(ok)},
+            "localisation": crop_localisation(torch.log_softmax(scores, 1), test[1], test[2]),
             "crop_px": size, "steps": steps, "minutes": round((time.perf_counter() - t0) / 60, 2)}
+
+
+def crop_localisation(log_p: torch.Tensor, objs, cells) -> dict:
+    """The map probes' question asked of the crop classifier, the objects' places given: for
+    each map and each shape exactly one visible object has, is that object the one the classifier
+    rates most likely to be of that shape? (log_p: per crop, in crops()'s order.)"""
+    _, which = targets(objs, cells)
+    hits, chance, k = [], [], 0
+    for i, (xy, _) in enumerate(objs):
+        lp = log_p[k:k + len(xy)]
+        k += len(xy)
+        for a, (field, _) in enumerate(ATTRS[:len(SHAPES)]):
+            if which[i, a] >= 0:
+                hits.append(int(lp[:, a].argmax()) == which[i, a])
+                chance.append(1.0 / len(xy))
+    return {"accuracy": round(float(np.mean(hits)), 4), "chance": round(float(np.mean(chance)), 4), "n": len(hits)}
 
 
 def main(argv=None) -> int:

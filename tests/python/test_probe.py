@@ -70,3 +70,14 @@ def test_dense_labels_mark_each_objects_cell_with_its_shape_and_colour_and_nothi
     assert probe.accuracy(scores, objs, cells, which)["shape"]["accuracy"] == 1.0
     f = torch.randn(2, 4, 32, 32)
     assert head(f).shape == (2, len(probe.ATTRS), 1024) and head.loss(f, torch.from_numpy(labels[:2])).item() > 0
+
+
+def test_crop_localisation_asks_the_map_probes_question_of_the_crops():
+    _, objs, cells = probe.load_maps("test", 2, 6)
+    shapes = [probe.SHAPES.index(o["shape"]) for _, specs in objs for o in specs]
+    exact = torch.full((len(shapes), len(probe.SHAPES)), -9.0)
+    exact[torch.arange(len(shapes)), torch.tensor(shapes)] = 0.0  # every crop classified right
+    right = probe.crop_localisation(exact, objs, cells)
+    assert right["accuracy"] == 1.0 and right["n"] > 0 and 0 < right["chance"] < 1
+    flat = torch.zeros(len(shapes), len(probe.SHAPES))  # no preference: the first object always
+    assert probe.crop_localisation(flat, objs, cells)["accuracy"] < 0.6
