@@ -34,15 +34,17 @@ def _int_at_least(minimum: int, what: str):
 
 
 _positive = _int_at_least(1, "a count")
+_seed = _int_at_least(0, "a seed")
 
 
 def _backend_flags(p) -> None:
     """--backend and --ray-address (langrrt.parallel), for the commands that run a task per episode."""
-    p.add_argument("--backend", choices=["local", "ray"], default="local",
+    from .parallel import BACKENDS
+
+    p.add_argument("--backend", choices=list(BACKENDS), default="local",
                    help="local: --workers processes on this machine; ray: tasks on Ray (the langrrt[ray] extra), a "
                         "local instance with --workers CPUs unless --ray-address names a cluster")
     p.add_argument("--ray-address", help="with --backend ray: a running cluster to join (e.g. HOST:6379, or auto)")
-_seed = _int_at_least(0, "a seed")
 
 
 def cmd_maps(args) -> int:
@@ -207,6 +209,7 @@ def _command_line() -> str:
 
 
 def cmd_train(args) -> int:
+    from .models.distributed import from_environment
     from .models.train import SceneTrainConfig, train_scene
 
     if not Path(args.data).is_dir():
@@ -222,18 +225,16 @@ def cmd_train(args) -> int:
                            cnn=args.cnn,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     command = _command_line()
+    ranks = from_environment()  # one, or torchrun's
     try:
         record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
                              progress=not args.quiet, command=command, val_episodes=val_episodes,
-                             extra_data=args.extra_data)
+                             extra_data=args.extra_data, ranks=ranks)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
     finally:
-        import torch.distributed as dist
-
-        if dist.is_initialized():  # under torchrun
-            dist.destroy_process_group()
-    if int(os.environ.get("RANK", "0")) != 0:
+        ranks.close()
+    if not ranks.main:
         return 0  # rank 0 reports (and wrote everything)
     for e in record["epochs"]:
         d = e.get("diagnostics", {})

@@ -12,7 +12,6 @@ from pathlib import Path
 
 from .. import _core
 from .._version import __version__
-from ..io import write_atomic
 
 #: PlannerStatus values (ompl/base/PlannerStatus.h), for the log's "status ENUM" property.
 EXACT_SOLUTION, TIMEOUT = 6, 4
@@ -65,12 +64,4 @@ def column_log(experiment: str, column: str, split: str, runs: list[dict], plann
                                plan_seed, 0.0, 0.0, len(runs), seconds, started, rows)
 
 
-def write_column_log(path: str | Path, columns: list[str], *args) -> Path:
-    """Writes column_log(*args)'s text (atomically) where column_log_path says for its column
-    among `columns`; returns that path."""
-    out = column_log_path(path, args[1], columns)
-    write_atomic(out, column_log(*args).encode())
-    return out
-
-
-__all__ = ["column_log", "column_log_path", "run_properties", "write_column_log"]
+__all__ = ["column_log", "column_log_path", "run_properties"]

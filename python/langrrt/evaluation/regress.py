@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import math
 import os
 import subprocess
 import sys
@@ -72,7 +71,9 @@ def select_episodes() -> list[Path]:
 def outcome(result: dict) -> dict:
     """The golden fields of a `langrrt plan --json`-shaped result."""
     path = [[round(v, 6) for v in p] for p in result["path"]]
-    length = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(result["path"], result["path"][1:]))
+    from ..planning.plan import path_length
+
+    length = path_length(result["path"])
     return {"success": result["success"], "nodes": result["nodes"], "path_moves": len(result["moves"]),
             "path_length_m": round(length, 6),
             "path_sha": hashlib.sha256(json.dumps(path).encode()).hexdigest()[:16],

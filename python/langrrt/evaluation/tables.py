@@ -101,7 +101,7 @@ def _job(args):
                   # What an OMPL benchmark log records of a run (--ompl-log); never in the summary,
                   # which stays the same bytes on any machine and backend.
                   "seconds": round(r.seconds, 6), "nodes": r.nodes, "iterations": r.iterations,
-                  "path_length": round(path_length(r.path), 6)}
+                  "path_length": round(r.path_length, 6)}
         if budgets:
             out[p]["success_at"] = [bool(v) for v in r.success_at]
         if record:  # the tree of the table's budget: its first `nodes` nodes (it grows the same way)
@@ -111,12 +111,6 @@ def _job(args):
             if not rw["exact"]:
                 out[p].update(first_success_nodes=None, tree_stop_auc=None)
     return out
-
-
-def path_length(path: list) -> float:
-    """The robot's distance travelled along a path of (x, y, theta, opening) configurations, in m."""
-    xy = np.asarray([p[:2] for p in path], dtype=float).reshape(-1, 2)
-    return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
 
 
 def _load_done(folder: Path | None, key: str) -> dict | None:
@@ -245,11 +239,11 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
         run_tasks(_job, jobs, finished, workers, backend, ray_address)
         bar.close()
         if ompl_log is not None:
-            from .ompl_log import write_column_log
+            from .ompl_log import column_log, column_log_path
 
-            write_column_log(ompl_log, list(spec["columns"]), experiment, column, split, runs,
-                             {p: NAMES[p] for p in planners}, nodes, seed, EVAL_PLAN_SEED, column_started,
-                             time.time() - column_started)
+            text = column_log(experiment, column, split, runs, {p: NAMES[p] for p in planners}, nodes, seed,
+                              EVAL_PLAN_SEED, column_started, time.time() - column_started)
+            write_atomic(column_log_path(ompl_log, column, list(spec["columns"])), text.encode())
         for p, entry in summarise_column(runs, planners).items():
             if budgets:
                 entry["budget_curve"] = {"budgets": budgets, "success_rate": [

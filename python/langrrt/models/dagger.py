@@ -12,7 +12,6 @@ else: train on the union of a folder of these and the plain demonstrations by li
 from __future__ import annotations
 
 import copy
-import functools
 from pathlib import Path
 
 import numpy as np
@@ -144,20 +143,14 @@ def write_model_demos(model: str, split: str, count: int, seed: int, out: str | 
     return int(totals[0]), int(totals[1]), int(totals[2])
 
 
-@functools.lru_cache(maxsize=2)
-def _model(folder: str):
-    """The model, loaded once per process (a pool's or a Ray worker's)."""
-    from .loading import load_model
-
-    torch.set_num_threads(1)
-    return load_model(folder)
-
-
 def _episode_demos(args) -> tuple[list[tuple[str, bytes]], int, int]:
     """write_model_demos's task for one episode: its files' (name, bytes), how many of them have
     zero moves, and how many of its states the expert could not start from or failed."""
+    from .loading import load_cached
+
     model, split, seed, per_source, index = args
-    net = _model(model)
+    torch.set_num_threads(1)  # one core a task: the pool or Ray runs as many as there are
+    net = load_cached(model)
     stem = episode_name(split, seed, index)[:-len(".json")]
     ep, _ = verified_episode(split, seed, index)
     world = _core.World(ep["map"])

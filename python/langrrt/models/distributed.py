@@ -47,6 +47,11 @@ class Ranks:
         """Whether any rank's flag is set (so that all ranks take the same branch)."""
         return self.sum(float(flag)) > 0
 
+    def close(self) -> None:
+        """Leaves the process group (torchrun's processes exit after)."""
+        if self.world > 1 and dist.is_initialized():
+            dist.destroy_process_group()
+
     def barrier(self) -> None:
         if self.world > 1:
             dist.barrier()
@@ -70,7 +75,7 @@ class Ranks:
         k = 0
         for p, g, anyone in zip(params, grads, flat[-len(params):].tolist()):
             n = g.numel()
-            p.grad = flat[k:k + n].view_as(p).clone() if anyone else None
+            p.grad = flat[k:k + n].view_as(p) if anyone else None  # views of the one buffer
             k += n
 
 
@@ -87,12 +92,13 @@ def from_environment() -> Ranks:
 
 def _entry(rank: int, fn, world: int, store: str, result: str, args: tuple) -> None:
     dist.init_process_group("gloo", init_method=f"file://{store}", rank=rank, world_size=world)
+    ranks = Ranks(rank, world)
     try:
-        value = fn(Ranks(rank, world), *args)
+        value = fn(ranks, *args)
         if rank == 0:
             torch.save(value, result)
     finally:
-        dist.destroy_process_group()
+        ranks.close()
 
 
 def spawn(fn, world: int, *args):

@@ -21,6 +21,20 @@ def load_model(folder: str | Path) -> SceneNet:
     return from_checkpoint(ck)
 
 
+_LOADED: dict = {}
+
+
+def load_cached(folder: str) -> SceneNet:
+    """load_model(folder), once per process (a planner, a pool's worker, a Ray worker); a missing
+    model.pt is an InputError."""
+    if folder not in _LOADED:
+        try:
+            _LOADED[folder] = load_model(folder)
+        except FileNotFoundError as e:
+            raise _core.InputError(f"model: {e}") from None
+    return _LOADED[folder]
+
+
 def from_checkpoint(ck: dict) -> SceneNet:
     """A network from a checkpoint's architecture and weights, in eval mode."""
     net = SceneNet(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", "patch"))
@@ -28,4 +42,4 @@ def from_checkpoint(ck: dict) -> SceneNet:
     return net.eval()
 
 
-__all__ = ["from_checkpoint", "load_model"]
+__all__ = ["from_checkpoint", "load_cached", "load_model"]

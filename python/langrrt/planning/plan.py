@@ -10,6 +10,7 @@ replayed from the start.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from .. import _core
@@ -35,6 +36,11 @@ class PlanResult:
     node_completes: list = field(default_factory=list, repr=False)  #: with record_nodes: whether the oracle says each node completes the command
 
     @property
+    def path_length(self) -> float:
+        """The robot's distance travelled along the path, in m."""
+        return path_length(self.path)
+
+    @property
     def final_state(self):
         return self.states[-1]
 
@@ -46,19 +52,16 @@ class PlanResult:
                 "first_success_nodes": self.first_success_nodes, "guide": self.guide or None}
 
 
-_MODELS: dict = {}
+def path_length(path) -> float:
+    """The distance travelled along a path of (x, y, ...) configurations, in m."""
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(path, path[1:]))
 
 
 def load_cached(folder: str):
-    """A trained network, loaded once per process."""
-    from ..models.loading import load_model
+    """A trained network, loaded once per process (models.loading.load_cached)."""
+    from ..models.loading import load_cached as load
 
-    if folder not in _MODELS:
-        try:
-            _MODELS[folder] = load_model(folder)
-        except FileNotFoundError as e:
-            raise _core.InputError(f"model: {e}") from None
-    return _MODELS[folder]
+    return load(folder)
 
 
 def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0, guide: _core.Guide | None = None,
