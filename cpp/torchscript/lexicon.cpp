@@ -132,6 +132,30 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     expectShape(f, {1, scene_channels, grid, grid}, (root / "cnn.pt").string(), "its output");
   }
 
+  // The fovea (absent in exports of models without one): its view and its CNN, checked on a blank view.
+  if (m.contains("fovea")) {
+    const Json fov = field<Json>(m, "fovea", mfile);
+    const std::string where = mfile + ": fovea";
+    fovea_size = field<int>(fov, "size", where);
+    fovea_extent = field<double>(fov, "extent_m", where);
+    fovea_channels = field<int>(fov, "channels", where);
+    if (fovea_size < 8 || fovea_size > 1024 || !(fovea_extent > 0) || fovea_channels < 1)
+      throw InputError(where + ": size 8 to 1024 px, a positive extent and channels expected");
+    const fs::path file = root / field<std::string>(fov, "file", where);
+    fovea_ = loadModule(file, "fovea module");
+    fovea_.eval();
+    c10::InferenceMode guard;
+    at::Tensor f;
+    try {
+      f = fovea_.forward({at::zeros({1, fovea_size, fovea_size, 3}, at::kByte)}).toTensor();
+    } catch (const std::exception& e) {
+      std::string msg = e.what();
+      throw InputError(file.string() + ": fails on a " + std::to_string(fovea_size) + " px fovea (" +
+                       msg.substr(0, msg.find('\n')) + ")");
+    }
+    expectShape(f, {1, fovea_channels}, file.string(), "its output");
+  }
+
   const Json lex = field<Json>(m, "lexicon", mfile);
   if (!lex.is_array() || lex.empty()) throw InputError(mfile + ": lexicon: expected a non-empty list");
   const int a = attention, h = hidden, c = scene_channels;
@@ -176,7 +200,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     } catch (const c10::Error&) {
       throw InputError(file + ": not a proposal head (no linear layer)");
     }
-    expectShape(lw, {11, h + 6}, file, "linear.weight");
+    expectShape(lw, {11, h + 6 + fovea_channels}, file, "linear.weight");
   };
   if (compositional_) {
     const std::string file = (root / field<std::string>(heads, "file", mfile + ": heads")).string();

@@ -43,6 +43,9 @@ class Lexicon {
   /// The proposal head: the shared one (compositional) or the word's (BoW).
   torch::jit::Module& head(const std::string& word);
   torch::jit::Module& cnn() { return cnn_; }
+  /// Whether the heads read a fovea (the egocentric view around the fingers) through `fovea()`.
+  bool hasFovea() const { return fovea_size > 0; }
+  torch::jit::Module& fovea() { return fovea_; }
 
   std::string folder;             ///< where it was loaded from
   std::string cnn_name = "patch"; ///< the scene CNN (the window arithmetic of incremental features is patch's)
@@ -55,10 +58,14 @@ class Lexicon {
   double coord_scale = 5.0;       ///< metres per unit of the robot-frame input
   std::array<double, 3> move_scale{0.15, 0.15, 0.5};  ///< normalised move -> (m, m, rad)
   at::Tensor cell_offsets;        ///< (G*G, 2): each cell's offset from the view's centre (m)
+  int fovea_size = 0;             ///< the fovea's pixels a side (0: the heads read none)
+  double fovea_extent = 0.0;      ///< the fovea's metres across
+  int fovea_channels = 0;         ///< the fovea CNN's features, the heads' extra inputs
 
  private:
   bool compositional_ = true;                  ///< architecture: compositional or BoW
   torch::jit::Module cnn_;                     ///< the shared CNN
+  torch::jit::Module fovea_;                   ///< the fovea's CNN (where hasFovea())
   std::map<std::string, WordModule> words_;    ///< by "word/arity" (BoW: by word)
   torch::jit::Module head_;                    ///< compositional head
   std::map<std::string, torch::jit::Module> heads_;  ///< BoW heads by word

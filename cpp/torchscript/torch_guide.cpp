@@ -195,8 +195,15 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
   const at::Tensor n = at::tanh(gi.slice(1, 2 * hid) + rz[0] * gh.slice(1, 2 * hid));
   Forward out;
   out.hidden = n + rz[1] * (hidden - n);
+  const at::Tensor fov = foveaFeatures(s);
+  // The head's inputs: (hidden, centroid, proprioception[, fovea]) as in head.py.
+  auto headInputs = [&](int j) {
+    std::vector<c10::IValue> in{out.hidden.slice(0, j, j + 1), rel.slice(0, j, j + 1), proprio};
+    if (fov.defined()) in.emplace_back(fov);
+    return in;
+  };
   if (lex_->compositional()) {
-    auto y = lex_->head("").forward({out.hidden.slice(0, w - 1, w), rel.slice(0, w - 1, w), proprio}).toTuple();
+    auto y = lex_->head("").forward(headInputs(w - 1)).toTuple();
     out.mean = y->elements()[0].toTensor();
     out.log_std = y->elements()[1].toTensor();
     out.grip = y->elements()[2].toTensor();
@@ -206,7 +213,7 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
   // BoW: each word's own head, combined as a product of experts.
   std::vector<at::Tensor> ms, ls, gs, ss;
   for (int j = 0; j < w; ++j) {
-    auto y = lex_->head(plan.words[j]).forward({out.hidden.slice(0, j, j + 1), rel.slice(0, j, j + 1), proprio}).toTuple();
+    auto y = lex_->head(plan.words[j]).forward(headInputs(j)).toTuple();
     ms.push_back(y->elements()[0].toTensor());
     ls.push_back(y->elements()[1].toTensor());
     gs.push_back(y->elements()[2].toTensor());
@@ -220,6 +227,14 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
   out.grip = at::cat(gs).sum(0, true);
   out.stop = at::cat(ss).sum(0, true);
   return out;
+}
+
+at::Tensor TorchGuide::foveaFeatures(const WorldState& s) {
+  if (!lex_->hasFovea()) return {};
+  if (!fovea_image_.defined()) fovea_image_ = at::empty({1, lex_->fovea_size, lex_->fovea_size, 3}, at::kByte);
+  // Python: view.fovea_images (World.observe), then the fovea CNN.
+  renderObservation(world_, s, ObservationSpec{lex_->fovea_size, lex_->fovea_extent}, fovea_image_.data_ptr<uint8_t>());
+  return lex_->fovea().forward({fovea_image_}).toTensor();
 }
 
 void TorchGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {

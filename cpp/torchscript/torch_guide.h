@@ -69,6 +69,8 @@ class TorchGuide : public Guide {
   const Folded& folded(const WordModule* m, int row);
   Folded fold(const WordModule* m, const at::Tensor& projected) const;
   Forward forward(int clause, int row, const WorldState& s, const at::Tensor& hidden);
+  /// The fovea CNN's features of `s` (1, C), or an undefined tensor where the lexicon has no fovea.
+  at::Tensor foveaFeatures(const WorldState& s);
 
   std::shared_ptr<Lexicon> lex_;                 ///< the modules (shared with other guides)
   const World& world_;                           ///< rendered for the scene view (not owned)
@@ -83,6 +85,7 @@ class TorchGuide : public Guide {
   std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
   std::map<std::pair<const WordModule*, int>, Folded> folded_;  ///< per (word, arrangement)
   std::vector<uint8_t> image_;                   ///< the scene view buffer
+  at::Tensor fovea_image_;                       ///< (1, S, S, 3) uint8: the fovea, rendered in place per node
   at::Tensor ones_;                              ///< (G*G,) ones, for the hidden state's outer product
 };
 

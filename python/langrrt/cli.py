@@ -222,7 +222,7 @@ def cmd_train(args) -> int:
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch or 16, lr=args.lr, aux_weight=args.aux_weight,
                            grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
-                           cnn=args.cnn,
+                           cnn=args.cnn, fovea=args.fovea,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     command = _command_line()
     ranks = from_environment()  # one, or torchrun's
@@ -515,6 +515,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--word-scene", choices=["all", "leaves"], default="all",
                    help="which words read the scene features themselves: all (default), or leaves (the paper's: a word "
                         "with children sees the scene only through its children's maps)")
+    t.add_argument("--fovea", action="store_true",
+                   help="give the proposal heads a fovea: the egocentric view 1.6 m across at 40 px/m around the "
+                        "fingers, through a small CNN of its own (what a grasp needs; the map's cells are 0.4 m)")
     t.add_argument("--extra-data", help="more demonstrations, trained on with --data's (e.g. langrrt demos --from-model)")
     t.add_argument("--val-episodes", help="held-out episodes (langrrt maps): object accuracy at their starts and "
                                          "closed-loop reach after every epoch")

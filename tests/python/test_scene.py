@@ -221,6 +221,29 @@ def test_training_with_extra_demonstrations_validation_episodes_and_the_papers_w
     assert bad.returncode == 2 and "--extra-data" in bad.stderr
 
 
+def test_training_with_a_fovea_saves_a_model_that_plans_the_same_through_either_guide(demo_folders, tmp_path):
+    from langrrt.models.loading import load_model
+    from langrrt.planning.export import export_model
+
+    out = tmp_path / "m"
+    r = subprocess.run([sys.executable, "-m", "langrrt", "train", "--data", str(demo_folders["train"]), "--out", str(out),
+                        "--epochs-frames", "1", "--epochs-recurrent", "1", "--epochs2", "1", "--batch", "4", "--fovea",
+                        "--val-data", str(demo_folders["val"]), "--threads", "1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((out / "training.json").read_text())
+    assert rec["config"]["fovea"] is True and "gripper_accuracy" in rec["epochs"][-1]["diagnostics"]
+    net = load_model(out)
+    assert net.uses_fovea and any(k.startswith("fovea.") for k in net.state_dict())
+    ep = json.loads(sorted(demo_folders["val"].iterdir())[0].read_text())["episode"]
+    slow = langrrt.plan(ep, "ours", nodes=60, seed=0, model=str(out))
+    assert slow.guide == "python"
+    manifest = export_model(out, out / "torchscript")
+    assert manifest["fovea"]["size"] == 64 and manifest["fovea"]["channels"] == 16
+    fast = langrrt.plan(ep, "ours", nodes=60, seed=0, model=str(out))
+    assert fast.guide in ("torchscript", "python")  # torchscript where langrrt._torch was built
+    assert fast.path == slow.path
+
+
 def test_a_time_budget_ends_each_stage_when_its_share_is_spent(demo_folders, tmp_path):
     from langrrt.models.train import SceneTrainConfig, train_scene
 

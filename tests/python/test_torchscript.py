@@ -42,6 +42,13 @@ def exports(tmp_path_factory):
     torch.save({"arch": "compositional", "view": "scene", "cnn": "overlap", "model": SceneNet(cnn="overlap").state_dict()},
                other / "model.pt")
     MODELS["overlap"] = other
+    # Models with a fovea (the heads' fourth input, rendered per node in C++), both architectures.
+    for name, arch in (("fovea", "compositional"), ("fovea-bow", "bow")):
+        folder = tmp_path_factory.mktemp(name)
+        torch.manual_seed(4)
+        torch.save({"arch": arch, "view": "scene", "fovea": True, "model": SceneNet(arch, fovea=True).state_dict()},
+                   folder / "model.pt")
+        MODELS[name] = folder
     for arch, model in MODELS.items():
         folder = tmp_path_factory.mktemp("exp") / arch
         export_model(model, folder)
@@ -66,7 +73,7 @@ def _plans(arch, exports, ep, nodes=120, params=None):
     return py, cpp
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap"])
+@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "fovea", "fovea-bow"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)

@@ -11,7 +11,7 @@ from torch import Tensor
 from .. import _core
 from .cnn import SceneCNN
 from .network import FrameOutputs, SceneNet
-from .view import C_SCENE, GRID, SCENE_PPM, SCENE_SIZE, proprio_of
+from .view import C_SCENE, GRID, SCENE_PPM, SCENE_SIZE, fovea_images, proprio_of
 from .word import paste
 
 
@@ -86,8 +86,9 @@ class SceneCache:
         prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
         # The rows are read through projections["rows"]; one node needs no stacked copy of them all.
         feats = self._rows[0][None] if len(states) == 1 else torch.stack(self._rows)
+        fovea = self.net.fovea_features(fovea_images(self.world, states)) if self.net.uses_fovea else None
         outs = self.net.forward_frames(plans, feats, self.centre.expand(len(self._rows), 2), idx, pose, prop, hidden,
-                                       self.projections)
+                                       self.projections, fovea=fovea)
         outs.scene_rows = idx.tolist()  #: each frame's row (a node's children compute theirs from it)
         return outs
 

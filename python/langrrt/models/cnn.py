@@ -7,7 +7,7 @@ import functools
 import torch
 from torch import Tensor, nn
 
-from .view import C_SCENE
+from .view import C_FOVEA, C_SCENE
 
 
 class SceneCNN(nn.Module):
@@ -86,6 +86,25 @@ class OverlapCNN(nn.Module):
         x = torch.relu(self.combine(x))
         x = nn.functional.max_pool2d(x, 2)
         return torch.relu(self.mix(x))
+
+
+class FoveaCNN(nn.Module):
+    """Fovea (B, 64, 64, 3) uint8 -> (B, C_FOVEA): three strided convolutions (64 -> 16 -> 8 -> 4
+    px; the first 4x4 of stride 4 is a 10 cm patch, a finger's length in three) and a linear
+    layer over the 4 x 4 grid, which keeps where things lie relative to the fingers."""
+
+    def __init__(self):
+        super().__init__()
+        self.patch = nn.Conv2d(3, 16, 4, stride=4)
+        self.down = nn.Conv2d(16, 32, 3, stride=2, padding=1)
+        self.down2 = nn.Conv2d(32, 32, 3, stride=2, padding=1)
+        self.out = nn.Linear(32 * 4 * 4, C_FOVEA)
+
+    def forward(self, image: Tensor) -> Tensor:
+        x = torch.relu(self.patch(_centred(image)))
+        x = torch.relu(self.down(x))
+        x = torch.relu(self.down2(x))
+        return torch.relu(self.out(x.flatten(1)))
 
 
 #: The scene CNNs by name (benchmarks/feature_probe.py probes any of them).

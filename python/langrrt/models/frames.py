@@ -8,6 +8,7 @@ import torch
 
 from .data import SceneDemo, render_scenes
 from .network import SceneNet
+from .view import fovea_images
 
 
 def bf16_supported() -> bool:
@@ -29,7 +30,8 @@ def cnn_bf16(precision: str) -> bool:
 def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"):
     """For every frame of `demos` in order (demonstration by demonstration, t = 0..T): the scene
     features of their distinct arrangements, the views' centres, each frame's index into them,
-    its robot pose and proprioception. With bfloat16 (mixed precision: float32 weights, bfloat16
+    its robot pose and proprioception, and the fovea's features of every frame (None without a
+    fovea). With bfloat16 (mixed precision: float32 weights, bfloat16
     convolutions; on AMX half the CNN's time, a third of a frames step) the features are cast
     back to float32: everything after the CNN, and inference, stays float32."""
     items, centres, index = [], [], []
@@ -44,8 +46,11 @@ def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"
         feats = feats.float()
     else:
         feats = net.cnn(images)
+    fovea = None
+    if net.uses_fovea:
+        fovea = net.fovea_features(torch.cat([fovea_images(d.world, d.states) for d in demos]))
     return (feats, torch.stack(centres), torch.cat(index), torch.cat([d.robot for d in demos]),
-            torch.cat([d.proprio for d in demos]))
+            torch.cat([d.proprio for d in demos]), fovea)
 
 
 def clause_plan(d: SceneDemo, t: int):
@@ -56,7 +61,7 @@ def recurrent_steps(net: SceneNet, demos: list[SceneDemo], precision: str = "aut
     """Whole demonstrations step by step, each word's hidden state carried (fresh when a clause
     starts), as the planner carries it along a branch: yields (frames, plans, outputs) per step."""
     frames_all = [(b, t) for b, d in enumerate(demos) for t in range(d.steps + 1)]
-    feats, centres, index_all, pose_all, prop_all = demo_features(net, demos, precision)
+    feats, centres, index_all, pose_all, prop_all, fovea_all = demo_features(net, demos, precision)
     pos = {f: k for k, f in enumerate(frames_all)}
     hidden: dict[tuple[int, int], torch.Tensor] = {}
     # Each (word, arrangement)'s scene projection, once for all the steps; the features as rows.
@@ -66,7 +71,8 @@ def recurrent_steps(net: SceneNet, demos: list[SceneDemo], precision: str = "aut
         ks = torch.tensor([pos[f] for f in frames])
         plans = [clause_plan(demos[b], t) for b, _ in frames]
         hs = [hidden.get((b, int(demos[b].clause[t])), torch.zeros(p.words, 64)) for (b, _), p in zip(frames, plans)]
-        outs = net.forward_frames(plans, feats, centres, index_all[ks], pose_all[ks], prop_all[ks], hs, projections)
+        outs = net.forward_frames(plans, feats, centres, index_all[ks], pose_all[ks], prop_all[ks], hs, projections,
+                                  fovea=None if fovea_all is None else fovea_all[ks])
         for i, (b, _) in enumerate(frames):
             hidden[(b, int(demos[b].clause[t]))] = outs.frame_hidden(i)
         yield frames, plans, outs

@@ -18,9 +18,9 @@ import torch
 from torch import Tensor, nn
 
 from .basics import WORD_ARITIES, Plan, module_key
-from .cnn import CNNS
+from .cnn import CNNS, FoveaCNN
 from .head import CentroidHead
-from .view import CELL_OFFSETS, COORD_SCALE, HIDDEN, robot_frame
+from .view import C_FOVEA, CELL_OFFSETS, COORD_SCALE, HIDDEN, robot_frame
 from .word import SoftWord
 
 
@@ -128,7 +128,7 @@ class SceneNet(nn.Module):
 
     view = "scene"
 
-    def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = "patch"):
+    def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = "patch", fovea: bool = False):
         super().__init__()
         if word_scene not in WORD_SCENE:
             raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
@@ -136,17 +136,32 @@ class SceneNet(nn.Module):
             raise ValueError(f"cnn: expected one of {', '.join(CNNS)}, not {cnn!r}")
         self.arch, self.word_scene, self.cnn_name = arch, word_scene, cnn
         self.cnn = CNNS[cnn]()
+        #: the fovea's own small CNN (None: no fovea); its features reach the proposal heads alone
+        self.fovea = FoveaCNN() if fovea else None
+        nf = C_FOVEA if fovea else 0
         if arch == "compositional":
             sees = word_scene == "all"
             self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): SoftWord(a, sees) for w, a in WORD_ARITIES})
-            self.head = CentroidHead()
+            self.head = CentroidHead(nf)
         elif arch == "bow":
             words = sorted({w for w, _ in WORD_ARITIES})
             self.words = nn.ModuleDict({w: SoftWord(0) for w in words})
-            self.heads = nn.ModuleDict({w: CentroidHead() for w in words})
+            self.heads = nn.ModuleDict({w: CentroidHead(nf) for w in words})
         else:
             raise ValueError(f"arch: unknown architecture {arch!r} (expected compositional, bow)")
         self._plans: dict = {}
+
+    @property
+    def uses_fovea(self) -> bool:
+        return self.fovea is not None
+
+    def fovea_features(self, images: Tensor | None) -> Tensor | None:
+        """Fovea images (N, 64, 64, 3) uint8 -> (N, C_FOVEA), or None without a fovea."""
+        if self.fovea is None:
+            return None
+        if images is None:
+            raise ValueError("fovea: this network reads the fovea; no fovea images were given")
+        return self.fovea(images)
 
     def initial_hidden(self, plan: Plan, batch: int) -> Tensor:
         return torch.zeros(plan.words, batch, HIDDEN)
@@ -161,7 +176,8 @@ class SceneNet(nn.Module):
         return info
 
     def _forward_one(self, plan: Plan, scene_features: Tensor, scene_centres: Tensor, scene: int, pose: Tensor,
-                     proprio: Tensor, hidden: Tensor | None, projections: dict | None) -> FrameOutputs:
+                     proprio: Tensor, hidden: Tensor | None, projections: dict | None,
+                     fovea: Tensor | None = None) -> FrameOutputs:
         """forward_frames on one frame (what a tree node costs): the same computation with none
         of the batch's bookkeeping."""
         info = self._info(plan)
@@ -206,9 +222,10 @@ class SceneNet(nn.Module):
             new_h = _stacked_gru(stacked, x, hidden)
         index = torch.arange(w)
         if self.arch == "compositional":
-            mean, log_std, grip, stop = self.head(new_h[-1:], rel[-1:], proprio)
+            mean, log_std, grip, stop = self.head(new_h[-1:], rel[-1:], proprio, fovea)
             return FrameOutputs(mean, log_std, grip, stop, new_h, [0], [w], maps, index)
-        parts = [self.heads[key.split("/")[0]](new_h[j:j + 1], rel[j:j + 1], proprio) for j, key in enumerate(plan.keys)]
+        parts = [self.heads[key.split("/")[0]](new_h[j:j + 1], rel[j:j + 1], proprio, fovea)
+                 for j, key in enumerate(plan.keys)]
         mean, log_std, grip, stop = (torch.cat(t) for t in zip(*parts))
         prec = torch.exp(-2.0 * log_std)
         tot = prec.sum(0, keepdim=True)
@@ -217,9 +234,11 @@ class SceneNet(nn.Module):
 
     def forward_frames(self, plans: Sequence[Plan], scene_features: Tensor, scene_centres: Tensor,
                        feature_index: Tensor, pose: Tensor, proprio: Tensor, hidden: List[Tensor] | None,
-                       projections: dict | None = None, roots_only: bool = False) -> FrameOutputs:
+                       projections: dict | None = None, roots_only: bool = False,
+                       fovea: Tensor | None = None) -> FrameOutputs:
         """plans[i] on frame i: scene features (S, C, G, G) and their views' centres (S, 2) picked
-        by feature_index (N,), the robot's pose (N, 3) and proprioception (N, 2), hidden[i]
+        by feature_index (N,), the robot's pose (N, 3) and proprioception (N, 2), the fovea's
+        features (N, C_FOVEA) where the network has one (`fovea_features`), hidden[i]
         (words_i, H), or None for every hidden state zero. `projections`, at inference, caches
         each (word, arrangement)'s scene projection across calls. `roots_only` (compositional):
         the output holds each frame's root alone (its hidden state and map), what a loss on the
@@ -232,7 +251,7 @@ class SceneNet(nn.Module):
         rows = None if projections is None else projections.get("rows")
         if n == 1 and not roots_only:
             return self._forward_one(plans[0], scene_features, scene_centres, int(feature_index[0]), pose, proprio,
-                                     None if hidden is None else hidden[0], projections)
+                                     None if hidden is None else hidden[0], projections, fovea)
         fi = feature_index.tolist()
         if hidden is None:
             ids: dict = {}
@@ -340,7 +359,7 @@ class SceneNet(nn.Module):
             new_h = torch.cat(parts).index_select(0, torch.argsort(torch.tensor(order)))
         if self.arch == "compositional":
             roots = torch.tensor([o + w - 1 for o, w in zip(node_offsets, words)])
-            mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio)
+            mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio, fovea)
             return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
         # BoW: each word's own head, combined as a product of experts per frame.
         order = []
@@ -351,9 +370,10 @@ class SceneNet(nn.Module):
                 by_word.setdefault(key.split("/")[0], []).append(k)
                 k += 1
         chunks = []
+        fov = None if fovea is None else fovea.index_select(0, frame_t)
         for word, ks in by_word.items():
             idx = torch.tensor(ks)
-            chunks.append(self.heads[word](new_h[idx], rel[idx], prop[idx]))
+            chunks.append(self.heads[word](new_h[idx], rel[idx], prop[idx], None if fov is None else fov[idx]))
             order.extend(ks)
         inv = torch.argsort(torch.tensor(order))
         res = [torch.cat([c[j] for c in chunks])[inv] for j in range(4)]

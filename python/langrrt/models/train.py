@@ -59,6 +59,7 @@ class SceneTrainConfig:
     cnn_precision: str = "auto"  #: the CNN's precision in training: auto (bfloat16 where the CPU has it), bf16, fp32
     word_scene: str = "all"  #: which words read the scene features themselves: all, or leaves (the paper's)
     cnn: str = "patch"  #: the scene CNN (models.cnn.CNNS)
+    fovea: bool = False  #: the fovea: an egocentric 1.6 m view around the fingers into the proposal heads
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -101,9 +102,9 @@ def _move_terms(outs, targets, aux_weight, grip_weight=1.0):
 def frames_loss(net: SceneNet, demos: list[SceneDemo], aux_weight: float, grip_weight: float = 1.0,
                 precision: str = "auto"):
     """Every frame of the demonstrations at once, each word's hidden state zero."""
-    feats, centres, index, pose, prop = demo_features(net, demos, precision)
+    feats, centres, index, pose, prop, fovea = demo_features(net, demos, precision)
     plans = [clause_plan(d, t) for d in demos for t in range(d.steps + 1)]
-    outs = net.forward_frames(plans, feats, centres, index, pose, prop, None, roots_only=True)
+    outs = net.forward_frames(plans, feats, centres, index, pose, prop, None, roots_only=True, fovea=fovea)
     return _move_terms(outs, _targets(demos), aux_weight, grip_weight)
 
 
@@ -196,7 +197,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
-    net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn)
+    net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea)
     ranks.broadcast_parameters(net)
     record = {"command": command, "data": str(data), "extra_data": str(extra_data or ""), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision),
@@ -250,7 +251,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
     if ranks.main:
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
-                                 "model": net.state_dict()})
+                                 "fovea": cfg.fovea, "model": net.state_dict()})
         write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
         if val or val_episodes:
             learning_curves(record, out / "curves.png")

@@ -26,6 +26,12 @@ C_F = C_SCENE + C_ROBOT
 HIDDEN = 64
 ATTENTION = 16
 COORD_SCALE = 5.0  #: metres per unit of the robot-frame planes
+#: The fovea (issue: learning, grasping): the egocentric view around the fingers (`World.observe`:
+#: centred on the point between the finger roots, fingers up, the robot drawn) at 40 px/m, fine
+#: enough to see whether an object lies between the fingers, which the 0.4 m cells are not.
+FOVEA_SIZE = 64  #: fovea pixels a side
+FOVEA_EXTENT = 1.6  #: metres across (40 px/m)
+C_FOVEA = 16  #: the fovea CNN's features, read by the proposal head
 _C = _core.constants()
 STEP = _C["max_step"]
 _MAX_OPENING = _C["max_opening"]
@@ -48,6 +54,11 @@ def robot_frame(points: Tensor, pose: Tensor) -> Tensor:
     dx, dy = points[:, 0] - pose[:, 0], points[:, 1] - pose[:, 1]
     c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
     return torch.stack([c * dx + s * dy, -s * dx + c * dy], 1)
+
+
+def fovea_images(world, states) -> Tensor:
+    """(N, FOVEA_SIZE, FOVEA_SIZE, 3) uint8: the fovea of each state of one map, rendered in C++."""
+    return torch.from_numpy(world.observe_batch(list(states), FOVEA_SIZE, FOVEA_EXTENT))
 
 
 def proprio_of(state) -> list[float]:

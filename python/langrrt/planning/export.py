@@ -7,7 +7,9 @@ method keeps its control flow):
 - `words/<word>_<arity>.pt`: each word module, with `project(features)` (its convolutions' scene
   part), `attend(projected, child_log_maps, hidden or None)` (its log-map) and `gru(x, hidden)`;
 - `head.pt` (compositional) or `heads/<word>.pt` (BoW): the proposal head,
-  `forward(hidden, centroid_in_robot_frame, proprioception)` -> (mean, log_std, grip_logits, stop_logit).
+  `forward(hidden, centroid_in_robot_frame, proprioception[, fovea])` -> (mean, log_std, grip_logits, stop_logit);
+- `fovea.pt` (models with a fovea): the fovea's CNN, fovea (1, 64, 64, 3) uint8 -> features (1, 16),
+  the heads' fourth input.
 
 `manifest.json` says how to put them together: the format version, the architecture, the lexicon
 (word, arity, file), the observation (the scene view's size, scale and frame), the grid, the
@@ -58,10 +60,13 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     from ..models.network import SceneNet
     from ..models.view import (
         ATTENTION,
+        C_FOVEA,
         C_ROBOT,
         C_SCENE,
         CELL_OFFSETS,
         COORD_SCALE,
+        FOVEA_EXTENT,
+        FOVEA_SIZE,
         GRID,
         HIDDEN,
         SCENE_PPM,
@@ -98,6 +103,11 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
             for word, head in net.heads.items():
                 save_script(head, tmp / f"heads/{word}.pt")
             heads = {"files": {w: f"heads/{w}.pt" for w in net.heads}}
+        fovea = {}
+        if net.uses_fovea:
+            save_script(net.fovea, tmp / "fovea.pt")
+            fovea = {"fovea": {"file": "fovea.pt", "size": FOVEA_SIZE, "extent_m": FOVEA_EXTENT, "channels": C_FOVEA,
+                               "frame": "World.observe: centred between the finger roots, fingers up, the robot drawn"}}
         manifest = {
             "format_version": FORMAT_VERSION,
             "architecture": net.arch,
@@ -106,6 +116,7 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
             "heads": heads,
             "observation": {"view": "scene", "size": SCENE_SIZE, "px_per_m": SCENE_PPM,
                             "frame": "the whole map, north up, centred on World.scene_centre, without the robot"},
+            **fovea,
             "grid": GRID, "cell_offsets_m": [float(CELL_OFFSETS[0, 0]), float(CELL_OFFSETS[0, 1])],
             "scene_channels": C_SCENE, "robot_inputs": C_ROBOT, "hidden": HIDDEN, "attention": ATTENTION,
             "coord_scale": COORD_SCALE, "move_scale": list(MOVE_SCALE),
