@@ -54,6 +54,12 @@ def test_every_exported_module_computes_what_the_trained_one_does(exported):
             assert torch.allclose(theirs.gru(x, h), mine.cell(x, h), atol=1e-6)
         head = load_script(out / "head.pt")
         args = (torch.randn(3, 64), torch.randn(3, 2), torch.rand(3, 2))
+        if net.uses_fovea:  # the shipped default reads the fovea: its CNN exported beside the rest
+            fovea_image = torch.randint(0, 256, (3, 64, 64, 3), dtype=torch.uint8)
+            f = net.fovea(fovea_image)
+            assert manifest["fovea"]["file"] == "fovea.pt"
+            assert torch.allclose(load_script(out / "fovea.pt")(fovea_image), f, atol=1e-5)
+            args = (*args, f)
         assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(head(*args), net.head(*args)))
 
 

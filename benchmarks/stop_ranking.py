@@ -1,0 +1,79 @@
+"""Why the stop probability ranks a tree's nodes as it does, per verb: over every node of 500-node
+trees of the shipped default (the C++ guide, planner seed 1), the rank correlation of the stop
+probability with the robot's distance to the clause's patient, among the completing nodes and
+among the rest, beside the within-tree AUC. A stop that judges the state would rise with the
+distance on leave (done = far from the patient) and fall with it on approach and touch.
+
+    python benchmarks/stop_ranking.py --split test-2 --seed 7000 --count 60 [--model DIR]
+
+Referents are read for this diagnosis only (as the diagnostics do); nothing here trains.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+
+def _spearman(a, b) -> float | None:
+    if len(a) < 5:
+        return None
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    c = np.corrcoef(ra, rb)[0, 1]
+    return None if np.isnan(c) else float(c)
+
+
+def main(argv=None) -> int:
+    import torch
+
+    from langrrt import _core, _torch
+    from langrrt.episodes.verify import verified_episode
+    from langrrt.evaluation.tables import tree_stop_auc
+    from langrrt.planning.export import fresh_export
+    from langrrt.planning.plan import default_model
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--split", default="test-2")
+    p.add_argument("--seed", type=int, default=7000)
+    p.add_argument("--count", type=int, default=60)
+    p.add_argument("--nodes", type=int, default=500)
+    p.add_argument("--model", default=None)
+    a = p.parse_args(argv)
+    torch.set_num_threads(1)
+    model = a.model or default_model("ours")
+    export = fresh_export(model)
+    if export is None:
+        raise SystemExit(f"error: no fresh export of {model} (run: langrrt export --model {model})")
+    lexicon = _torch.Lexicon(str(export))
+    per_verb: dict[str, dict[str, list]] = {}
+    for i in range(a.count):
+        ep, _ = verified_episode(a.split, a.seed, i)
+        world = _core.World(ep["map"])
+        verb = ep["tree"].split()[0].strip("()")
+        patient = world.index_of(ep["referents"]["clauses"][0]["patient"])
+        r = _core.plan(world, ep["tree"], _torch.TorchGuide(lexicon, world, ep["tree"]), a.nodes, 1,
+                       selection_draws=1, record_nodes=True)
+        px, py = world.initial_state().object_poses[patient][:2]
+        poses = np.array(r["node_poses"])
+        dist = np.hypot(poses[:, 0] - px, poses[:, 1] - py)
+        stop = np.array([n[1] for n in r["node_outputs"]])
+        done = np.array([bool(n[8]) for n in r["node_outputs"]])
+        v = per_verb.setdefault(verb, {"auc": [], "rho_done": [], "rho_rest": [], "returned_done": []})
+        auc = tree_stop_auc(stop.tolist(), done.tolist())
+        if auc is not None:
+            v["auc"].append(auc)
+            v["returned_done"].append(bool(r["success"]))
+        for key, mask in (("rho_done", done), ("rho_rest", ~done)):
+            rho = _spearman(stop[mask], dist[mask])
+            if rho is not None:
+                v[key].append(rho)
+    out = {verb: {k: (round(float(np.mean(x)), 3) if x else None) for k, x in v.items()} | {"trees": len(v["auc"])}
+           for verb, v in sorted(per_verb.items())}
+    print(json.dumps({"model": model, "split": a.split, "seed": a.seed, "count": a.count, "per_verb": out}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
