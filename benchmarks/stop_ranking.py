@@ -1,7 +1,8 @@
 """Why the stop probability ranks a tree's nodes as it does, per verb: over every node of 500-node
 trees of the shipped default (the C++ guide, planner seed 1), the rank correlation of the stop
-probability with the robot's distance to the clause's patient, among the completing nodes and
-among the rest, beside the within-tree AUC. A stop that judges the state would rise with the
+probability with the robot's distance to where the clause's patient stands at the start (push
+and carry move it; the other verbs do not), among the completing nodes and among the rest, beside
+the within-tree AUC. A stop that judges the state would rise with the
 distance on leave (done = far from the patient) and fall with it on approach and touch.
 
     python benchmarks/stop_ranking.py --split test-2 --seed 7000 --count 60 [--model DIR]

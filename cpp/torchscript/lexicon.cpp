@@ -56,6 +56,23 @@ void expectShape(const at::Tensor& t, std::vector<int64_t> shape, const std::str
   }
 }
 
+/// `m` (put in eval mode) on a blank (1, size, size, 3) uint8 view: its output, or InputError
+/// naming the file when it fails on that input.
+at::Tensor probeView(torch::jit::Module& m, int size, const std::string& file, const std::string& what) {
+  m.eval();
+  c10::InferenceMode guard;
+  std::string msg;
+  try {
+    return m.forward({at::zeros({1, size, size, 3}, at::kByte)}).toTensor();
+  } catch (const c10::Error& e) {
+    msg = e.what_without_backtrace();
+  } catch (const std::exception& e) {
+    msg = e.what();
+  }
+  throw InputError(file + ": fails on a " + std::to_string(size) + " px " + what + " (" + msg.substr(0, msg.find('\n')) +
+                   ")");
+}
+
 template <typename T>
 T field(const Json& j, const std::string& key, const std::string& file) {
   if (!j.contains(key)) throw InputError(file + ": " + key + ": missing field");
@@ -113,24 +130,8 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     }
 
   cnn_ = loadModule(root / "cnn.pt", "CNN module");
-  cnn_.eval();
-  {
-    c10::InferenceMode guard;
-    at::Tensor probe = at::zeros({1, view_size, view_size, 3}, at::kByte);
-    at::Tensor f;
-    try {
-      f = cnn_.forward({probe}).toTensor();
-    } catch (const c10::Error& e) {
-      std::string msg = e.what_without_backtrace();
-      throw InputError((root / "cnn.pt").string() + ": fails on a " + std::to_string(view_size) + " px view (" +
-                       msg.substr(0, msg.find('\n')) + ")");
-    } catch (const std::exception& e) {
-      std::string msg = e.what();
-      throw InputError((root / "cnn.pt").string() + ": fails on a " + std::to_string(view_size) + " px view (" +
-                       msg.substr(0, msg.find('\n')) + ")");
-    }
-    expectShape(f, {1, scene_channels, grid, grid}, (root / "cnn.pt").string(), "its output");
-  }
+  expectShape(probeView(cnn_, view_size, (root / "cnn.pt").string(), "view"), {1, scene_channels, grid, grid},
+              (root / "cnn.pt").string(), "its output");
 
   // The fovea (absent in exports of models without one): its view and its CNN, checked on a blank view.
   if (m.contains("fovea")) {
@@ -143,16 +144,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
       throw InputError(where + ": size 8 to 1024 px, a positive extent and channels expected");
     const fs::path file = root / field<std::string>(fov, "file", where);
     fovea_ = loadModule(file, "fovea module");
-    fovea_.eval();
-    c10::InferenceMode guard;
-    at::Tensor f;
-    try {
-      f = fovea_.forward({at::zeros({1, fovea_size, fovea_size, 3}, at::kByte)}).toTensor();
-    } catch (const std::exception& e) {
-      std::string msg = e.what();
-      throw InputError(file.string() + ": fails on a " + std::to_string(fovea_size) + " px fovea (" +
-                       msg.substr(0, msg.find('\n')) + ")");
-    }
+    const at::Tensor f = probeView(fovea_, fovea_size, file.string(), "fovea");
     expectShape(f, {1, fovea_channels}, file.string(), "its output");
   }
 

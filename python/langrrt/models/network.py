@@ -155,12 +155,11 @@ class SceneNet(nn.Module):
     def uses_fovea(self) -> bool:
         return self.fovea is not None
 
-    def fovea_features(self, images: Tensor | None) -> Tensor | None:
-        """Fovea images (N, 64, 64, 3) uint8 -> (N, C_FOVEA), or None without a fovea."""
+    def fovea_features(self, images: Tensor) -> Tensor:
+        """Fovea images (N, 64, 64, 3) uint8 -> (N, C_FOVEA); callers render them only where
+        `uses_fovea`."""
         if self.fovea is None:
-            return None
-        if images is None:
-            raise ValueError("fovea: this network reads the fovea; no fovea images were given")
+            raise ValueError("fovea: this network has no fovea")
         return self.fovea(images)
 
     def initial_hidden(self, plan: Plan, batch: int) -> Tensor:
