@@ -3,7 +3,7 @@
 # make test:  setup + pytest + the C++ tests (ctest)
 # make bench: setup + the speed benchmark
 # make regress / make regress-bless: the regression suite; rewrite its goldens
-# make tables: the paper's four experiments (K = 200), figures and README tables, resumable
+# make tables: the paper's four experiments (K = 200), their figures and docs/experiments.md's tables, resumable
 # make sanitize: ASan + UBSan build, its tests, libFuzzer harnesses, a Python smoke run
 
 SHELL := /bin/bash
@@ -36,7 +36,8 @@ EXPORTS := export/default/torchscript/manifest.json export/default-bow/torchscri
 setup: apt $(PKG_STAMP) $(EXPORTS)
 
 export/%/torchscript/manifest.json: export/%/model.pt $(PKG_STAMP) python/langrrt/planning/export.py $(wildcard python/langrrt/models/*.py)
-	$(VENV)/bin/langrrt export --model export/$* > /dev/null
+	@echo "make setup: exporting export/$* as TorchScript for the C++ guide (about 10 s)"
+	@$(VENV)/bin/langrrt export --model export/$* > /dev/null
 
 apt:
 	@missing=""; for p in $(APT_PACKAGES); do \
@@ -55,12 +56,15 @@ apt:
 
 $(DEPS_STAMP): Makefile
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PIP) install -q --upgrade pip
-	$(PIP) install -q $(PY_PACKAGES)
+	@echo "make setup: installing the Python packages into $(VENV) (torch CPU, ray, ...: a few minutes the first time)"
+	@$(PIP) install -q --upgrade pip
+	@$(PIP) install -q $(PY_PACKAGES)
 	@touch $@
 
 $(PKG_STAMP): $(DEPS_STAMP) $(CORE_SOURCES)
-	$(PIP) install -q --no-build-isolation -e .
+	@echo "make setup: building the C++ core, langrrt._core, langrrt._torch and langrrt-plan into $(BUILD)"
+	@echo "            (minutes the first time; about 40 s on 2 cores after a change to one C++ file)"
+	@$(PIP) install -q --no-build-isolation -e .
 	@$(PY) -c "import langrrt._core" && touch $@
 
 demo: setup
@@ -73,7 +77,8 @@ test: setup
 bench: setup
 	$(VENV)/bin/langrrt bench
 
-# All four of the paper's tables, their figures (docs/) and the README's tables; resumes from out/eval.
+# All four of the paper's tables and their figures, written under docs/ (docs/experiments.md between its
+# markers; nothing else); resumes from out/eval.
 tables: setup
 	$(VENV)/bin/langrrt eval --all --count 200 --seed 7000 --workers 2 --results out/eval
 

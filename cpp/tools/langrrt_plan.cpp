@@ -3,10 +3,13 @@
 // oracle, and prints what `langrrt plan --json` prints. No Python at run time.
 #include <png.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -33,7 +36,7 @@ namespace {
 constexpr int kEpisodeVersion = 1;  ///< python/langrrt/io.py: EPISODE_VERSION
 
 const char* kUsage =
-    "usage: langrrt-plan --episode E --model EXPORT_DIR [--nodes N] [--seed S] [--json] [--out R.json] [--render PNG]\n"
+    "usage: langrrt-plan --episode E --model DIR [--nodes N] [--seed S] [--json] [--out R.json] [--render PNG]\n"
     "\n"
     "Plans an episode with an exported lexicon (langrrt export) as the planner's guide, in C++ with\n"
     "libtorch and no Python, and judges the returned path with the oracle.\n"
@@ -42,7 +45,8 @@ const char* kUsage =
     "(grab (red ball))): parsing English stays in Python (langrrt parse, langrrt maps).\n"
     "\n"
     "  --episode E       episode JSON (langrrt maps writes them)\n"
-    "  --model DIR       export folder with manifest.json (langrrt export --model M --out DIR)\n"
+    "  --model DIR       a model folder (model.pt, with its export in DIR/torchscript, as make setup and\n"
+    "                    langrrt export write it), or an export folder itself (manifest.json)\n"
     "  --nodes N         tree nodes to build (default 500)\n"
     "  --seed S          the planner's seed (default 0)\n"
     "  --json            print the result as one JSON line (the fields of langrrt plan --json)\n"
@@ -101,7 +105,7 @@ Args parseArgs(int argc, char** argv) {
     }
   }
   if (a.episode.empty()) throw InputError("--episode: required");
-  if (a.model.empty()) throw InputError("--model: required (an export folder: langrrt export)");
+  if (a.model.empty()) throw InputError("--model: required (a model folder, or an export folder: langrrt export)");
   return a;
 }
 
@@ -143,7 +147,84 @@ Json loadEpisode(const std::string& path) {
   return ep;
 }
 
+/// SHA-256 of a file's bytes, as hex (FIPS 180-4): the export records its weights' digest
+/// (python/langrrt/planning/export.py: model_digest), so a stale export is refused.
+std::string sha256File(const fs::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path.string() + ": cannot read");
+  std::string data((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  static const std::uint32_t k[64] = {
+      0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5, 0xd807aa98,
+      0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174, 0xe49b69c1, 0xefbe4786,
+      0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da, 0x983e5152, 0xa831c66d, 0xb00327c8,
+      0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967, 0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13,
+      0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85, 0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819,
+      0xd6990624, 0xf40e3585, 0x106aa070, 0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a,
+      0x5b9cca4f, 0x682e6ff3, 0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7,
+      0xc67178f2};
+  std::uint32_t h[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
+  const std::uint64_t bits = static_cast<std::uint64_t>(data.size()) * 8;
+  data.push_back(static_cast<char>(0x80));
+  while (data.size() % 64 != 56) data.push_back(0);
+  for (int i = 7; i >= 0; --i) data.push_back(static_cast<char>((bits >> (8 * i)) & 0xff));
+  auto rotr = [](std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); };
+  for (size_t off = 0; off < data.size(); off += 64) {
+    std::uint32_t w[64];
+    for (int i = 0; i < 16; ++i) {
+      const auto* b = reinterpret_cast<const unsigned char*>(data.data() + off + 4 * i);
+      w[i] = (std::uint32_t(b[0]) << 24) | (std::uint32_t(b[1]) << 16) | (std::uint32_t(b[2]) << 8) | b[3];
+    }
+    for (int i = 16; i < 64; ++i) {
+      const std::uint32_t s0 = rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
+      const std::uint32_t s1 = rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
+      w[i] = w[i - 16] + s0 + w[i - 7] + s1;
+    }
+    std::uint32_t v[8];
+    std::copy(h, h + 8, v);
+    for (int i = 0; i < 64; ++i) {
+      const std::uint32_t S1 = rotr(v[4], 6) ^ rotr(v[4], 11) ^ rotr(v[4], 25);
+      const std::uint32_t ch = (v[4] & v[5]) ^ (~v[4] & v[6]);
+      const std::uint32_t t1 = v[7] + S1 + ch + k[i] + w[i];
+      const std::uint32_t S0 = rotr(v[0], 2) ^ rotr(v[0], 13) ^ rotr(v[0], 22);
+      const std::uint32_t maj = (v[0] & v[1]) ^ (v[0] & v[2]) ^ (v[1] & v[2]);
+      const std::uint32_t t2 = S0 + maj;
+      std::copy_backward(v, v + 7, v + 8);
+      v[4] += t1;
+      v[0] = t1 + t2;
+    }
+    for (int i = 0; i < 8; ++i) h[i] += v[i];
+  }
+  char hex[65];
+  for (int i = 0; i < 8; ++i) std::snprintf(hex + 8 * i, 9, "%08x", h[i]);
+  return std::string(hex, 64);
+}
+
+/// The export folder `--model` names: the folder itself when it holds a manifest.json (an export
+/// folder), else its torchscript/ export (a model folder, as `langrrt plan --model` takes), which
+/// must have been written from that folder's very weights. InputError naming the model otherwise.
+std::string exportFolder(const std::string& model) {
+  const fs::path dir(model);
+  if (!fs::is_directory(dir)) throw InputError("model: " + model + ": no such directory");
+  if (fs::exists(dir / "manifest.json")) return model;
+  if (!fs::exists(dir / "model.pt"))
+    throw InputError("model: " + model + ": no model.pt or manifest.json (expected a model folder or an export folder)");
+  const fs::path exp = dir / "torchscript";
+  const std::string rerun = " (run: langrrt export --model " + model + ")";
+  if (!fs::exists(exp / "manifest.json")) throw InputError("model: " + model + ": no export in torchscript/" + rerun);
+  Json m;
+  try {
+    m = langrrt::readJsonFile((exp / "manifest.json").string(), "missing");
+  } catch (const InputError&) {
+    return exp.string();  // the Lexicon names what is wrong with the manifest
+  }
+  if (!m.is_object() || !m.contains("source_sha256") || !m["source_sha256"].is_string() ||
+      m["source_sha256"].get<std::string>() != sha256File(dir / "model.pt"))
+    throw InputError("model: " + model + ": the export in torchscript/ is not of these weights" + rerun);
+  return exp.string();
+}
+
 int run(const Args& a) {
+  const std::string exported = exportFolder(a.model);  // what is wrong with the model is said first
   const Json ep = loadEpisode(a.episode);
   std::unique_ptr<langrrt::World> world;
   std::unique_ptr<langrrt::Oracle> oracle;
@@ -154,7 +235,7 @@ int run(const Args& a) {
   } catch (const InputError& e) {
     throw InputError(a.episode + ": " + e.what());
   }
-  auto lexicon = std::make_shared<langrrt::Lexicon>(a.model);
+  auto lexicon = std::make_shared<langrrt::Lexicon>(exported);
   std::unique_ptr<langrrt::TorchGuide> guide;
   try {
     guide = std::make_unique<langrrt::TorchGuide>(lexicon, *world, tree);
@@ -178,6 +259,8 @@ int run(const Args& a) {
   r["moves"] = Json::array();
   for (const auto& m : o.moves) r["moves"].push_back({m.forward, m.lateral, m.turn, g[static_cast<int>(m.gripper)]});
   r["final_state"] = world->stateToJson(o.states.back());
+  r["states"] = Json::array();  // the path's world states: what langrrt judge and render read
+  for (const auto& s : o.states) r["states"].push_back(world->stateToJson(s));
   r["reason"] = o.success ? "" : o.reason;
   r["first_success_nodes"] = o.first_success_nodes ? Json(*o.first_success_nodes) : Json(nullptr);
   r["episode"] = a.episode;

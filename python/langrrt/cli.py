@@ -37,6 +37,18 @@ _positive = _int_at_least(1, "a count")
 _seed = _int_at_least(0, "a seed")
 
 
+def _model_folder(folder: str | None, flag: str = "model") -> str | None:
+    """A model folder named on the command line, checked before anything else is read, so that
+    the error names it first ("model: DIR: no model.pt"), not the episode it was to plan."""
+    if folder is None:
+        return None
+    if not Path(folder).is_dir():
+        raise UsageError(f"{flag}: {folder}: no such folder")
+    if not (Path(folder) / "model.pt").is_file():
+        raise UsageError(f"{flag}: {folder}: no model.pt (a folder written by langrrt train)")
+    return folder
+
+
 def _backend_flags(p) -> None:
     """--backend and --ray-address (langrrt.parallel), for the commands that run a task per episode."""
     from .parallel import BACKENDS
@@ -65,6 +77,7 @@ def cmd_demos(args) -> int:
 
     t0 = time.perf_counter()
     if args.from_model:
+        _model_folder(args.from_model, "--from-model")
         from .models.dagger import write_model_demos
 
         written, zero, failed = write_model_demos(args.from_model, args.split, args.count, args.seed, args.out,
@@ -83,6 +96,42 @@ def cmd_demos(args) -> int:
     return 0
 
 
+def _state_of(raw, world, path: str):
+    """The state to draw from --state: a state, a plan result (langrrt plan --out, langrrt-plan
+    --out: its final state), or a list of states ({"states": [...]} too: the last)."""
+    what = "state"
+    if isinstance(raw, dict) and "final_state" in raw:
+        raw, what = raw["final_state"], "final_state"
+    elif isinstance(raw, dict) and "states" in raw and "robot" not in raw:
+        raw, what = raw["states"], "states"
+    if isinstance(raw, list):
+        if not raw:
+            raise _core.InputError(f"{path}: {what}: expected a non-empty list of states")
+        raw, what = raw[-1], f"{what}[{len(raw) - 1}]"
+    try:
+        return world.state_from_json(raw)
+    except _core.InputError as e:
+        raise _core.InputError(f"{path}: {what}{str(e).removeprefix('state')}") from None
+
+
+def _path_of(raw, path: str) -> list:
+    """The robot poses to draw from --path: a list of [x, y, ...] points, a plan result (its
+    "path"), or states ({"states": [...]}: each robot's pose)."""
+    if isinstance(raw, dict) and "path" in raw:
+        raw = raw["path"]
+    elif isinstance(raw, dict) and "states" in raw:
+        states = raw["states"]
+        if not isinstance(states, list) or not all(isinstance(st, dict) and isinstance(st.get("robot"), dict)
+                                                   for st in states):
+            raise _core.InputError(f"{path}: states: expected a list of states with a robot")
+        raw = [st["robot"].get("pose") for st in states]
+    if not isinstance(raw, list) or not raw or not all(
+            isinstance(p, list) and len(p) >= 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                        for v in p[:2]) for p in raw):
+        raise _core.InputError(f"{path}: path: expected a list of [x, y, ...] points")
+    return raw
+
+
 def cmd_render(args) -> int:
     from .io import load_world, read_json
     from .render import render_state, save_png
@@ -90,18 +139,9 @@ def cmd_render(args) -> int:
     ep, world = load_world(args.episode)
     state, paths = None, []
     if args.state:
-        raw = read_json(args.state, "state file")
-        try:
-            state = world.state_from_json(raw)
-        except _core.InputError as e:
-            raise _core.InputError(f"{args.state}: {e}") from None
+        state = _state_of(read_json(args.state, "state file"), world, args.state)
     if args.path:
-        raw = read_json(args.path, "path file")
-        if isinstance(raw, dict) and "path" in raw:
-            raw = raw["path"]
-        if not isinstance(raw, list) or not all(isinstance(p, list) and len(p) >= 2 for p in raw):
-            raise _core.InputError(f"{args.path}: path: expected a list of [x, y, ...] points")
-        paths.append(raw)
+        paths.append(_path_of(read_json(args.path, "path file"), args.path))
     image = render_state(world, state, paths, px_per_m=args.px_per_m)
     save_png(args.out, image)
     print(f"wrote {args.out} ({image.shape[1]}x{image.shape[0]})")
@@ -145,10 +185,11 @@ def cmd_judge(args) -> int:
     if not ep.get("tree"):
         raise UsageError(f"{args.episode}: tree: the episode has no command to judge")
     raw = read_json(args.states, "states file")
-    if isinstance(raw, dict) and "states" in raw:
+    if isinstance(raw, dict) and "states" in raw:  # {"states": [...]}, or what langrrt plan --out writes
         raw = raw["states"]
     if not isinstance(raw, list) or not raw:
-        raise UsageError(f"{args.states}: expected a non-empty list of states (or {{\"states\": [...]}})")
+        raise UsageError(f"{args.states}: expected a non-empty list of states, {{\"states\": [...]}}, "
+                         "or a plan result (langrrt plan --out)")
     states = []
     for i, st in enumerate(raw):
         try:
@@ -174,6 +215,7 @@ def cmd_plan(args) -> int:
     from .io import load_world, write_atomic
     from .planning.plan import plan
 
+    _model_folder(args.model)
     ep, world = load_world(args.episode)
     if args.planner != "rrt" and not ep.get("tree"):
         raise UsageError(f"{args.episode}: tree: the {args.planner} planner needs an episode with a command")
@@ -184,6 +226,7 @@ def cmd_plan(args) -> int:
         raise UsageError(f"{args.episode}: {e}") from None
     out = result.to_json(world)
     out.update({"episode": str(args.episode), "planner": args.planner, "seed": args.seed, "command": ep.get("command")})
+    out["states"] = [world.state_to_json(s) for s in result.states]  # the path's states: langrrt judge reads them
     if args.out:
         write_atomic(args.out, (json.dumps(out, indent=1) + "\n").encode())
     if args.render:
@@ -257,15 +300,15 @@ def cmd_eval(args) -> int:
     from .evaluation.tables import bar_plot, budget_plot, format_table, run_all, run_eval
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    _model_folder(args.model)
+    _model_folder(args.bow_model, "bow-model")
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
     if args.all:
         if args.experiment or args.budgets or args.plot or args.budget_plot or args.ompl_log:
             raise UsageError("--all: runs every experiment with its own budgets and figures (no --experiment, "
                              "--budgets, --plot, --budget-plot or --ompl-log)")
-        readme = Path(__file__).resolve().parents[2] / "README.md"
         res = run_all(args.count, args.seed, args.workers, models, args.results or "out/eval", args.docs,
-                      readme if readme.exists() else None, progress=not args.json, backend=args.backend,
-                      ray_address=args.ray_address)
+                      progress=not args.json, backend=args.backend, ray_address=args.ray_address)
         print(json.dumps(res) if args.json else "\n\n".join(format_table(r) for r in res.values()))
         return 0
     if not args.experiment:
@@ -301,6 +344,7 @@ def cmd_eval(args) -> int:
 def cmd_export(args) -> int:
     from .planning.export import export_dir, export_model
 
+    _model_folder(args.model)
     args.out = args.out or str(export_dir(args.model))
     try:
         manifest = export_model(args.model, args.out)
@@ -318,9 +362,14 @@ def cmd_explain(args) -> int:
     from .evaluation.explain import explain
     from .io import load_world
 
+    _model_folder(args.model)
     ep, _ = load_world(args.episode)
+
+    def progress(line: str) -> None:  # explain takes about 10 s: say what it is doing (stderr)
+        print(f"explain: {line}", file=sys.stderr, flush=True)
+
     try:
-        drawn = explain(ep, args.out, model=args.model, nodes=args.nodes, seed=args.seed)
+        drawn = explain(ep, args.out, model=args.model, nodes=args.nodes, seed=args.seed, progress=progress)
     except _core.InputError as e:
         raise UsageError(f"{args.episode}: {e}") from None
     if args.json:
@@ -339,6 +388,7 @@ def cmd_diagnose(args) -> int:
 
     if not args.data and not args.episodes:
         raise UsageError("diagnose: give --data (demonstrations), --episodes (episode files), or both")
+    _model_folder(args.model)
     if args.data and not Path(args.data).is_dir():
         raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
     net = load_cached(args.model)
@@ -531,11 +581,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="the paper's experiments: every planner on the same fresh episodes")
     ev.add_argument("--experiment", choices=["concepts", "generalisation", "sentences", "paraphrases"])
     ev.add_argument("--all", action="store_true",
-                    help="every experiment and planner: JSON under --results, figures and docs/tables.md under --docs, "
-                         "the README's tables between their markers (what make tables runs)")
+                    help="every experiment and planner: JSON under --results; the figures, and the tables between their "
+                         "markers in experiments.md, under --docs (what make tables runs)")
     ev.add_argument("--results", help="keep each episode's outcome in this folder as it finishes, and resume from it "
                                       "(default with --all: out/eval)")
-    ev.add_argument("--docs", default="docs", help="with --all: where the figures and tables.md go")
+    ev.add_argument("--docs", default="docs", help="with --all: where the figures and experiments.md's tables go")
     ev.add_argument("--planners", default="rnn,bow,ours,oracle")
     ev.add_argument("--nodes", type=_positive, help="planner budget (default: the experiment's, 500 or 600)")
     ev.add_argument("--count", type=_positive, default=200, help="episodes per column")

@@ -1,7 +1,8 @@
 """`make demo`: the bundled episode planned by RRT+Oracle and, when the default model is there,
 by the compositional network (ours), with renders of their searches.
 
-The episode is the first test-2 episode of seed 0 that moves something (push, carry, grab, open)
+The picture (`figure`) draws each plan as `langrrt explain` draws its map panel
+(render.draw_plan). The episode is the first test-2 episode of seed 0 that moves something (push, carry, grab, open)
 and that RRT+Oracle carries out within 500 nodes (a deterministic choice: the same episode, trees
 and paths on every machine).
 """
@@ -10,10 +11,39 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import textwrap
+
 from .. import _core
 from ..episodes.scenario import generate_episode
 from ..planning.plan import default_model, plan
-from ..render import render_state, save_png, side_by_side
+
+
+def _verdict(r) -> str:
+    return "satisfied" if r.success else f"not satisfied ({r.reason})" if r.reason else "not satisfied"
+
+
+def figure(world: _core.World, episode: dict, plans: list, path: str | Path) -> None:
+    """The demo's picture: the command above, one panel a planner, each titled with the planner
+    and its verdict, the tree and the returned path over the map at the start, the robot and the
+    objects at the path's end drawn faint, the start and the end marked, a legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..render import draw_plan, save_figure
+
+    xmin, ymin, xmax, ymax = world.bounds
+    aspect = (ymax - ymin) / (xmax - xmin)
+    width = 5.5 * len(plans)
+    fig, axes = plt.subplots(1, len(plans), figsize=(width, 5.5 * aspect + 1.4), squeeze=False)
+    for ax, (name, r) in zip(axes[0], plans):
+        title = "\n".join(textwrap.wrap(f"{name}: {_verdict(r)}", 50) +
+                          [f"{r.nodes} nodes, a path of {len(r.moves)} moves"])
+        draw_plan(ax, world, r, title, px_per_m=100.0)
+    fig.suptitle(f"\u201c{episode['command']}\u201d   {episode['tree']}", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    save_figure(fig, path, dpi=90)
 
 
 def _summary(name: str, r) -> str:
@@ -58,7 +88,7 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) 
         print(f"command: {ep['command']}")
         print(f"tree:    {ep['tree']}")
         print(_summary("RRT+Oracle", oracle))
-        panels = [render_state(world, tree=oracle.tree, paths=[oracle.path])]
+        plans = [("RRT+Oracle", oracle)]
         try:
             model = default_model("ours")
         except _core.InputError:
@@ -67,10 +97,11 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) 
         if model:
             ours = plan(ep, "ours", nodes=nodes, seed=0, world=world, model=model)
             print(_summary(f"ours (the compositional network as guide, {ours.guide} guide)", ours))
-            panels.append(render_state(world, tree=ours.tree, paths=[ours.path]))
+            plans.append((f"Ours ({ours.guide} guide)", ours))
             _standalone(ep, model, nodes, Path(out))
-        save_png(out, side_by_side(panels))
-        print(f"wrote {out} (the search trees and chosen paths: RRT+Oracle" + (", then ours)" if model else ")"))
+        figure(world, ep, plans, out)
+        print(f"wrote {out} (each planner's search tree and returned path, the robot and objects at its end "
+              "drawn faint: " + ", then ".join(name for name, _ in plans) + ")")
         return 0
     print(f"error: no test-2 episode of seed {seed} was solved in {nodes} nodes")
     return 1

@@ -84,7 +84,7 @@ def figure(world: _core.World, result, snapshots: list[Snapshot], title: str, pa
     import matplotlib.pyplot as plt
 
     from ..models.view import SCENE_PPM, SCENE_SIZE
-    from ..render import render_state, save_figure
+    from ..render import draw_plan, save_figure
 
     shown = [snapshots[0], snapshots[-1]] if len(snapshots) > 1 else [snapshots[0]]
     scenes = [world.observe_scene(s.state, SCENE_SIZE, SCENE_PPM) for s in shown]  # what the network saw there
@@ -106,10 +106,9 @@ def figure(world: _core.World, result, snapshots: list[Snapshot], title: str, pa
         ax.set_ylim(max(extent[2], ymin - 0.6), min(extent[3], ymax + 0.6))
         ax.axis("off")
     # Row 1: the map with the tree and the path; the scene view at the start and at the end.
-    ax = fig.add_axes((0.02, 1 - top + 0.02, 0.3, top - 0.1))
-    ax.imshow(render_state(world, result.final_state, tree=result.tree, paths=[result.path], px_per_m=40.0))
-    ax.set_title(f"tree ({result.nodes} nodes) and path ({len(result.moves)} moves)", fontsize=8)
-    ax.axis("off")
+    ax = fig.add_axes((0.02, 1 - top + 0.06, 0.3, top - 0.14))
+    draw_plan(ax, world, result, f"tree ({result.nodes} nodes) and path ({len(result.moves)} moves)", px_per_m=40.0)
+    ax.title.set_fontsize(8)
     panels = 1
     for k, (s, scene) in enumerate(zip(shown, scenes)):
         ax = fig.add_axes((0.35 + 0.33 * k, 1 - top + 0.02, 0.3, top - 0.1))
@@ -142,8 +141,11 @@ def figure(world: _core.World, result, snapshots: list[Snapshot], title: str, pa
     return {"width": int(round(width * dpi)), "height": int(round(height * dpi)), "panels": panels}
 
 
-def explain(episode: dict, out: str | Path, model: str | None = None, nodes: int = 500, seed: int = 1) -> dict:
-    """Plan `episode` with the learned planner and draw its attention maps; returns what was drawn."""
+def explain(episode: dict, out: str | Path, model: str | None = None, nodes: int = 500, seed: int = 1,
+            progress=None) -> dict:
+    """Plan `episode` with the learned planner and draw its attention maps; returns what was drawn.
+    `progress` (a callable taking a line), once the inputs are checked: what it is doing."""
+    say = progress or (lambda line: None)
     from ..planning.plan import DEFAULTS, default_model, load_cached, plan
 
     if not episode.get("tree"):
@@ -153,7 +155,10 @@ def explain(episode: dict, out: str | Path, model: str | None = None, nodes: int
     net = load_cached(folder)
     if getattr(net, "view", "") != "scene":
         raise _core.InputError(f"model: {folder} is not a scene-view model (explain draws the scene view's maps)")
+    _core.Oracle(world, episode["tree"])  # a bad tree is refused before any progress line
+    say(f"planning with {folder} ({nodes} nodes)")
     result = plan(episode, "ours", nodes=nodes, seed=seed, world=world, model=folder)
+    say(f"the word maps along the returned path ({len(result.moves)} moves), then the figure")
     snaps = along_path(net, episode, world, result.states, float(DEFAULTS.get("stop_threshold", 0.5)))
     verdict = {True: "success", False: "failure", None: "no verdict"}[result.success]
     title = f"{episode.get('command') or episode['tree']}  —  {verdict}" + (f": {result.reason}" if result.reason else "")
