@@ -4,7 +4,9 @@ The grammar is over word classes; the parser adds, per sentence, one lexical rul
 candidate class, so a word outside the lexicon gets the class the grammar expects where it stands.
 Relations attach to the nearest noun phrase on their left and nest to the right ("the ball below
 the triangle near the cup" is the ball below (the triangle near the cup)), so every command has
-exactly one tree.
+exactly one tree. An adjective after its noun ("the ball that is red", once the parser has dropped
+"that is") takes the noun before the adjectives in front of it: "the small ball that is red" is
+(small (red ball)), the order the generator writes.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ GRAMMAR_RULES = """
 S -> SENT | SENT S
 SENT -> V NP | VD NP | VD NP PP
 NP -> NB | NB R NP
-NB -> N | A NB
+NB -> NH | A NB
+NH -> N | NH A
 A -> C | Z
 PP -> P NP
 """
@@ -61,8 +64,12 @@ def tree_from_parse(t) -> Node:
         return Node(t[1][0], (tree_from_parse(t[0]), tree_from_parse(t[2])))
     if label == "NB":
         if len(t) == 1:
-            return Node(t[0][0])
+            return tree_from_parse(t[0])
         return Node(t[0][0][0], (tree_from_parse(t[1]),))
+    if label == "NH":
+        if len(t) == 1:
+            return Node(t[0][0])
+        return Node(t[1][0][0], (tree_from_parse(t[0]),))
     if label == "PP":
         return Node(t[0][0], (tree_from_parse(t[1]),))
     raise ValueError(f"unexpected constituent {label}")

@@ -23,6 +23,11 @@ TEXT = {"left_of": "left of", "right_of": "right of", "top_of": "on top of", "bo
         "on_the_left_of": "on the left of", "on_the_right_of": "on the right of", "near": "near",
         "above": "above", "below": "below", "towards": "towards", "away_from": "away from"}
 
+#: British words and spellings, read as the American ones WordNet (3.0, American) lists: "grey" is
+#: WordNet's gray, a British trolley its handcart (WordNet's trolley is a streetcar).
+BRITISH = {"colour": "color", "colours": "colors", "coloured": "colored", "grey": "gray", "greyish": "grayish",
+           "trolley": "handcart", "trolleys": "handcarts"}
+
 #: The word classes, in the order ties between WordNet matches are broken.
 CLASSES = {"verb": VERBS, "noun": NOUNS, "color": COLORS, "size": SIZES, "relation": RELATIONS,
            "preposition": PREPOSITIONS}

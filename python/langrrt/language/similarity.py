@@ -7,9 +7,11 @@ on leave, "huge" on yellow), so the method is more careful:
   seize.v.01 / catch.v.04 / take.v.04 ..., not grab.v.04 "obtain illegally");
 - a word is compared only within the class the grammar expects where it stands, and only through
   its senses of the right part of speech: verbs and nouns by path similarity in the hypernym graph;
-  colours through the word's noun senses that are colours (crimson.n.01 is a kind of red.n.01);
+  colours through the word's noun senses that are colours, accepted only as kinds of the anchor
+  (crimson.n.01 is a kind of red.n.01, grey a sibling of black), or an adjective's synonyms' (golden: gold);
   sizes through the adjective clusters (huge.s.01 is similar to large.a.01, which is big);
-- senses are weighted by their rank (WordNet lists frequent senses first), so a rare sense cannot
+- a verb is read through its senses that take an object (WordNet's verb frames), as a command's verb
+  does; senses are weighted by their rank (WordNet lists frequent senses first), so a rare sense cannot
   outvote the common one;
 - a phrasal verb, whose place in the verb hierarchy is often shallow, counts as close to an anchor
   when its gloss starts with the anchor's own verb ("pick up: take and lift upward"), since the
@@ -27,8 +29,8 @@ from .lexicon import COLORS, NOUNS, SIZES, VERBS
 from .wordnet import wordnet
 
 #: Lowest score accepted as a match, per class (path similarity: 1 the same sense, 0.5 one link
-#: apart, 0.33 two). Colours need a direct link: two links reach a sibling (grey is not black).
-THRESHOLDS = {"verb": 0.3, "noun": 0.33, "color": 0.4, "size": 0.5}
+#: apart, 0.33 two). A colour must also be a kind of the anchor (see _score_colour).
+THRESHOLDS = {"verb": 0.3, "noun": 0.33, "color": 0.2, "size": 0.5}
 #: Weight of the k-th sense (0-based) of a word: 1 / (1 + RANK_DECAY * k).
 RANK_DECAY = 0.15
 #: Score of a phrasal verb's sense whose gloss begins with one of the anchor's verbs.
@@ -40,7 +42,8 @@ ANCHORS = {
         "grab": ["seize.v.01", "catch.v.04", "grab.v.03", "grasp.v.01", "take.v.04", "pick_up.v.01"],
         "approach": ["approach.v.01"],
         "touch": ["touch.v.01"],
-        "open": ["open.v.01"],
+        # Opening a cup here is taking its lid off, which uncovers it (uncover.v.01 "make visible").
+        "open": ["open.v.01", "uncover.v.01"],
         "leave": ["leave.v.01", "exit.v.01"],
         "carry": ["transport.v.02", "carry.v.02"],
     },
@@ -50,7 +53,8 @@ ANCHORS = {
         "ball": ["ball.n.01", "sphere.n.05"],
         "triangle": ["triangle.n.01"],
         "quadrilateral": ["quadrilateral.n.01"],
-        "house": ["house.n.01", "building.n.01"],
+        # A house here is a small building that shelters: hut, hovel and tent are kinds of shelter.n.01.
+        "house": ["house.n.01", "building.n.01", "shelter.n.01"],
         "cart": ["cart.n.01", "handcart.n.01", "wagon.n.01"],
     },
     "color": {c: [f"{c}.n.01"] for c in COLORS if c != "orange"} | {"orange": ["orange.n.02"]},
@@ -78,8 +82,22 @@ class Match:
     via: str  #: the WordNet sense that made the match, for the report
 
 
+#: WordNet's verb frames with a thing as object ("Somebody ----s something", "... something PP").
+TRANSITIVE_FRAMES = frozenset({8, 11, 14, 15, 16, 21, 31})
+
+
 def _senses(word: str, pos: str):
-    return wordnet().synsets(word, pos)
+    """The word's senses in rank order; a verb's, only those that take an object where it has
+    any: a command's verb has one, and "slide" is skid.v.04 and slither.v.01 (no object) before
+    slide.v.03 "move smoothly along a surface" (slide something), a kind of move.v.02 like push."""
+    senses = wordnet().synsets(word, pos)
+    if pos != "v":
+        return senses
+    def frames(s):
+        own = [lemma.frame_ids() for lemma in s.lemmas() if lemma.name().lower() == word.lower()]
+        return set(own[0] if own else s.frame_ids())
+    transitive = [s for s in senses if frames(s) & TRANSITIVE_FRAMES]
+    return transitive or senses
 
 
 @functools.lru_cache(maxsize=None)
@@ -87,15 +105,49 @@ def _anchor(name: str):
     return wordnet().synset(name)
 
 
-def _colour_senses(word: str):
-    """The word's noun senses that are colours, in rank order."""
+def _colour_nouns(word: str):
     wn = wordnet()
     colour = wn.synset("color.n.01")
-    out = []
-    for s in wn.synsets(word, "n"):
-        if colour in s.closure(lambda x: x.hypernyms()):
-            out.append(s)
+    return [s for s in wn.synsets(word, "n") if colour in s.closure(lambda x: x.hypernyms())]
+
+
+def _colour_senses(word: str):
+    """(sense, rank) of the word's noun senses that are colours; for a word with none, the colour
+    senses of the synonyms in its adjective senses about colour (golden is in aureate.s.02 "the
+    color of gold" with gold, whose gold.n.03 is a yellow), ranked by the adjective sense they came
+    through. Only senses whose gloss speaks of colour: "dark" is in black.s.03, but that is "evil"."""
+    wn = wordnet()
+    own = _colour_nouns(word)
+    if own:
+        return [(s, rank) for rank, s in enumerate(own)]
+    out, seen = [], set()
+    for rank, adj in enumerate(wn.synsets(word, "a") + wn.synsets(word, "s")):
+        if not re.search(r"\bcolou?r", adj.definition()):
+            continue
+        for lemma in adj.lemma_names():
+            if lemma == word:
+                continue
+            for s in _colour_nouns(lemma):
+                if s not in seen:
+                    seen.add(s)
+                    out.append((s, rank))
     return out
+
+
+def _score_colour(word: str, anchors) -> tuple[float, str, bool]:
+    """A colour matches only its own kinds (crimson.n.01 is a red, tangerine.n.03 a reddish
+    orange, so an orange): a sibling or a parent is a different colour (grey is not black), scored
+    for the refusal's report but never accepted."""
+    best, via, ok = 0.0, "", False
+    for s, rank in _colour_senses(word):
+        weight = 1.0 / (1.0 + RANK_DECAY * rank)
+        up = set(s.closure(lambda x: x.hypernyms())) | {s}
+        for a in anchors:
+            sim = path_similarity(s, a) * weight
+            kind = a in up
+            if (kind, sim) > (ok, best):
+                best, via, ok = sim, s.name(), kind
+    return best, via, ok
 
 
 def _gloss_head(definition: str) -> str:
@@ -103,12 +155,31 @@ def _gloss_head(definition: str) -> str:
     return m.group(1) if m else ""
 
 
+@functools.lru_cache(maxsize=None)
+def _ancestors(s, simulate_root: bool) -> dict:
+    """NLTK's own distances from a sense to its hypernyms, kept: the index scores thousands of
+    words against the same anchors, and NLTK recomputes both sides at every comparison."""
+    return s._shortest_hypernym_paths(simulate_root)
+
+
+def path_similarity(s, a) -> float:
+    """Synset.path_similarity (NLTK's, with its simulated root for verbs), from kept distances."""
+    if s == a:
+        return 1.0
+    # Synset._needs_root: every part of speech but WordNet 3.0's nouns (it rereads the data file's
+    # header at every call to learn the version, which is most of a path similarity's time).
+    simulate = s.pos() != "n" or a.pos() != "n"
+    ds, da = _ancestors(s, simulate), _ancestors(a, simulate)
+    d = min((d1 + da[x] for x, d1 in ds.items() if x in da), default=None)
+    return 0.0 if d is None or d < 0 else 1.0 / (d + 1)
+
+
 def _score_graph(senses, anchors) -> tuple[float, str]:
     best, via = 0.0, ""
     for rank, s in enumerate(senses):
         weight = 1.0 / (1.0 + RANK_DECAY * rank)
         for a in anchors:
-            sim = 1.0 if s == a else (s.path_similarity(a) or 0.0)
+            sim = path_similarity(s, a)
             if sim * weight > best:
                 best, via = sim * weight, s.name()
     return best, via
@@ -129,19 +200,20 @@ def _score_size(word: str, anchors) -> tuple[float, str]:
     return best, via
 
 
-@functools.lru_cache(maxsize=4096)
-def best_match(word: str, word_class: str) -> Match | None:
-    """The lexicon word of `word_class` closest to `word` by WordNet, or None if none is close
-    enough. `word` uses underscores for multi-word expressions (pick_up)."""
+def scores(word: str, word_class: str) -> list[tuple[float, str, str, bool]]:
+    """(score, WordNet sense, lexicon word, accepted) for every lexicon word of `word_class`, the
+    closest first (ties in lexicon order). `word` uses underscores for multi-word expressions."""
     if word_class not in ANCHORS:
-        return None
-    scores = []
+        return []
+    out = []
     for lex, names in ANCHORS[word_class].items():
         anchors = [_anchor(n) for n in names]
         if word_class == "size":
             score, via = _score_size(word, anchors)
+            ok = score >= THRESHOLDS["size"]
         elif word_class == "color":
-            score, via = _score_graph(_colour_senses(word), anchors)
+            score, via, kind = _score_colour(word, anchors)
+            ok = kind and score >= THRESHOLDS["color"]
         else:
             senses = _senses(word, _POS[word_class])
             score, via = _score_graph(senses, anchors)
@@ -150,13 +222,22 @@ def best_match(word: str, word_class: str) -> Match | None:
                     if _gloss_head(s.definition()) in GLOSS_VERBS[lex]:
                         score, via = GLOSS_SCORE / (1.0 + RANK_DECAY * rank), s.name()
                         break
-        scores.append((score, via, lex))
-    order = {w: i for i, w in enumerate(list(ANCHORS[word_class]))}
-    scores.sort(key=lambda t: (-t[0], order[t[2]]))
-    score, via, lex = scores[0]
-    if score < THRESHOLDS[word_class]:
+            ok = score >= THRESHOLDS[word_class]
+        out.append((round(score, 3), via, lex, ok))
+    order = {w: i for i, w in enumerate(ANCHORS[word_class])}
+    out.sort(key=lambda t: (-t[3], -t[0], order[t[2]]))
+    return out
+
+
+@functools.lru_cache(maxsize=4096)
+def best_match(word: str, word_class: str) -> Match | None:
+    """The lexicon word of `word_class` closest to `word` by WordNet, or None if none is close
+    enough. Reads WordNet: the parser asks the index (language/index.py) built from it instead."""
+    ranked = scores(word, word_class)
+    if not ranked or not ranked[0][3]:
         return None
-    return Match(lex, round(score, 3), via)
+    score, via, lex, _ = ranked[0]
+    return Match(lex, score, via)
 
 
 def is_motion_verb(word: str) -> bool:
