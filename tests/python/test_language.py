@@ -160,3 +160,11 @@ def test_the_digest_follows_wordnet_and_the_lexicon(tmp_path, monkeypatch):
     second = index_module.digest()
     lexicon.write_text("VERBS = ('push', 'pull')\n")
     assert len({first, second, index_module.digest()}) == 3
+
+
+def test_bench_reports_both_parse_timings():
+    from langrrt.evaluation.bench import bench_parse
+
+    r = bench_parse(quick=True)
+    assert r["parse_unknown_s"] > 0 and r["parse_lexicon_s"] > 0
+    assert r["parse_ratio"] == round(r["parse_unknown_s"] / r["parse_lexicon_s"], 2)

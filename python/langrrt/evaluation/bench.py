@@ -113,7 +113,8 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     scene = bench_scene(seconds, quick)
     cpp = bench_torchscript(quick)
     ranks = bench_ranks(seconds, quick)
-    return {**planner, **scene, **cpp, **ranks,
+    parsing = bench_parse(quick)
+    return {**planner, **scene, **cpp, **ranks, **parsing,
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -127,6 +128,34 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
         "node_pipeline_ratio": round(pipe / py_pipe_rate, 2),
         "observations_per_s": round(obs, 1),
     }
+
+
+#: The same command with three words outside the lexicon (shove, crimson, building) and without.
+PARSE_UNKNOWN = "shove the crimson cube near the building"
+PARSE_LEXICON = "push the red block near the house"
+
+
+def bench_parse(quick: bool = False) -> dict:
+    """`langrrt parse` as a user runs it, a fresh process each time, with three unknown words and
+    with lexicon words only, interleaved; the WordNet index is made first, so it is its reading,
+    not its one-time build, that is timed."""
+    import subprocess
+    import sys
+
+    from ..language.index import index
+
+    index()
+    runs = 1 if quick else 3
+    times = {PARSE_UNKNOWN: [], PARSE_LEXICON: []}
+    for _ in range(runs):
+        for text in times:
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "langrrt", "parse", text], check=True, capture_output=True)
+            times[text].append(time.perf_counter() - t)
+    unknown, lexicon = (float(np.median(times[k])) for k in (PARSE_UNKNOWN, PARSE_LEXICON))
+    return {"parse_unknown_s": round(unknown, 3), "parse_lexicon_s": round(lexicon, 3),
+            "parse_ratio": round(unknown / lexicon, 2),
+            "parse_workload": {"unknown": PARSE_UNKNOWN, "lexicon": PARSE_LEXICON, "runs": runs}}
 
 
 class _TrivialGuide(_core.Guide):
@@ -366,6 +395,10 @@ def format_bench(r: dict) -> str:
         f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network; "
         f"egocentric {r['node_eval_ms_egocentric']:.3f} ms ({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
     ]
+    if "parse_ratio" in r:
+        lines.append(f"langrrt parse      {r['parse_unknown_s']:>12.3f} s with three unknown words, {r['parse_lexicon_s']:.3f} s "
+                     f"with lexicon words   x{r['parse_ratio']}   (a fresh process each, median of "
+                     f"{r['parse_workload']['runs']}: '{r['parse_workload']['unknown']}')")
     if "train_steps_per_s_2_ranks" in r:
         lines.append(f"training, ranks    {r['train_steps_per_s_2_ranks']:>12,.0f}   steps/s on two gloo ranks (torchrun), "
                      f"one rank {r['train_steps_per_s_1_rank']:,.0f}   x{r['train_ranks_speedup']}   (one thread a rank; "
