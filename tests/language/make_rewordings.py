@@ -20,7 +20,6 @@ import numpy as np
 from langrrt.io import write_atomic
 from langrrt.language.grammar import sample_command
 from langrrt.language.lexicon import RELATIONS
-from langrrt.language.tree import Node
 
 OUT = Path(__file__).with_name("rewordings.jsonl")
 PER_CATEGORY = 32
