@@ -1,4 +1,4 @@
-"""The README's grounding table from `langrrt diagnose --episodes DIR --json` outputs.
+"""The grounding tables (docs/models.md, docs/notes.md) from `langrrt diagnose --episodes DIR --json` outputs.
 
     python benchmarks/grounding_table.py "shipped=out/diag-default-test-2.json" "leaves=out/diag-leaves-test-2.json"
 

@@ -114,9 +114,9 @@ class LangRRT : public ompl::base::Planner {
   ObservationSpec obs_spec_;                    ///< observation size for guides that want images
   std::vector<uint8_t> obs_;                    ///< observation buffer
   Configuration probe_;                         ///< the sample being queried
-  double step_size_ = 0.15;                     ///< longest translation of an RRT steer (m); calibrated, see README
+  double step_size_ = 0.15;                     ///< longest translation of an RRT steer (m); calibrated, see docs/experiments.md
   int voronoi_samples_ = 8;                     ///< K: uniform samples per selection
-  double gripper_toggle_ = 0.3;                 ///< chance an RRT move also toggles the gripper; calibrated, see README
+  double gripper_toggle_ = 0.3;                 ///< chance an RRT move also toggles the gripper; calibrated, see docs/experiments.md
   double stop_threshold_ = 0.5;                 ///< stop probability that completes a clause
   double tempering_ = 1.0;                      ///< selection weight is q^tempering
   int max_nodes_ = 500;                         ///< node budget

@@ -149,3 +149,99 @@ def test_eval_prints_the_table_and_json(tmp_path):
         assert im.size[0] > 300
     r = run("eval", "--experiment", "concepts", "--planners", "astar", "--count", "1")
     assert r.returncode == 2 and "unknown planner 'astar'" in r.stderr
+
+
+@pytest.fixture(scope="module")
+def commanded(tmp_path_factory):
+    """An episode with a command, and what `langrrt plan --out` writes for it."""
+    from langrrt.episodes.scenario import generate_episode
+
+    folder = tmp_path_factory.mktemp("planned")
+    ep = folder / "ep.json"
+    ep.write_text(json.dumps(generate_episode("test-2", 7000, 0)))
+    r = run("plan", "--episode", str(ep), "--planner", "oracle", "--nodes", "200", "--out", str(folder / "plan.json"))
+    assert r.returncode == 0, r.stderr
+    return ep, folder / "plan.json"
+
+
+def test_judge_and_render_read_what_plan_writes(commanded, tmp_path):
+    ep, planned = commanded
+    result = json.loads(planned.read_text())
+    assert len(result["states"]) == len(result["path"]) == len(result["moves"]) + 1
+    assert result["states"][-1] == result["final_state"]
+    r = run("judge", "--episode", str(ep), "--states", str(planned), "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["satisfied"] == result["success"]
+    # --state takes a plan result (its final state), a state, or {"states": [...]} (the last); --path a plan result.
+    (tmp_path / "final.json").write_text(json.dumps(result["final_state"]))
+    (tmp_path / "states.json").write_text(json.dumps({"states": result["states"]}))
+    images = []
+    for state in (planned, tmp_path / "final.json", tmp_path / "states.json"):
+        out = tmp_path / f"{state.stem}.png"
+        r = run("render", "--episode", str(ep), "--state", str(state), "--path", str(planned), "--out", str(out))
+        assert r.returncode == 0, r.stderr
+        images.append(decode_png(out.read_bytes()))
+    assert all(np.array_equal(images[0], im) for im in images[1:])
+    bare = tmp_path / "bare.png"
+    assert run("render", "--episode", str(ep), "--out", str(bare)).returncode == 0
+    assert not np.array_equal(decode_png(bare.read_bytes()), images[0])  # the path is drawn
+
+
+@pytest.mark.parametrize("args, message", [
+    (["judge", "--states", "{states}"], None),
+    (["render", "--state", "{bad}", "--out", "{out}"], "{bad}: state.robot.pose: missing field"),
+    (["render", "--path", "{bad}", "--out", "{out}"], "{bad}: path: expected a list of [x, y, ...] points"),
+    (["judge", "--states", "{empty}"], "{empty}: expected a non-empty list of states"),
+])
+def test_bad_state_and_path_files_exit_2_naming_the_file(args, message, commanded, tmp_path, capsys):
+    ep, planned = commanded
+    files = {"states": str(planned), "bad": str(tmp_path / "bad.json"), "empty": str(tmp_path / "empty.json"),
+             "out": str(tmp_path / "x.png")}
+    (tmp_path / "bad.json").write_text('{"robot": {}}')
+    (tmp_path / "empty.json").write_text('{"states": []}')
+    code = main([args[0], "--episode", str(ep), *[a.format(**files) for a in args[1:]]])
+    err = capsys.readouterr().err
+    if message is None:
+        assert code == 0
+        return
+    assert code == 2 and err.count("\n") == 1 and message.format(**files) in err, err
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("command", [
+    ["plan", "--planner", "ours"], ["explain", "--out", "x.png"], ["eval", "--experiment", "concepts"],
+    ["diagnose", "--episodes", "eps"], ["export"],
+])
+def test_a_missing_model_folder_is_named_first(command, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    episode = [] if command[0] in ("eval", "diagnose", "export") else ["--episode", "missing.json"]
+    assert main([command[0], *episode, "--model", "NODIR", *command[1:]]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: model: NODIR: no such folder") and err.count("\n") == 1, err
+    (tmp_path / "empty").mkdir()
+    assert main([command[0], *episode, "--model", "empty", *command[1:]]) == 2
+    assert capsys.readouterr().err.startswith("error: model: empty: no model.pt")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]  # nothing written
+
+
+def test_the_end_of_a_path_is_drawn_faint_over_its_start():
+    import langrrt
+    from langrrt.render import render_start_end, render_state
+
+    world = langrrt.World(room(obj(0, "block", 3.2, 3.3, size="big", color="red")))
+    start = world.initial_state()
+    end = start
+    for _ in range(6):
+        end = world.extend(end, (0.15, 0.0, 0.0)) or end
+    assert end.robot_pose != start.robot_pose
+    assert np.array_equal(render_start_end(world, start, start, px_per_m=50), render_state(world, start, px_per_m=50))
+    both = render_start_end(world, start, end, px_per_m=50).astype(int)
+    at_start, at_end = (render_state(world, s, px_per_m=50).astype(int) for s in (start, end))
+    ends = np.abs(at_end - at_start).max(axis=2) > 60  # where the robot stands at the end and not at the start
+    ends &= np.abs(at_start - at_start[0, 0]).max(axis=2) < 5  # over floor at the start
+    assert ends.sum() > 20
+    faint = both[ends]
+    assert (np.abs(faint - at_start[ends]).max(axis=1) > 10).mean() > 0.9  # drawn: not the bare floor
+    assert (np.abs(faint - at_end[ends]).max(axis=1) > 10).mean() > 0.3  # faint: much of it not as drawn at the end
+    assert np.array_equal(both[~ends & (np.abs(at_end - at_start).max(axis=2) == 0)],
+                          at_start[~ends & (np.abs(at_end - at_start).max(axis=2) == 0)])  # the rest is the start

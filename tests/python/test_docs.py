@@ -5,7 +5,7 @@ the code names a section of docs/design.md, every link between the documents res
 
 A `sh` block's lines `$ COMMAND` are commands (a trailing backslash continues one); each must exit
 0, or the status its `# exit N` comment names, and one that fails must say so in one line on
-stderr and print nothing. The lines after a command are what it prints: where the block is marked
+stderr, print nothing and write nothing. The lines after a command are what it prints: where the block is marked
 `<!-- output checked -->` they must equal its stdout, line for line (`…` stands for any text). A
 block marked `<!-- not run: WHY -->` is not run. `python` blocks run as scripts. Each document's
 blocks run in order in a fresh folder that sees the repository's export/ and tests/ (as the
@@ -99,6 +99,7 @@ def test_every_command_shown_runs_and_prints_what_the_document_shows(doc, env, t
         cmds = commands(b["body"])
         assert cmds, f"{where}: an sh block with no `$ ` command"
         for cmd, status, shown in cmds:
+            before = sorted(tmp_path.rglob("*"))
             r = subprocess.run(["bash", "-c", cmd], cwd=tmp_path, env=env, capture_output=True, text=True,
                                timeout=600)
             assert r.returncode == status, f"{where}: `{cmd}` exited {r.returncode}, not {status}:\n{r.stderr[-2000:]}"
@@ -106,6 +107,7 @@ def test_every_command_shown_runs_and_prints_what_the_document_shows(doc, env, t
                 lines = r.stderr.strip().splitlines()
                 assert len(lines) == 1 and lines[0].startswith("error: ") and r.stdout == "", \
                     f"{where}: `{cmd}` fails without one clear line: {r.stderr!r}"
+                assert sorted(tmp_path.rglob("*")) == before, f"{where}: `{cmd}` failed and wrote something"
             if b["marker"] == "output checked":
                 printed = r.stdout.rstrip("\n").split("\n") if r.stdout.strip() else []
                 assert matches(shown, printed), f"{where}: `{cmd}` printed\n{r.stdout}\nnot what is shown:\n" + \

@@ -40,6 +40,7 @@ def test_explain_draws_one_panel_per_word_at_the_start_and_the_returned_node(tmp
     r = subprocess.run([sys.executable, "-m", "langrrt", "explain", "--episode", str(ep), "--model", str(model),
                         "--out", str(png), "--nodes", "60", "--json"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    assert r.stderr.startswith("explain: planning with") and "then the figure" in r.stderr  # it says what it does
     drawn = json.loads(r.stdout)
     words = Plan.of(parse(json.loads(ep.read_text())["command"]).tree).words
     assert drawn["steps"] > 0 and drawn["panels"] == 3 + 2 * words and drawn["nodes"] == 60

@@ -370,4 +370,4 @@ print(r.nodes, (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) * 102
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     nodes, per_node = r.stdout.split()
-    assert int(nodes) == 100000 and float(per_node) < 2048  # measured: about 990 bytes (README)
+    assert int(nodes) == 100000 and float(per_node) < 2048  # measured: about 990 bytes (docs/design.md §5)

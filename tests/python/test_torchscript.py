@@ -135,8 +135,8 @@ def test_langrrt_plan_prints_what_langrrt_plan_json_prints(exports, episode_file
                          "--nodes", "80", "--seed", "2", "--json", "--guide", "python"], capture_output=True, text=True)
     assert py.returncode == 0, py.stderr
     want = json.loads(py.stdout)
-    for key in ("success", "nodes", "iterations", "path", "moves", "final_state", "reason", "first_success_nodes",
-                "planner", "seed", "command"):
+    for key in ("success", "nodes", "iterations", "path", "moves", "states", "final_state", "reason",
+                "first_success_nodes", "planner", "seed", "command"):
         assert got[key] == want[key], key
     assert got["guide"] == "torchscript" and want["guide"] == "python"
     from PIL import Image
@@ -218,3 +218,28 @@ def test_an_episode_the_lexicon_cannot_compose_or_a_bad_flag_is_named(exports, e
     assert r.returncode == 2 and "tree" in r.stderr and str(bad) in r.stderr
     r = _run_plan("--episode", episode_file, "--model", exports["compositional"], "--nodes", "many")
     assert r.returncode == 2 and "--nodes" in r.stderr
+
+
+def test_langrrt_plan_takes_a_model_folder_as_langrrt_plan_does_and_refuses_a_stale_export(exports, episode_file,
+                                                                                          tmp_path):
+    model = tmp_path / "model"
+    model.mkdir()
+    shutil.copy(MODELS["compositional"] / "model.pt", model / "model.pt")
+    r = _run_plan("--episode", episode_file, "--model", model, "--nodes", 40)
+    assert r.returncode == 2 and r.stderr.startswith(f"error: model: {model}: no export in torchscript/")
+    assert f"langrrt export --model {model}" in r.stderr
+    shutil.copytree(exports["compositional"], model / "torchscript")
+    via_model = _run_plan("--episode", episode_file, "--model", model, "--nodes", 40, "--json")
+    via_export = _run_plan("--episode", episode_file, "--model", model / "torchscript", "--nodes", 40, "--json")
+    assert via_model.returncode == 0 and via_export.returncode == 0, via_model.stderr + via_export.stderr
+    a, b = json.loads(via_model.stdout), json.loads(via_export.stdout)
+    assert a.pop("model") == str(model) and b.pop("model") == str(model / "torchscript")
+    a.pop("seconds"), b.pop("seconds")
+    assert a == b
+    (model / "model.pt").write_bytes((model / "model.pt").read_bytes() + b"\0")  # new weights: the export is stale
+    r = _run_plan("--episode", episode_file, "--model", model, "--nodes", 40)
+    assert r.returncode == 2 and "the export in torchscript/ is not of these weights" in r.stderr and r.stdout == ""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = _run_plan("--episode", tmp_path / "missing.json", "--model", empty)
+    assert r.returncode == 2 and r.stderr.startswith(f"error: model: {empty}: no model.pt or manifest.json")

@@ -93,7 +93,7 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) 
             model = default_model("ours")
         except _core.InputError:
             model = None
-            print("ours: no default model under export/default (train one: see the README)")
+            print("ours: no default model under export/default (train one: see docs/models.md)")
         if model:
             ours = plan(ep, "ours", nodes=nodes, seed=0, world=world, model=model)
             print(_summary(f"ours (the compositional network as guide, {ours.guide} guide)", ours))
