@@ -9,7 +9,7 @@ text (parse), plans of mutated episodes, export folders (a mutated manifest.json
 loaded through langrrt._torch), and `langrrt` command lines (in-process, with --out files).
 
 It counts, and all must be 0: crashes (a worker process killed by a signal; the input that did it
-is reported), hangs (an input over its time limit), exceptions other than the project's input
+is reported), hangs (an input over its CPU-time limit, or ten times that in wall time), exceptions other than the project's input
 errors (InputError, ParseError, TreeSyntaxError, EpisodeError; a usage error's exit status 2 on
 the command line), and outputs written despite an error (an --out file after a failed command).
 Inputs are drawn from one seeded generator per input (seed, index), so any finding replays alone:
@@ -36,7 +36,13 @@ from pathlib import Path
 import numpy as np
 
 KINDS = [("map", 30), ("state", 20), ("tree", 15), ("text", 12), ("plan", 5), ("cli", 17.8), ("export", 0.2)]
-LIMIT_S = {"map": 5, "state": 5, "tree": 5, "text": 10, "plan": 20, "cli": 30, "export": 30}
+#: Per-input limits in CPU seconds of the worker (user + system, all its threads): a loaded machine
+#: stretches wall time, not CPU time, so only a real hang (or a runaway loop) reaches them. The
+#: slowest honest inputs take about a tenth of these (a text with an unknown word, ~1 s; a plan, ~2 s).
+LIMIT_S = {"map": 10, "state": 10, "tree": 10, "text": 30, "plan": 60, "cli": 90, "export": 90}
+#: A hang that sleeps (blocked on a lock or a pipe) spends no CPU: wall time this many times the
+#: CPU limit also counts as a hang.
+WALL_FACTOR = 10
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -271,18 +277,23 @@ class Campaign:
 
     def guarded(self, index: int) -> tuple[str, str] | None:
         kind, _ = self.case(index)
+        signal.signal(signal.SIGPROF, _alarm)
         signal.signal(signal.SIGALRM, _alarm)
-        signal.alarm(LIMIT_S[kind])
+        signal.setitimer(signal.ITIMER_PROF, LIMIT_S[kind])
+        signal.setitimer(signal.ITIMER_REAL, LIMIT_S[kind] * WALL_FACTOR)
+        cpu0, wall0 = time.process_time(), time.perf_counter()
         try:
             problem = self.run(index)
         except _Hang:
-            return "hang", f"{kind} #{index}: over {LIMIT_S[kind]} s"
+            return "hang", (f"{kind} #{index}: over {LIMIT_S[kind]} s of CPU or {LIMIT_S[kind] * WALL_FACTOR} s of wall time "
+                            f"({time.process_time() - cpu0:.1f} s CPU, {time.perf_counter() - wall0:.1f} s wall)")
         except self.expected:
             problem = None
         except Exception as e:  # noqa: BLE001 (counting them is the point)
             return "exception", f"{kind} #{index}: {type(e).__name__}: {str(e)[:160]}"
         finally:
-            signal.alarm(0)
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            signal.setitimer(signal.ITIMER_REAL, 0)
         return ("stray", problem) if problem and "despite" in problem else (("exception", problem) if problem else None)
 
 
@@ -318,7 +329,8 @@ def campaign(count: int, seed: int, workers: int, only: int | None = None) -> di
             for start, stop in todo:
                 log = tmp / f"progress-{start}.log"
                 p = subprocess.Popen([sys.executable, __file__, "--worker", str(seed), str(start), str(stop), str(log),
-                                      str(tmp)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                                      str(tmp)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                     env={**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"})
                 procs.append((p, start, stop, log))
             todo = []
             for p, start, stop, log in procs:

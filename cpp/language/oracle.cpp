@@ -26,7 +26,15 @@ bool relationAxis(const std::string& rel, Vec2* axis) {
   return true;
 }
 
+OracleThresholds& mutableOracleThresholds() {
+  static OracleThresholds thresholds;
+  return thresholds;
+}
+
 }  // namespace
+
+const OracleThresholds& oracleThresholds() { return mutableOracleThresholds(); }
+void setOracleThresholds(const OracleThresholds& t) { mutableOracleThresholds() = t; }
 
 Oracle::Oracle(const World& world, const std::string& tree, const WorldState& initial)
     : world_(world), initial_(initial) {
@@ -78,7 +86,7 @@ std::vector<int> Oracle::denote(const CommandNode& np) const {
   const std::vector<int> objs = denote(np.children[0]), lands = denote(np.children[1]);
   Vec2 axis;
   const bool directional = relationAxis(np.word, &axis);
-  const double cos_cone = std::cos(kRelationConeDeg * kPi / 180.0);
+  const double cos_cone = std::cos(oracleThresholds().relation_cone_deg * kPi / 180.0);
   for (int o : objs) {
     const Vec2 po{initial_.objects[o].pose.x, initial_.objects[o].pose.y};
     for (int l : lands) {
@@ -89,7 +97,7 @@ std::vector<int> Oracle::denote(const CommandNode& np) const {
         const double len = norm(d);
         ok = len > 1e-9 && dot(d, axis) / len >= cos_cone;
       } else {
-        ok = objectDistance(initial_, o, l) <= kNearDistance;
+        ok = objectDistance(initial_, o, l) <= oracleThresholds().near_distance;
       }
       if (ok) {
         out.push_back(o);
@@ -126,20 +134,20 @@ bool Oracle::holds(const Clause& c, const WorldState& st, const WorldState& en, 
       for (int y : c.landmarks) {
         if (y == x) continue;
         const double before = objectDistance(st, x, y), after = objectDistance(en, x, y);
-        if (c.preposition == "towards" ? after <= before - kMoveDistance : after >= before + kMoveDistance) return true;
+        if (c.preposition == "towards" ? after <= before - oracleThresholds().move_distance : after >= before + oracleThresholds().move_distance) return true;
       }
       return false;
     };
     bool ok = false;
-    if (c.verb == "approach") ok = robotDistance(en, x) <= kApproachDistance;
-    else if (c.verb == "touch") ok = robotDistance(en, x) <= kTouchDistance;
+    if (c.verb == "approach") ok = robotDistance(en, x) <= oracleThresholds().approach_distance;
+    else if (c.verb == "touch") ok = robotDistance(en, x) <= oracleThresholds().touch_distance;
     else if (c.verb == "grab") ok = en.robot.holding == x && !en.robot.holding_lid;
     else if (c.verb == "open") ok = en.objects[x].lid == Lid::Off;
     else if (c.verb == "leave") {
       const double d = robotDistance(en, x);
-      ok = d >= kLeaveDistance && d > robotDistance(st, x);
-    } else if (c.verb == "push") ok = !(held & (std::uint64_t{1} << x)) && moved() >= kMoveDistance && destination();
-    else if (c.verb == "carry") ok = en.robot.holding == x && !en.robot.holding_lid && moved() >= kMoveDistance && destination();
+      ok = d >= oracleThresholds().leave_distance && d > robotDistance(st, x);
+    } else if (c.verb == "push") ok = !(held & (std::uint64_t{1} << x)) && moved() >= oracleThresholds().move_distance && destination();
+    else if (c.verb == "carry") ok = en.robot.holding == x && !en.robot.holding_lid && moved() >= oracleThresholds().move_distance && destination();
     if (ok) return true;
   }
   return false;
@@ -152,24 +160,24 @@ std::string Oracle::explain(const Clause& c, const WorldState& st, const WorldSt
   const std::string& X = c.patient_text;
   const double moved = std::hypot(en.objects[x].pose.x - st.objects[x].pose.x, en.objects[x].pose.y - st.objects[x].pose.y);
   if (c.verb == "approach")
-    return "the robot ends " + meters(robotDistance(en, x)) + " from " + X + ", needs at most " + meters(kApproachDistance);
+    return "the robot ends " + meters(robotDistance(en, x)) + " from " + X + ", needs at most " + meters(oracleThresholds().approach_distance);
   if (c.verb == "touch")
-    return "the robot ends " + meters(robotDistance(en, x)) + " from " + X + ", needs contact (under " + meters(kTouchDistance) + ")";
+    return "the robot ends " + meters(robotDistance(en, x)) + " from " + X + ", needs contact (under " + meters(oracleThresholds().touch_distance) + ")";
   if (c.verb == "grab") return X + " is not held at the end";
   if (c.verb == "open") return X + "'s lid is " + (en.objects[x].lid == Lid::On ? "still on" : "not there (it has no lid)");
   if (c.verb == "leave") {
     const double d = robotDistance(en, x), d0 = robotDistance(st, x);
-    if (d < kLeaveDistance) return "the robot ends " + meters(d) + " from " + X + ", needs at least " + meters(kLeaveDistance);
+    if (d < oracleThresholds().leave_distance) return "the robot ends " + meters(d) + " from " + X + ", needs at least " + meters(oracleThresholds().leave_distance);
     return "the robot ends " + meters(d) + " from " + X + ", no farther than where it began (" + meters(d0) + ")";
   }
   if (c.verb == "push" && (held & (std::uint64_t{1} << x))) return X + " was held: pushing means not holding it";
   if (c.verb == "carry" && !(en.robot.holding == x && !en.robot.holding_lid)) return X + " is not held at the end";
-  if (moved < kMoveDistance) return X + " moved " + meters(moved) + ", needs " + meters(kMoveDistance);
+  if (moved < oracleThresholds().move_distance) return X + " moved " + meters(moved) + ", needs " + meters(oracleThresholds().move_distance);
   if (!c.preposition.empty()) {
     const int y = c.landmarks.front() == x && c.landmarks.size() > 1 ? c.landmarks[1] : c.landmarks.front();
     const double before = objectDistance(st, x, y), after = objectDistance(en, x, y);
     return "the distance from " + X + " to " + c.landmark_text + " went from " + meters(before) + " to " + meters(after) +
-           ", needs to " + (c.preposition == "towards" ? "fall" : "rise") + " by " + meters(kMoveDistance);
+           ", needs to " + (c.preposition == "towards" ? "fall" : "rise") + " by " + meters(oracleThresholds().move_distance);
   }
   return "not satisfied";
 }

@@ -20,16 +20,24 @@
 
 namespace langrrt {
 
-// Thresholds, each with the predicate it belongs to (metres, hull to hull unless said).
-constexpr double kApproachDistance = 0.3;   ///< approach X: the robot ends within this of X
-constexpr double kTouchDistance = 0.01;     ///< touch X: the robot ends within this of X (contact)
-constexpr double kLeaveDistance = 1.0;      ///< leave X: the robot ends at least this far from X
-constexpr double kMoveDistance = 0.3;       ///< push/carry X: X's centre moves at least this, and
-                                            ///< with towards/away from Y, X-Y distance changes by it
-constexpr double kNearDistance = 0.6;       ///< relation near: within this of the landmark
-constexpr double kRelationConeDeg = 40.0;   ///< left of / above ...: direction landmark→object within
-                                            ///< this many degrees of the relation's axis (10° margin
-                                            ///< either side of the diagonals, so no pair is in two)
+/// The oracle's thresholds, each with the predicate it belongs to (metres, hull to hull unless said).
+struct OracleThresholds {
+  double approach_distance = 0.3;   ///< approach X: the robot ends within this of X
+  double touch_distance = 0.01;     ///< touch X: the robot ends within this of X (contact)
+  double leave_distance = 1.0;      ///< leave X: the robot ends at least this far from X
+  double move_distance = 0.3;       ///< push/carry X: X's centre moves at least this, and
+                                    ///< with towards/away from Y, X-Y distance changes by it
+  double near_distance = 0.6;       ///< relation near: within this of the landmark
+  double relation_cone_deg = 40.0;  ///< left of / above ...: direction landmark→object within
+                                    ///< this many degrees of the relation's axis (10° margin
+                                    ///< either side of the diagonals, so no pair is in two)
+};
+
+/// The thresholds every Oracle reads: the defaults above, for the whole process. They change only
+/// through setOracleThresholds, which exists so that the regression suite can show that a changed
+/// threshold moves its goldens (never called while a plan runs; not thread-safe).
+const OracleThresholds& oracleThresholds();
+void setOracleThresholds(const OracleThresholds& t);
 
 /// Where a trajectory stands with respect to a command.
 struct OracleProgress {

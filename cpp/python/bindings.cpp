@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <map>
 
 #include "planner/bench.h"
 #include "world/errors.h"
@@ -496,13 +497,14 @@ PYBIND11_MODULE(_core, m) {
       "crop_cells: the cells of the crop that recomputes them, crop_px: (y0, y1, x0, x1) its pixels, "
       "whole: True where the whole CNN is as cheap}.");
   m.def("oracle_constants", []() {
+    const OracleThresholds& t = oracleThresholds();
     py::dict d;
-    d["approach_distance"] = kApproachDistance;
-    d["touch_distance"] = kTouchDistance;
-    d["leave_distance"] = kLeaveDistance;
-    d["move_distance"] = kMoveDistance;
-    d["near_distance"] = kNearDistance;
-    d["relation_cone_deg"] = kRelationConeDeg;
+    d["approach_distance"] = t.approach_distance;
+    d["touch_distance"] = t.touch_distance;
+    d["leave_distance"] = t.leave_distance;
+    d["move_distance"] = t.move_distance;
+    d["near_distance"] = t.near_distance;
+    d["relation_cone_deg"] = t.relation_cone_deg;
     return d;
   });
 
@@ -531,6 +533,37 @@ PYBIND11_MODULE(_core, m) {
     d["button_press_distance"] = p.button_press_distance;
     return d;
   });
+
+  m.def(
+      "_set_constant",
+      [](const std::string& name, double value) {
+        PhysicsParams p = physicsParams();
+        OracleThresholds t = oracleThresholds();
+        const std::map<std::string, double*> fields = {
+            {"box2d_scale", &p.box2d_scale}, {"move_duration", &p.move_duration},
+            {"linear_damping", &p.linear_damping}, {"angular_damping", &p.angular_damping},
+            {"friction", &p.friction}, {"density", &p.density},
+            {"penetration_tolerance", &p.penetration_tolerance}, {"button_press_distance", &p.button_press_distance},
+            {"approach_distance", &t.approach_distance}, {"touch_distance", &t.touch_distance},
+            {"leave_distance", &t.leave_distance}, {"move_distance", &t.move_distance},
+            {"near_distance", &t.near_distance}, {"relation_cone_deg", &t.relation_cone_deg}};
+        const auto it = fields.find(name);
+        if (it == fields.end()) {
+          std::string names;
+          for (const auto& [k, _] : fields) names += (names.empty() ? "" : ", ") + k;
+          throw InputError("constant: unknown '" + name + "' (expected one of " + names + ")");
+        }
+        if (!std::isfinite(value)) throw InputError("constant: " + name + " must be finite");
+        const double old = *it->second;
+        *it->second = value;
+        setPhysicsParams(p);
+        setOracleThresholds(t);
+        return old;
+      },
+      py::arg("name"), py::arg("value"),
+      "For the regression suite's sensitivity tests only: sets one physics constant or oracle "
+      "threshold for this process (every World and Oracle made after reads it) and returns the old "
+      "value. Not thread-safe; never while a plan runs.");
 
   m.def("shape_table", []() {
     py::list out;

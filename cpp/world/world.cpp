@@ -28,10 +28,15 @@ std::shared_ptr<const CollisionShape> shapeFor(Shape s, Size z, double shrink) {
 
 }  // namespace
 
-const PhysicsParams& physicsParams() {
-  static const PhysicsParams params;
+namespace {
+PhysicsParams& mutablePhysicsParams() {
+  static PhysicsParams params;
   return params;
 }
+}  // namespace
+
+const PhysicsParams& physicsParams() { return mutablePhysicsParams(); }
+void setPhysicsParams(const PhysicsParams& p) { mutablePhysicsParams() = p; }
 
 World::World(Map map) : map_(std::move(map)), scene_(map_) {
   // (validated at the end, with the map tolerances)

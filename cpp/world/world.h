@@ -33,7 +33,11 @@ struct PhysicsParams {
   double button_press_distance = 0.03;
 };
 
+/// The physics every World reads: the defaults above, for the whole process. They change only
+/// through setPhysicsParams, which exists so that the regression suite can show that a changed
+/// world constant moves its goldens (never called while a plan runs; not thread-safe).
 const PhysicsParams& physicsParams();
+void setPhysicsParams(const PhysicsParams& p);
 
 /// Why an extension produced nothing.
 enum class Outcome { Ok, RobotBlocked, HeldBlocked, ObjectBlocked, OutOfBounds };

@@ -1,19 +1,47 @@
 """The scripted regression suite (`make regress`, `make regress-bless`; `make test` runs it).
 
 A fixed set of episodes under tests/regression/episodes (every verb, seq, each generalisation
-split; each file the whole episode with the nodes and seed it is planned with), and golden outcomes
-in tests/regression/golden.json for each planner: plain RRT, RRT+Oracle, the Python guide with the
-default model, and `langrrt-plan` with its export. An outcome is the oracle's verdict, the node
-count, the returned path's moves and length, a hash of the path rounded to 1e-6 m, and the chosen
-node's stop probability.
+split; each file the whole episode with the nodes and seed it is planned with), planned by plain
+RRT, RRT+Oracle, the Python guide with the default model and `langrrt-plan` with its export. What
+is promised, and how it is checked (tests/regression/golden.json and network.json):
 
-The network's last bits depend on which vector kernels libtorch, oneDNN and MKL pick for the CPU,
-so the suite runs them pinned to AVX2 (ATEN_CPU_CAPABILITY, ONEDNN_MAX_CPU_ISA, MKL_CBWR) and one
-thread: the goldens then hold on any x86-64 machine with AVX2, not only on the one that wrote them.
+- **Exact, on every x86-64 machine**: the plans of plain RRT and RRT+Oracle (the oracle's verdict
+  and its reason, which prints the thresholds; nodes; the path's moves and length; hashes of the
+  path and of the whole tree rounded to 1e-6 m, so a changed contact anywhere shows). The world (Box2D, FCL,
+  the renderer), the oracle, the parser and OMPL are compiled without fast-math or FMA contraction
+  and use no vendor kernels, so their arithmetic is the same on every CPU: these held bit for bit on
+  AMD EPYC and on the Intel machine that wrote the goldens.
+- **Exact, on one machine**: the Python guide and `langrrt-plan` grow the same tree, so their
+  outcomes (path hash included) agree with each other in the same run. No golden is needed.
+- **The weights**: a digest of each module's parameters in model.pt (exact): any changed weight,
+  even one whose effect is below the CPU's rounding, fails the suite and names the module.
+- **The network, at a tolerance**: every exported module's outputs and the Python guide's numbers
+  on fixed inputs (network_golden.py), within network_golden.TOLERANCE of their scale.
+- **The learned plans, at a tolerance**: the verdict and the chosen node's stop probability of the
+  learned guide on each episode; at most LEARNED_FLIPS episodes may differ from the golden (in
+  verdict, or in stop probability by more than STOP_TOLERANCE).
+
+Why the learned trees are not pinned bit for bit: the network's last bits differ between CPUs, and
+a search tree turns a 1e-7 difference into another tree whenever a node's weighted selection or a
+contact lands on the other side of a boundary. The suite pins the kernels for its own runs
+(PINNED_ENV: ATen's AVX2 code, oneDNN limited to AVX2, MKL's COMPATIBLE branch, one thread), which
+makes runs repeatable on one machine, but it cannot make two CPUs agree. Measured (2026-12, AMD
+EPYC, AVX2, no AVX-512, against goldens from an Intel machine): all 40 RRT and RRT+Oracle outcomes
+held; 26 of 26 learned-guide paths changed, most by 1e-9 m (path hashes only), three by whole moves
+(seq-2 43 -> 41 moves). Each of the three kernel families changes the trees on its own when switched
+on one machine (ATen default vs AVX2, oneDNN SSE4.1 vs AVX2, MKL COMPATIBLE vs AUTO); and on the
+AMD machine MKL_CBWR=AVX2 gives bit for bit the results of MKL_CBWR=AUTO, as Intel documents for
+non-Intel CPUs ("the AUTO branch is used instead"): the AVX2 pin the goldens relied on did not pin
+MKL there. oneDNN's JIT kernels also pick their blocking from the caches they detect, which differ
+between CPUs. Across those kernel paths the network's outputs moved by at most 1.7e-5 of their
+scale, and each tree stayed within 1e-5 m of its twin for its first 15-300 nodes.
 
     python -m langrrt.evaluation.regress            # compare; a table of what changed; exit 1 on any change
     python -m langrrt.evaluation.regress --bless    # rewrite the goldens; the same table shows what moved
     python -m langrrt.evaluation.regress --select   # (re)write the episode files (seeds below)
+
+The kernels of PINNED_ENV are set only where the environment does not set them already, so the
+suite can be run on another kernel path (the tests do, as a stand-in for another CPU).
 """
 
 from __future__ import annotations
@@ -30,9 +58,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[3]
 SUITE = ROOT / "tests" / "regression"
 PLANNERS = ("rrt", "oracle", "python", "langrrt-plan")
-FIELDS = ("success", "nodes", "path_moves", "path_length_m", "path_sha", "stop_prob")
-#: Numerics pinned so that goldens hold across machines (see the module's comment).
-PINNED_ENV = {"ATEN_CPU_CAPABILITY": "avx2", "ONEDNN_MAX_CPU_ISA": "AVX2", "MKL_CBWR": "AVX2",
+EXACT = ("rrt", "oracle")  #: planners whose outcomes are golden bit for bit on every machine
+LEARNED = ("python", "langrrt-plan")  #: the learned guides: equal to each other, near their golden
+FIELDS = ("success", "nodes", "path_moves", "path_length_m", "path_sha", "stop_prob", "reason")
+TREE_FIELD = "tree_sha"  #: the exact planners' whole tree, hashed: a changed contact anywhere in it shows
+LEARNED_FIELDS = ("success", "stop_prob")  #: what the learned golden keeps
+LEARNED_FLIPS = 2  #: learned episodes that may differ from their golden (a CPU's rounding can flip a tree)
+STOP_TOLERANCE = 0.05  #: |stop probability - golden| beyond which a learned episode counts as differing
+FORMAT = 2  #: golden.json's layout
+#: Numerics pinned for the suite's own runs where the environment does not say otherwise (see above).
+PINNED_ENV = {"ATEN_CPU_CAPABILITY": "avx2", "ONEDNN_MAX_CPU_ISA": "AVX2", "MKL_CBWR": "COMPATIBLE",
               "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 NODES = 300  #: tree size of every plan in the suite
 #: (name, split, episode seed, index): one per verb, long clauses, seq, the generalisation splits.
@@ -68,16 +103,20 @@ def select_episodes() -> list[Path]:
     return written
 
 
+def _digest(rows) -> str:
+    return hashlib.sha256(json.dumps([[round(v, 6) for v in r] for r in rows]).encode()).hexdigest()[:16]
+
+
 def outcome(result: dict) -> dict:
-    """The golden fields of a `langrrt plan --json`-shaped result."""
-    path = [[round(v, 6) for v in p] for p in result["path"]]
+    """The golden fields of a `langrrt plan --json`-shaped result (and TREE_FIELD where it has a tree)."""
     from ..planning.plan import path_length
 
-    length = path_length(result["path"])
-    return {"success": result["success"], "nodes": result["nodes"], "path_moves": len(result["moves"]),
-            "path_length_m": round(length, 6),
-            "path_sha": hashlib.sha256(json.dumps(path).encode()).hexdigest()[:16],
-            "stop_prob": round(float(result["stop_prob"]), 6)}
+    out = {"success": result["success"], "nodes": result["nodes"], "path_moves": len(result["moves"]),
+           "path_length_m": round(path_length(result["path"]), 6), "path_sha": _digest(result["path"]),
+           "stop_prob": round(float(result["stop_prob"]), 6), "reason": result.get("reason", "")}
+    if result.get("tree"):
+        out[TREE_FIELD] = _digest(result["tree"])
+    return out
 
 
 def _plan_exe() -> str:
@@ -87,32 +126,47 @@ def _plan_exe() -> str:
     return str(exe)
 
 
-def run_suite(names: list[str] | None = None, planners: tuple = PLANNERS) -> dict:
-    """{episode: {planner: outcome}} for the suite's episodes (or those `names`)."""
-    import torch
-
-    from .. import _core
-    from ..planning.export import export_dir, fresh_export
-    from ..planning.plan import default_model, plan
-
-    torch.set_num_threads(1)
-    model = default_model("ours")
-    export = fresh_export(model)
-    if "langrrt-plan" in planners and export is None:
-        raise SystemExit(f"error: no export of the default model at {export_dir(model)} (make setup writes it)")
+def _episode_files(names: list[str] | None) -> list[Path]:
     files = sorted((SUITE / "episodes").glob("*.json"))
     if names:
         files = [f for f in files if f.stem in names]
         if not files:
             raise SystemExit(f"error: no regression episode named {', '.join(names)}")
+    return files
+
+
+def _default_export():
+    from ..planning.export import export_dir, fresh_export
+    from ..planning.plan import default_model
+
+    model = default_model("ours")
+    export = fresh_export(model)
+    if export is None:
+        raise SystemExit(f"error: no export of the default model at {export_dir(model)} (make setup writes it)")
+    return model, export
+
+
+def run_suite(names: list[str] | None = None, planners: tuple = PLANNERS, params: dict | None = None) -> dict:
+    """{episode: {planner: outcome}} for the suite's episodes (or those `names`); `params` set
+    planner tunables (as `plan(**params)`; the sensitivity tests change one)."""
+    import torch
+
+    from .. import _core
+    from ..planning.plan import plan
+
+    torch.set_num_threads(1)
+    params = params or {}
+    export = _default_export()[1] if "langrrt-plan" in planners else None
     out = {}
-    for f in files:
+    for f in _episode_files(names):
         ep = json.loads(f.read_text())
         nodes, seed = ep["regress"]["nodes"], ep["regress"]["plan_seed"]
         world = _core.World(ep["map"])
         row = {}
         for p in planners:
             if p == "langrrt-plan":
+                if params:
+                    raise SystemExit("error: --param: langrrt-plan is run with the planner's defaults only")
                 r = subprocess.run([_plan_exe(), "--episode", str(f), "--model", str(export), "--nodes", str(nodes),
                                     "--seed", str(seed), "--json"], capture_output=True, text=True, env=os.environ)
                 if r.returncode != 0:
@@ -120,15 +174,61 @@ def run_suite(names: list[str] | None = None, planners: tuple = PLANNERS) -> dic
                 row[p] = outcome(json.loads(r.stdout))
             else:
                 name, kw = ("ours", {"guide_path": "python"}) if p == "python" else (p, {})
-                res = plan(ep, name, nodes=nodes, seed=seed, world=world, **kw)
+                res = plan(ep, name, nodes=nodes, seed=seed, world=world, **kw, **params)
                 row[p] = outcome({"success": res.success, "nodes": res.nodes, "path": res.path, "moves": res.moves,
-                                  "stop_prob": res.stop_prob})
+                                  "stop_prob": res.stop_prob, "reason": res.reason,
+                                  "tree": res.tree if p in EXACT else None})
         out[f.stem] = row
     return out
 
 
-def changes(golden: dict, now: dict) -> list[tuple[str, str, str, object, object]]:
-    """(episode, planner, field, golden, now) for every outcome that moved."""
+def weight_digests(model: str | os.PathLike) -> dict:
+    """{module: sha256 of its parameters (names, shapes and bytes)} of a model folder's model.pt:
+    "cnn", "fovea", "head", "words.<word>_<arity>"."""
+    import torch
+
+    state = torch.load(Path(model) / "model.pt", map_location="cpu", weights_only=True)["model"]
+    digests: dict = {}
+    for name in sorted(state):
+        parts = name.split(".")
+        module = ".".join(parts[:2]) if parts[0] in ("words", "heads") else parts[0]
+        t = state[name].contiguous()
+        h = digests.setdefault(module, hashlib.sha256())
+        h.update(f"{name}:{t.dtype}:{tuple(t.shape)}:".encode())
+        h.update(t.numpy().tobytes())
+    return {m: h.hexdigest()[:16] for m, h in digests.items()}
+
+
+def network_outputs(names: list[str] | None = None, model=None, export=None) -> dict:
+    """{episode: {"modules": ..., "guide": ...}} and {"lexicon": {"modules": ...}}: network_golden's
+    outputs on the suite's fixed inputs, for the default model (or `model` with its `export`)."""
+    from .. import _core
+    from ..models.loading import load_model
+    from ..planning.plan import plan
+    from . import network_golden as ng
+
+    if model is None:
+        model, export = _default_export()
+    modules = ng.ExportedModules(Path(export))
+    net = load_model(model)
+    files = _episode_files(names)
+    out = {}
+    for f in files:
+        ep = json.loads(f.read_text())
+        path = plan(ep, "oracle", nodes=ep["regress"]["nodes"], seed=ep["regress"]["plan_seed"],
+                    world=_core.World(ep["map"]))
+        out[f.stem] = {"modules": ng.module_outputs(modules, ep, seed=0),
+                       "guide": ng.guide_chain(net, ep, path.states, path.moves)}
+    if not names:
+        first = json.loads(_episode_files(None)[0].read_text())
+        out["lexicon"] = {"modules": ng.lexicon_outputs(modules, first, seed=1), "guide": {}}
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Comparisons: each returns (episode, what, field, golden, now) for everything that moved.
+
+def exact_changes(golden: dict, now: dict) -> list[tuple]:
     diff = []
     for ep in sorted(set(golden) | set(now)):
         g, n = golden.get(ep, {}), now.get(ep, {})
@@ -136,11 +236,63 @@ def changes(golden: dict, now: dict) -> list[tuple[str, str, str, object, object
             if p not in n and ep in now:
                 continue  # not run this time (--planners)
             gf, nf = g.get(p, {}), n.get(p, {})
-            for field in FIELDS:
+            for field in FIELDS + (TREE_FIELD,):
                 if gf.get(field) != nf.get(field):
                     diff.append((ep, p, field, gf.get(field, "(none)"), nf.get(field, "(none)")))
     return diff
 
+
+def parity_changes(now: dict) -> list[tuple]:
+    """The Python guide and langrrt-plan disagree: no golden needed, they run on the same CPU."""
+    diff = []
+    for ep, row in sorted(now.items()):
+        if all(p in row for p in LEARNED):
+            a, b = (row[p] for p in LEARNED)
+            diff += [(ep, "langrrt-plan", f"{field} (vs python)", a[field], b[field]) for field in FIELDS
+                     if a[field] != b[field]]
+    return diff
+
+
+def learned_changes(golden: dict, now: dict) -> list[tuple]:
+    """Episodes whose learned verdict flipped or whose stop probability moved past STOP_TOLERANCE,
+    if there are more than LEARNED_FLIPS of them (else none: a CPU's rounding may do that much)."""
+    moved = []
+    for ep in sorted(set(golden) | set(now)):
+        g, row = golden.get(ep), now.get(ep, {})
+        n = next((row[p] for p in LEARNED if p in row), None)
+        if n is None and ep in now:
+            continue
+        if g is None or n is None:
+            moved.append((ep, "learned", "episode", "(none)" if g is None else "present", "(none)" if n is None else "present"))
+        elif g["success"] != n["success"]:
+            moved.append((ep, "learned", "success", g["success"], n["success"]))
+        elif abs(g["stop_prob"] - n["stop_prob"]) > STOP_TOLERANCE:
+            moved.append((ep, "learned", "stop_prob", g["stop_prob"], n["stop_prob"]))
+    return moved if len(moved) > LEARNED_FLIPS else []
+
+
+def weight_changes(golden: dict, now: dict) -> list[tuple]:
+    return [("model.pt", "weights", m, golden.get(m, "(none)"), now.get(m, "(none)"))
+            for m in sorted(set(golden) | set(now)) if golden.get(m) != now.get(m)]
+
+
+def network_changes(golden: dict, now: dict) -> list[tuple]:
+    from . import network_golden as ng
+
+    diff = []
+    for ep in sorted(now):
+        for kind in ("modules", "guide"):
+            diff += [(e, f"network/{kind}", name, g, n)
+                     for e, name, g, n in ng.compare(golden.get(ep, {}).get(kind, {}), now[ep][kind], ep, kind)]
+    return diff
+
+
+def learned_golden(now: dict) -> dict:
+    return {ep: {f: row["python"][f] for f in LEARNED_FIELDS} for ep, row in now.items() if "python" in row}
+
+
+# ---------------------------------------------------------------------------------------------
+# Reports and the command line
 
 def format_table(now: dict) -> str:
     lines = [f"{'episode':<16}" + "".join(f"{p:>22}" for p in PLANNERS)]
@@ -156,9 +308,31 @@ def format_table(now: dict) -> str:
 def format_changes(diff) -> str:
     if not diff:
         return "no outcome changed"
-    lines = [f"{len(diff)} outcome(s) changed:", f"  {'episode':<16}{'planner':<14}{'field':<15}{'golden':>20}  now"]
-    lines += [f"  {e:<16}{p:<14}{f:<15}{str(g):>20}  {n}" for e, p, f, g, n in diff]
+    lines = [f"{len(diff)} outcome(s) changed:", f"  {'episode':<16}{'planner':<16}{'field':<36}{'golden':>22}  now"]
+    lines += [f"  {e:<16}{p:<16}{f:<36}{str(g):>22}  {n}" for e, p, f, g, n in diff[:200]]
+    if len(diff) > 200:
+        lines.append(f"  ... and {len(diff) - 200} more")
     return "\n".join(lines)
+
+
+def _write(path: Path, text: str) -> None:
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as tmp:
+        tmp.write(text)
+    os.chmod(tmp.name, 0o644)
+    os.replace(tmp.name, path)
+
+
+def _pairs(items: list[str] | None, flag: str) -> dict:
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            out[name] = float(value) if sep else None
+        except ValueError:
+            out[name] = None
+        if out[name] is None:
+            raise SystemExit(f"error: {flag} {item!r}: expected NAME=NUMBER")
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -167,11 +341,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bless", action="store_true", help="rewrite the goldens with this run's outcomes")
     ap.add_argument("--select", action="store_true", help="rewrite the episode files from SELECTION")
     ap.add_argument("--golden", default=str(SUITE / "golden.json"), help="the goldens' file")
+    ap.add_argument("--network-golden", default=str(SUITE / "network.json"), help="the network goldens' file")
     ap.add_argument("--only", help="episodes to run, separated by commas (default: all)")
     ap.add_argument("--planners", default=",".join(PLANNERS), help="planners to run (default: all)")
+    ap.add_argument("--no-network", action="store_true", help="skip the network's goldens")
+    ap.add_argument("--model", help="check this model folder's network (with its export) instead of the default")
+    ap.add_argument("--param", action="append", metavar="NAME=VALUE", help="set a planner tunable (sensitivity tests)")
+    ap.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="set a world constant or oracle threshold for this run (sensitivity tests)")
     args = ap.parse_args(argv)
-    if any(os.environ.get(k) != v for k, v in PINNED_ENV.items()):  # before torch loads: its kernels are chosen once
-        os.execve(sys.executable, [sys.executable, "-m", "langrrt.evaluation.regress", *argv], {**os.environ, **PINNED_ENV})
+    missing = {k: v for k, v in PINNED_ENV.items() if k not in os.environ}
+    if missing:  # before torch loads: its kernels are chosen once
+        os.execve(sys.executable, [sys.executable, "-m", "langrrt.evaluation.regress", *argv], {**os.environ, **missing})
     if args.select:
         for p in select_episodes():
             print(f"wrote {p.relative_to(ROOT)}")
@@ -181,24 +362,64 @@ def main(argv: list[str] | None = None) -> int:
     if bad:
         print(f"error: --planners: unknown {', '.join(sorted(bad))} (expected {', '.join(PLANNERS)})", file=sys.stderr)
         return 2
-    now = run_suite(args.only.split(",") if args.only else None, planners)
-    golden_path = Path(args.golden)
+    from .. import _core
+
+    for name, value in _pairs(args.set, "--set").items():
+        try:
+            _core._set_constant(name, value)
+        except _core.InputError as e:
+            print(f"error: --set: {e}", file=sys.stderr)
+            return 2
+    names = args.only.split(",") if args.only else None
+    golden_path, network_path = Path(args.golden), Path(args.network_golden)
     golden = json.loads(golden_path.read_text()) if golden_path.exists() else {}
+    if golden and golden.get("format") != FORMAT:
+        if not args.bless:
+            print(f"error: {golden_path}: format {golden.get('format')!r}, expected {FORMAT} (make regress-bless)",
+                  file=sys.stderr)
+            return 2
+        # format 1 held every planner's exact outcome per episode: keep its exact planners' to compare
+        golden = {"exact": {ep: {p: o for p, o in row.items() if p in EXACT} for ep, row in golden.items()}}
+    params = _pairs(args.param, "--param")
+    now = run_suite(names, planners, params)
+    network_golden = json.loads(network_path.read_text()) if network_path.exists() and not args.no_network else {}
+    check_network = not args.no_network
+    model, export = (args.model, Path(args.model) / "torchscript") if args.model else _default_export()
+    net_now = network_outputs(names, model, export) if check_network else {}
+    weights_now = weight_digests(model) if check_network else {}
     print(format_table(now))
+    exact_now = {ep: {p: o for p, o in row.items() if p in EXACT} for ep, row in now.items()}
+    exact_golden = golden.get("exact", {})
+    if names or set(planners) != set(PLANNERS):
+        exact_golden = {ep: {p: o for p, o in row.items() if p in planners} for ep, row in exact_golden.items() if ep in now}
+    learned_g = {ep: o for ep, o in golden.get("learned", {}).items() if ep in now} if names else golden.get("learned", {})
+    diff = exact_changes(exact_golden, exact_now) + parity_changes(now)
+    if any(p in planners for p in LEARNED):
+        diff += learned_changes(learned_g, now)
+    if check_network:
+        diff += weight_changes(golden.get("weights", {}), weights_now) + network_changes(network_golden, net_now)
     if args.bless:
-        merged = {**golden, **{ep: {**golden.get(ep, {}), **row} for ep, row in now.items()}}
-        diff = changes(golden, merged)
-        with tempfile.NamedTemporaryFile("w", dir=golden_path.parent, delete=False, suffix=".tmp") as tmp:
-            tmp.write(json.dumps(merged, indent=1, sort_keys=True) + "\n")
-        os.replace(tmp.name, golden_path)
+        from . import network_golden as ng
+
+        disagree = parity_changes(now)
+        if disagree:  # nothing to bless: a golden cannot make the two guides agree
+            print(format_changes(disagree))
+            print("error: not blessed: the Python guide and langrrt-plan grew different trees", file=sys.stderr)
+            return 1
+
+        merged = {"format": FORMAT,
+                  "exact": {**golden.get("exact", {}),
+                            **{ep: {**golden.get("exact", {}).get(ep, {}), **row} for ep, row in exact_now.items()}},
+                  "learned": {**golden.get("learned", {}), **learned_golden(now)},
+                  "weights": weights_now if check_network else golden.get("weights", {})}
+        _write(golden_path, json.dumps(merged, indent=1, sort_keys=True) + "\n")
+        if check_network:
+            _write(network_path, ng.dumps({**network_golden, **net_now}))
         print(format_changes(diff))
-        print(f"wrote {golden_path}")
+        print(f"wrote {golden_path}" + (f" and {network_path}" if check_network else ""))
         return 0
-    if args.only or planners != PLANNERS:
-        golden = {ep: {p: o for p, o in row.items() if p in planners} for ep, row in golden.items() if ep in now}
-    diff = changes(golden, now)
     print(format_changes(diff))
-    for e, p, f, g, n in diff:
+    for e, p, f, g, n in diff[:50]:
         print(f"regression: {e} {p}: {f} is {n}, golden {g}", file=sys.stderr)
     return 1 if diff else 0
 
