@@ -36,7 +36,7 @@ EXPORTS := export/default/torchscript/manifest.json export/default-bow/torchscri
 setup: apt $(PKG_STAMP) $(EXPORTS)
 
 export/%/torchscript/manifest.json: export/%/model.pt $(PKG_STAMP) python/langrrt/planning/export.py $(wildcard python/langrrt/models/*.py)
-	@echo "make setup: exporting export/$* as TorchScript for the C++ guide (about 10 s)"
+	@echo "make setup: exporting export/$* as TorchScript for the C++ guide (a few seconds)"
 	@$(VENV)/bin/langrrt export --model export/$* > /dev/null
 
 apt:

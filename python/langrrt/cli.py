@@ -37,6 +37,10 @@ _positive = _int_at_least(1, "a count")
 _seed = _int_at_least(0, "a seed")
 
 
+#: The repository's docs/ folder (make tables writes there), wherever langrrt runs from.
+_DOCS = Path(__file__).resolve().parents[2] / "docs"
+
+
 def _model_folder(folder: str | None, flag: str = "model") -> str | None:
     """A model folder named on the command line, checked before anything else is read, so that
     the error names it first ("model: DIR: no model.pt"), not the episode it was to plan."""
@@ -585,7 +589,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "markers in experiments.md, under --docs (what make tables runs)")
     ev.add_argument("--results", help="keep each episode's outcome in this folder as it finishes, and resume from it "
                                       "(default with --all: out/eval)")
-    ev.add_argument("--docs", default="docs", help="with --all: where the figures and experiments.md's tables go")
+    ev.add_argument("--docs", default=str(_DOCS), help="with --all: where the figures and experiments.md's tables go "
+                                                    "(default: the repository's docs/, from any working directory)")
     ev.add_argument("--planners", default="rnn,bow,ours,oracle")
     ev.add_argument("--nodes", type=_positive, help="planner budget (default: the experiment's, 500 or 600)")
     ev.add_argument("--count", type=_positive, default=200, help="episodes per column")
