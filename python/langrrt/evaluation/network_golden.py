@@ -36,7 +36,8 @@ SAMPLES = 24  #: entries of a tensor kept at fixed positions
 PROJECTIONS = 4  #: projections onto fixed +-1 vectors (any change anywhere in the tensor moves them)
 CHAIN = 12  #: RRT+Oracle path states the Python guide is evaluated along
 #: Allowed |now - golden|, relative to the scale of the output (a tensor's rms; a guide number's
-#: magnitude, at least 1): measured noise of other kernel paths <= 1.2e-5, a perturbed weight >= 1e-3.
+#: magnitude, at least 1): measured noise of other kernel paths <= 1.7e-5; a weight tensor perturbed by
+#: 1e-3 relative moves the outputs by 4e-4 to 3e-2 (docs/testing.md).
 TOLERANCE = 2e-4
 
 
