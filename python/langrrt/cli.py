@@ -47,7 +47,7 @@ def _model_folder(folder: str | None, flag: str = "model") -> str | None:
     if folder is None:
         return None
     if not Path(folder).is_dir():
-        raise UsageError(f"{flag}: {folder}: no such folder")
+        raise UsageError(f"{flag}: {folder}: no model.pt (no such folder)")
     if not (Path(folder) / "model.pt").is_file():
         raise UsageError(f"{flag}: {folder}: no model.pt (a folder written by langrrt train)")
     return folder
@@ -308,11 +308,12 @@ def cmd_eval(args) -> int:
     _model_folder(args.bow_model, "bow-model")
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
     if args.all:
-        if args.experiment or args.budgets or args.plot or args.budget_plot or args.ompl_log:
-            raise UsageError("--all: runs every experiment with its own budgets and figures (no --experiment, "
-                             "--budgets, --plot, --budget-plot or --ompl-log)")
+        if args.budgets or args.plot or args.budget_plot or args.ompl_log:
+            raise UsageError("--all: runs every experiment (or the one --experiment names) with every planner and "
+                             "its own budgets and figures (no --budgets, --plot, --budget-plot or --ompl-log)")
         res = run_all(args.count, args.seed, args.workers, models, args.results or "out/eval", args.docs,
-                      progress=not args.json, backend=args.backend, ray_address=args.ray_address)
+                      progress=not args.json, backend=args.backend, ray_address=args.ray_address,
+                      experiments=[args.experiment] if args.experiment else None)
         print(json.dumps(res) if args.json else "\n\n".join(format_table(r) for r in res.values()))
         return 0
     if not args.experiment:

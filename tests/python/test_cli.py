@@ -217,7 +217,7 @@ def test_a_missing_model_folder_is_named_first(command, tmp_path, capsys, monkey
     episode = [] if command[0] in ("eval", "diagnose", "export") else ["--episode", "missing.json"]
     assert main([command[0], *episode, "--model", "NODIR", *command[1:]]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: model: NODIR: no such folder") and err.count("\n") == 1, err
+    assert err.startswith("error: model: NODIR: no model.pt (no such folder)") and err.count("\n") == 1, err
     (tmp_path / "empty").mkdir()
     assert main([command[0], *episode, "--model", "empty", *command[1:]]) == 2
     assert capsys.readouterr().err.startswith("error: model: empty: no model.pt")
