@@ -373,16 +373,18 @@ EXPERIMENTS_DOC = "experiments.md"
 
 
 def run_all(count: int, seed: int, workers: int, models: dict, results_dir: str | Path, docs: str | Path,
-            progress: bool = True, backend: str = "local", ray_address: str | None = None) -> dict:
-    """Every experiment with every planner: the JSON under results_dir, the bar charts and budget
-    curves under docs/, and each experiment's table in docs/experiments.md between its markers
-    (<!-- table:NAME --> ... <!-- /table:NAME -->; a missing marker pair is appended, a missing
-    file written with every table). Writes under docs/ only. Resumes from results_dir."""
+            progress: bool = True, backend: str = "local", ray_address: str | None = None,
+            experiments: list | None = None) -> dict:
+    """Every experiment (or those named) with every planner: the JSON under results_dir, the bar
+    charts and budget curves under docs/, and each experiment's table in docs/experiments.md
+    between its markers (<!-- table:NAME --> ... <!-- /table:NAME -->; a missing marker pair is
+    appended, a missing file written with every table). Writes under docs/ only. Resumes from
+    results_dir."""
     docs = Path(docs)
     docs.mkdir(parents=True, exist_ok=True)
     doc = docs / EXPERIMENTS_DOC
     out = {}
-    for name in EXPERIMENTS:
+    for name in experiments or EXPERIMENTS:
         budgets = ALL_BUDGETS.get(name)
         res = run_eval(name, list(PLANNERS), None, count, seed, workers, models, progress, budgets, results_dir,
                        backend, ray_address)
