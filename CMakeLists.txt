@@ -46,21 +46,31 @@ add_library(langrrt_language STATIC
   cpp/language/oracle.cpp
 )
 target_link_libraries(langrrt_language PUBLIC langrrt_world)
-# The planner and its guides (OMPL), the expert's navigation, the benchmarks' loops.
+# The planner and its guides (OMPL).
 add_library(langrrt_planner STATIC
   cpp/planner/planner.cpp
   cpp/planner/run.cpp
-  cpp/planner/navigate.cpp
-  cpp/planner/bench.cpp
-  cpp/planner/benchmark_log.cpp
 )
 target_include_directories(langrrt_planner PUBLIC ${OMPL_INCLUDE_DIRS})
 target_link_libraries(langrrt_planner PUBLIC langrrt_language ${OMPL_LIBRARIES})
-foreach(lib langrrt_world langrrt_language langrrt_planner)
+# The expert's motion planning (OMPL's RRTConnect over the same SE(2) space as the planner's).
+add_library(langrrt_navigation STATIC
+  cpp/navigation/navigate.cpp
+)
+target_include_directories(langrrt_navigation PUBLIC ${OMPL_INCLUDE_DIRS})
+target_link_libraries(langrrt_navigation PUBLIC langrrt_world ${OMPL_LIBRARIES})
+# Timing loops and the OMPL benchmark log: tools, kept apart from the planners they measure (as
+# OMPL keeps tools/benchmark apart from geometric/planners).
+add_library(langrrt_bench STATIC
+  cpp/bench/bench.cpp
+  cpp/bench/benchmark_log.cpp
+)
+target_link_libraries(langrrt_bench PUBLIC langrrt_planner)
+foreach(lib langrrt_world langrrt_language langrrt_planner langrrt_navigation langrrt_bench)
   target_compile_options(${lib} PRIVATE -Wall -Wextra -O2)
 endforeach()
 add_library(langrrt_core INTERFACE)
-target_link_libraries(langrrt_core INTERFACE langrrt_planner)
+target_link_libraries(langrrt_core INTERFACE langrrt_planner langrrt_navigation langrrt_bench)
 
 if(SKBUILD)
   set(PYBIND11_FINDPYTHON ON)
@@ -101,7 +111,9 @@ endif()
 
 # The Python extensions: _core (never linked against torch) and _torch (the TorchScript guide).
 if(SKBUILD)
-  pybind11_add_module(_core cpp/python/bindings.cpp cpp/python/bind_planner.cpp)
+  pybind11_add_module(_core cpp/python/module.cpp cpp/python/bind_common.cpp cpp/python/bind_world.cpp
+                      cpp/python/bind_language.cpp cpp/python/bind_planner.cpp cpp/python/bind_navigation.cpp
+                      cpp/python/bind_bench.cpp)
   target_link_libraries(_core PRIVATE langrrt_core)
   install(TARGETS _core DESTINATION langrrt)
   if(LANGRRT_WITH_TORCH)

@@ -21,7 +21,7 @@ APT_PACKAGES := build-essential cmake python3-dev python3-venv \
 
 # Python packages (ray: the optional backend, langrrt[ray], so that its tests run); torch pinned to the CPU build (an unpinned torch pulls a CUDA build of GBs).
 PY_PACKAGES := torch==2.13.0 numpy nltk tqdm pytest hypothesis box2d==2.3.10 pillow \
-  pybind11 scikit-build-core gymnasium matplotlib ray
+  pybind11 scikit-build-core gymnasium matplotlib ray mypy
 
 DEPS_STAMP := $(VENV)/.deps-stamp
 PKG_STAMP := $(VENV)/.package-stamp
@@ -35,7 +35,7 @@ EXPORTS := export/default/torchscript/manifest.json export/default-bow/torchscri
 
 setup: apt $(PKG_STAMP) $(EXPORTS)
 
-export/%/torchscript/manifest.json: export/%/model.pt $(PKG_STAMP) python/langrrt/planning/export.py $(wildcard python/langrrt/models/*.py)
+export/%/torchscript/manifest.json: export/%/model.pt $(PKG_STAMP) $(wildcard python/langrrt/models/*.py)
 	@echo "make setup: exporting export/$* as TorchScript for the C++ guide (a few seconds)"
 	@$(VENV)/bin/langrrt export --model export/$* > /dev/null
 

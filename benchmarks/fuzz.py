@@ -146,7 +146,7 @@ class Campaign:
         self.words = sorted(LEXICON) + ["seq", "(", ")", "the", "pick", "up", "dog", "and", "then", "please", "0", ""]
         self.export = None
         try:
-            from langrrt.planning.export import fresh_export
+            from langrrt.models.export import fresh_export
             from langrrt.planning.plan import default_model
 
             self.export = fresh_export(default_model("ours"))

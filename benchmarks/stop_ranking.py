@@ -32,7 +32,7 @@ def main(argv=None) -> int:
     from langrrt import _core, _torch
     from langrrt.episodes.verify import verified_episode
     from langrrt.evaluation.tables import tree_stop_auc
-    from langrrt.planning.export import fresh_export
+    from langrrt.models.export import fresh_export
     from langrrt.planning.plan import default_model
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

@@ -6,18 +6,24 @@
 #include <functional>
 
 #include "world/errors.h"
+#include "world/shapes.h"
 
 namespace langrrt {
 
 namespace {
 
 const std::vector<std::string> kVerbs = {"push", "grab", "approach", "touch", "open", "leave", "carry"};
-const std::vector<std::string> kNouns = {"block", "cup", "ball", "triangle", "quadrilateral", "house", "cart"};
-const std::vector<std::string> kColors = {"red", "green", "blue", "pink", "yellow", "black", "purple", "orange"};
-const std::vector<std::string> kSizes = {"big", "small"};
 const std::vector<std::string> kRelations = {"left_of", "right_of", "top_of", "bottom_of", "on_the_left_of",
                                              "on_the_right_of", "near", "above", "below"};
 const std::vector<std::string> kPrepositions = {"towards", "away_from"};
+
+// The nouns, colours and sizes are the world's own (world/shapes.h), in its order.
+template <typename E>
+std::vector<std::string> worldNames(int count, const char* (*name)(E)) {
+  std::vector<std::string> out;
+  for (int i = 0; i < count; ++i) out.emplace_back(name(static_cast<E>(i)));
+  return out;
+}
 
 bool in(const std::vector<std::string>& v, const std::string& w) { return std::find(v.begin(), v.end(), w) != v.end(); }
 
@@ -74,14 +80,35 @@ void check(const CommandNode& n, bool top) {
 
 }  // namespace
 
+const std::vector<std::string>& lexiconWords(WordClass c) {
+  static const std::vector<std::string> nouns = worldNames<Shape>(kNumShapes, shapeName);
+  static const std::vector<std::string> colors = worldNames<Color>(kNumColors, colorName);
+  static const std::vector<std::string> sizes = worldNames<Size>(2, sizeName);
+  static const std::vector<std::string> none;
+  switch (c) {
+    case WordClass::Verb:
+      return kVerbs;
+    case WordClass::Noun:
+      return nouns;
+    case WordClass::Color:
+      return colors;
+    case WordClass::Size:
+      return sizes;
+    case WordClass::Relation:
+      return kRelations;
+    case WordClass::Preposition:
+      return kPrepositions;
+    case WordClass::Seq:
+      break;
+  }
+  return none;
+}
+
 WordClass wordClass(const std::string& w) {
   if (w == "seq") return WordClass::Seq;
-  if (in(kVerbs, w)) return WordClass::Verb;
-  if (in(kNouns, w)) return WordClass::Noun;
-  if (in(kColors, w)) return WordClass::Color;
-  if (in(kSizes, w)) return WordClass::Size;
-  if (in(kRelations, w)) return WordClass::Relation;
-  if (in(kPrepositions, w)) return WordClass::Preposition;
+  for (WordClass c : {WordClass::Verb, WordClass::Noun, WordClass::Color, WordClass::Size, WordClass::Relation,
+                      WordClass::Preposition})
+    if (in(lexiconWords(c), w)) return c;
   fail("unknown word '" + w + "'");
 }
 

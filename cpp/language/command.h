@@ -14,6 +14,11 @@ struct CommandNode {
 
 enum class WordClass { Verb, Noun, Color, Size, Relation, Preposition, Seq };
 
+/// The lexicon's words of one class (none for Seq), in the order the Python lexicon lists them
+/// (it reads them from here: _core.vocabulary()). Nouns, colours and sizes are the world's
+/// shapes, colours and sizes (world/shapes.h).
+const std::vector<std::string>& lexiconWords(WordClass c);
+
 /// The class of a lexicon word; throws InputError for a word outside the lexicon.
 WordClass wordClass(const std::string& word);
 

@@ -90,7 +90,8 @@ LangRRT::LangRRT(const World& world, Guide& guide, const WorldState& start, int 
                        &LangRRT::getGripperToggleProbability, "0.:0.01:1.");
   declareParam<double>("stop_threshold", this, &LangRRT::setStopThreshold, &LangRRT::getStopThreshold, "0.:0.01:1.");
   declareParam<double>("tempering", this, &LangRRT::setTempering, &LangRRT::getTempering, "0.:0.1:4.");
-  declareParam<int>("max_nodes", this, &LangRRT::setMaxNodes, &LangRRT::getMaxNodes, "1:1:1000000");
+  declareParam<int>("max_nodes", this, &LangRRT::setMaxNodes, &LangRRT::getMaxNodes,
+                    "1:1:" + std::to_string(kMostNodes));
   declareParam<bool>("stop_early", this, &LangRRT::setStopEarly, &LangRRT::getStopEarly, "0,1");
   obs_.resize(static_cast<size_t>(obs_spec_.size) * obs_spec_.size * 3);
   auto pdef = std::make_shared<ob::ProblemDefinition>(si_);

@@ -29,6 +29,11 @@
 
 namespace langrrt {
 
+/// The node budget: its one default (the bindings, langrrt-plan and Python read it) and its range,
+/// checked once, by runPlanner.
+constexpr int kDefaultNodes = 500;
+constexpr int kMostNodes = 1000000;
+
 /// A configuration: pose and finger opening.
 struct Configuration {
   double x = 0, y = 0, theta = 0, opening = kMaxOpening;
@@ -119,7 +124,7 @@ class LangRRT : public ompl::base::Planner {
   double gripper_toggle_ = 0.3;                 ///< chance an RRT move also toggles the gripper; calibrated, see docs/experiments.md
   double stop_threshold_ = 0.5;                 ///< stop probability that completes a clause
   double tempering_ = 1.0;                      ///< selection weight is q^tempering
-  int max_nodes_ = 500;                         ///< node budget
+  int max_nodes_ = kDefaultNodes;               ///< node budget
   bool stop_early_ = false;                     ///< finish when the last clause completes
   long iterations_ = 0;                         ///< attempted extensions of the last solve
   Extender extender_;                           ///< how a move is extended (default: the world's)

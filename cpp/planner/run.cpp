@@ -9,11 +9,14 @@
 namespace langrrt {
 
 PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, int clauses, const PlanRequest& request) {
-  if (request.nodes < 1 || request.nodes > 1000000) throw InputError("nodes: expected 1 to 1000000");
+  if (request.nodes < 1 || request.nodes > kMostNodes)
+    throw InputError("nodes: expected 1 to " + std::to_string(kMostNodes));
   const WorldState start = world.initialState();
   LangRRT planner(world, guide, start, clauses, request.seed);
   planner.setMaxNodes(request.nodes);
   for (const auto& [key, value] : request.params) {
+    // One budget: a second one among the parameters would silently replace `nodes`.
+    if (key == "max_nodes") throw InputError("planner: max_nodes: the node budget is nodes (give nodes, not max_nodes)");
     if (!planner.params().hasParam(key)) throw InputError("planner: unknown parameter '" + key + "'");
     if (!planner.params().setParam(key, value)) throw InputError("planner: bad value for '" + key + "'");
   }

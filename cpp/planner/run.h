@@ -12,12 +12,13 @@
 
 #include "language/oracle.h"
 #include "planner/guide.h"
+#include "planner/planner.h"
 #include "world/world.h"
 
 namespace langrrt {
 
 struct PlanRequest {
-  int nodes = 500;                 ///< tree size to build
+  int nodes = kDefaultNodes;       ///< tree size to build
   std::uint64_t seed = 0;          ///< the planner's one seed
   double time_limit = 0.0;         ///< seconds (0: none)
   std::vector<std::pair<std::string, std::string>> params;  ///< OMPL parameters of LangRRT, by name
@@ -56,7 +57,8 @@ struct PlanOutcome {
 };
 
 /// Plans from the world's initial state with `guide` (the oracle, if any, judges; `clauses` is
-/// the command's clause count). Throws InputError for an unknown parameter or a bad value.
+/// the command's clause count). Throws InputError for a node budget out of range, an unknown
+/// parameter or a bad value, and for `max_nodes` among the parameters (the budget is `nodes`).
 PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, int clauses, const PlanRequest& request);
 
 }  // namespace langrrt

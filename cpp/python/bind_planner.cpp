@@ -6,14 +6,14 @@
 
 #include <chrono>
 
-#include "planner/bench.h"
-#include "planner/benchmark_log.h"
+#include "python/bind_common.h"
 #include "world/errors.h"
 #include "planner/planner.h"
 #include "planner/run.h"
 
 namespace py = pybind11;
-using namespace langrrt;
+
+namespace langrrt::bind {
 
 namespace {
 
@@ -110,7 +110,6 @@ py::tuple poseTuple(const Pose2& p) { return py::make_tuple(p.x, p.y, p.theta); 
 py::dict runPlan(const World& world, const std::string& tree, const py::object& guide_arg, int nodes,
                  std::uint64_t seed, double time_limit, py::dict params, int selection_draws,
                  const std::vector<int>& budgets, bool record_nodes) {
-  if (nodes < 1 || nodes > 1000000) throw InputError("nodes: expected 1 to 1000000");
   std::unique_ptr<Oracle> oracle;
   if (!tree.empty()) oracle = std::make_unique<Oracle>(world, tree, world.initialState());
   const int clauses = oracle ? oracle->clauseCount() : 1;
@@ -205,34 +204,14 @@ void bindPlanner(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("needs_observation", &PyGuideBase::needs_observation);
 
-  m.def("plan", &runPlan, py::arg("world"), py::arg("tree"), py::arg("guide") = "oracle", py::arg("nodes") = 500,
+  // The node budget's default and its largest value (planner/planner.h), for Python to read.
+  m.attr("DEFAULT_NODES") = kDefaultNodes;
+  m.attr("MOST_NODES") = kMostNodes;
+  m.def("plan", &runPlan, py::arg("world"), py::arg("tree"), py::arg("guide") = "oracle", py::arg("nodes") = kDefaultNodes,
         py::arg("seed") = 0, py::arg("time_limit") = 0.0, py::arg("params") = py::dict(), py::arg("selection_draws") = 0,
         py::arg("budgets") = std::vector<int>{}, py::arg("record_nodes") = false,
         "Runs LangRRT; tree may be '' for plain RRT. Returns a dict (see langrrt.plan); success_at[k] is\n"
         "whether the path returned from the first budgets[k] nodes would have completed the command.");
-  m.def(
-      "bench_planner_overhead",
-      [](int nodes) {
-        py::gil_scoped_release release;
-        const PlannerOverhead o = plannerOverhead(nodes);
-        return std::make_pair(o.langrrt_nodes_per_s, o.ompl_rrt_nodes_per_s);
-      },
-      py::arg("nodes") = 5000, "(LangRRT nodes/s, ompl::geometric::RRT nodes/s) on the same SE(2) world.");
-  m.def(
-      "benchmark_log",
-      [](const std::string& name, const std::string& setup, const std::map<std::string, std::string>& parameters,
-         std::uint32_t seed, double max_time, double max_mem, unsigned run_count, double total_seconds,
-         double start_time,
-         const std::vector<std::tuple<std::string, std::map<std::string, std::string>,
-                                      std::vector<std::map<std::string, std::string>>>>& planners) {
-        LoggedExperiment e{name, setup, parameters, seed, max_time, max_mem, run_count, total_seconds, start_time, {}};
-        for (const auto& [pname, common, runs] : planners) e.planners.push_back({pname, common, runs});
-        return benchmarkLog(e);
-      },
-      py::arg("name"), py::arg("setup"), py::arg("parameters"), py::arg("seed"), py::arg("max_time"),
-      py::arg("max_mem"), py::arg("run_count"), py::arg("total_seconds"), py::arg("start_time"), py::arg("planners"),
-      "OMPL's benchmark log of one experiment (ompl::tools::Benchmark writes it): planners are\n"
-      "(name, {setting: value}, [{'property TYPE': value} per run]).");
   m.def("planner_defaults", []() {
     // Read off a planner, so the documented defaults cannot drift from the code.
     Map empty;
@@ -251,3 +230,5 @@ void bindPlanner(py::module_& m) {
     return d;
   });
 }
+
+}  // namespace langrrt::bind

@@ -35,7 +35,7 @@ namespace {
 
 constexpr int kEpisodeVersion = 1;  ///< python/langrrt/io.py: EPISODE_VERSION
 
-const char* kUsage =
+const std::string kUsage =
     "usage: langrrt-plan --episode E --model DIR [--nodes N] [--seed S] [--json] [--out R.json] [--render PNG]\n"
     "\n"
     "Plans an episode with an exported lexicon (langrrt export) as the planner's guide, in C++ with\n"
@@ -47,7 +47,7 @@ const char* kUsage =
     "  --episode E       episode JSON (langrrt maps writes them)\n"
     "  --model DIR       a model folder (model.pt, with its export in DIR/torchscript, as make setup and\n"
     "                    langrrt export write it), or an export folder itself (manifest.json)\n"
-    "  --nodes N         tree nodes to build (default 500)\n"
+    "  --nodes N         tree nodes to build (default " + std::to_string(langrrt::kDefaultNodes) + ")\n"
     "  --seed S          the planner's seed (default 0)\n"
     "  --json            print the result as one JSON line (the fields of langrrt plan --json)\n"
     "  --out R.json      also write the result there (atomically)\n"
@@ -57,7 +57,7 @@ const char* kUsage =
 
 struct Args {
   std::string episode, model, out, render;
-  int nodes = 500;
+  int nodes = langrrt::kDefaultNodes;
   long long seed = 0;
   bool json = false;
 };
@@ -91,7 +91,7 @@ Args parseArgs(int argc, char** argv) {
     } else if (f == "--model") {
       a.model = value();
     } else if (f == "--nodes") {
-      a.nodes = static_cast<int>(parseInt(f, value(), 1, 1000000));
+      a.nodes = static_cast<int>(parseInt(f, value(), 1, langrrt::kMostNodes));
     } else if (f == "--seed") {
       a.seed = parseInt(f, value(), 0, (1LL << 62));
     } else if (f == "--json") {
@@ -148,7 +148,7 @@ Json loadEpisode(const std::string& path) {
 }
 
 /// SHA-256 of a file's bytes, as hex (FIPS 180-4): the export records its weights' digest
-/// (python/langrrt/planning/export.py: model_digest), so a stale export is refused.
+/// (python/langrrt/models/export.py: model_digest), so a stale export is refused.
 std::string sha256File(const fs::path& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path.string() + ": cannot read");

@@ -100,7 +100,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   if (arch != "compositional" && arch != "bow")
     throw InputError(mfile + ": architecture: expected compositional or bow, not '" + arch + "'");
   compositional_ = arch == "compositional";
-  // Which scene CNN (absent in exports before the choice existed: the shipped patch CNN).
+  // Which scene CNN (absent in exports before the choice existed: kIncrementalCnn, the shipped one).
   if (m.contains("cnn")) cnn_name = field<std::string>(m, "cnn", mfile);
   const Json obs = field<Json>(m, "observation", mfile);
   view_size = field<int>(obs, "size", mfile + ": observation");

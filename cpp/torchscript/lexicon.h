@@ -14,6 +14,11 @@
 
 namespace langrrt {
 
+/// The shipped scene CNN (models/network.py: DEFAULT_CNN), the one whose receptive field the
+/// incremental features' window arithmetic (world/scene_window.h) describes, and what a manifest
+/// without a "cnn" field means.
+inline const std::string kIncrementalCnn = "patch";
+
 /// Format of `manifest.json` this build reads (python/langrrt/export.py: FORMAT_VERSION).
 constexpr int kExportFormatVersion = 1;
 
@@ -48,7 +53,7 @@ class Lexicon {
   torch::jit::Module& fovea() { return fovea_; }
 
   std::string folder;             ///< where it was loaded from
-  std::string cnn_name = "patch"; ///< the scene CNN (the window arithmetic of incremental features is patch's)
+  std::string cnn_name = kIncrementalCnn;  ///< the scene CNN
   int view_size = 256;            ///< the scene view's pixels a side
   double px_per_m = 20.0;         ///< its scale
   int grid = 32;                  ///< the features are grid x grid

@@ -74,7 +74,7 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
   parent_image_.resize(image_.size());
   // The window arithmetic (world/scene_window.h) is the patch CNN's receptive field; any other
   // CNN runs on the whole view of each new arrangement.
-  incremental_ = lex_->cnn_name == "patch" && spec_.size == SceneReach{}.cell_px * lex_->grid;
+  incremental_ = lex_->cnn_name == kIncrementalCnn && spec_.size == SceneReach{}.cell_px * lex_->grid;
 }
 
 int TorchGuide::sceneRow(const WorldState& s, int parent) {

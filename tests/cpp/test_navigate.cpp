@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "planner/navigate.h"
+#include "navigation/navigate.h"
 #include "scenes.h"
 
 using namespace langrrt;

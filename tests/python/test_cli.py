@@ -91,8 +91,7 @@ def test_bench_json_prints_every_figure():
         assert res[key] > 0
     assert res["workload"]["cases_pushing"] > 0
     assert res["planner_overhead_vs_ompl_rrt"] > 0 and "python_guide_us_per_node" in res
-    for key in ("node_eval_ms", "train_steps_per_s", "world_observations_per_s", "train_steps_per_s_egocentric",
-                "node_eval_ms_egocentric"):
+    for key in ("node_eval_ms", "train_steps_per_s", "world_observations_per_s", "train_recurrent_steps_per_s"):
         assert res[key] > 0, key
 
 

@@ -12,7 +12,7 @@ from conftest import obj, room
 import langrrt
 
 pytest.importorskip("Box2D")
-from langrrt.baselines.pybox2d_world import PyBox2DWorld  # noqa: E402
+from langrrt.crosscheck.pybox2d_world import PyBox2DWorld  # noqa: E402
 
 POS_TOL = 0.01
 ANGLE_TOL = 0.05

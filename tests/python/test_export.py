@@ -10,9 +10,9 @@ import pytest
 import torch
 
 import langrrt
-import langrrt.planning.export as export
+import langrrt.models.export as export
 from langrrt.models.loading import load_model
-from langrrt.planning.export import FORMAT_VERSION, export_model, load_export, load_script
+from langrrt.models.export import FORMAT_VERSION, export_model, load_export, load_script
 
 DEFAULT = Path(__file__).resolve().parents[2] / "export" / "default"
 

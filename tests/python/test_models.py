@@ -1,5 +1,4 @@
-"""The models' shared pieces: clause plans, the guide adapter, the greedy rollout, loading, and
-the retired egocentric network that stays as the benchmark's baseline."""
+"""The models' shared pieces: clause plans, the guide adapter, the greedy rollout, loading."""
 
 import math
 import subprocess
@@ -88,34 +87,6 @@ def test_a_retired_egocentric_model_file_is_refused(tmp_path):
         load_model(tmp_path)
     with pytest.raises(FileNotFoundError, match="no model.pt"):
         load_model(tmp_path / "nothing")
-
-
-@pytest.fixture(scope="module")
-def demo_folder(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("demos")
-    r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--count", "3", "--seed", "11", "--out", str(folder),
-                        "--quiet"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return folder
-
-
-def test_the_egocentric_baseline_trains_and_guides(demo_folder):
-    """The benchmark's baseline is a working network: its loss has gradients and it steers the planner."""
-    from langrrt.baselines import egocentric
-
-    demos = egocentric.load_demos(demo_folder)
-    d = demos[0]
-    assert d.images.shape == (d.steps + 1, 64, 64, 3) and d.images.dtype == torch.uint8
-    assert d.moves.abs().max() <= 1.0 + 1e-6 and d.stop[-1] == 1.0
-    torch.manual_seed(0)
-    net = egocentric.CompositionalNet()
-    loss, n = egocentric.batch_loss(net, demos, 1)
-    (loss / n).backward()
-    assert n == sum(x.steps for x in demos) and torch.isfinite(loss)
-    assert all(p.grad is not None for p in net.cnn.parameters())
-    ep = generate_episode("train", 0, 0)
-    r = langrrt.plan(ep, guide=egocentric.ModelGuide(net.eval(), ep["tree"]), nodes=20, seed=0)
-    assert r.nodes == 20
 
 
 def test_a_map_from_a_state_starts_there_and_what_it_cannot_say_is_refused():

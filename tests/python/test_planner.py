@@ -218,6 +218,8 @@ def test_seq_clauses_advance_along_the_branch():
     ({"planner": "astar"}, "unknown planner 'astar'"),
     ({"nodes": 0}, "nodes: expected 1 to 1000000"),
     ({"wobble": 3}, "unknown parameter 'wobble'"),
+    # One budget: the OMPL parameter would silently replace `nodes` (it built 40 nodes of 500).
+    ({"nodes": 500, "max_nodes": 40}, "planner: max_nodes: the node budget is nodes"),
 ])
 def test_bad_planner_arguments_are_input_errors(kwargs, message):
     with pytest.raises(langrrt.InputError) as err:

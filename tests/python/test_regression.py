@@ -93,7 +93,7 @@ def _perturbed_model(tmp_path, name, rel=1e-3):
     """A copy of the shipped model with one parameter tensor scaled by 1 + rel * N(0, 1), exported."""
     import torch
 
-    from langrrt.planning.export import export_model
+    from langrrt.models.export import export_model
     from langrrt.planning.plan import default_model
 
     model = tmp_path / "model"

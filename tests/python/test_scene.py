@@ -223,7 +223,7 @@ def test_training_with_extra_demonstrations_validation_episodes_and_the_papers_w
 
 def test_training_with_a_fovea_saves_a_model_that_plans_the_same_through_either_guide(demo_folders, tmp_path):
     from langrrt.models.loading import load_model
-    from langrrt.planning.export import export_model
+    from langrrt.models.export import export_model
 
     out = tmp_path / "m"
     r = subprocess.run([sys.executable, "-m", "langrrt", "train", "--data", str(demo_folders["train"]), "--out", str(out),

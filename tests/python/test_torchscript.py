@@ -14,7 +14,7 @@ import torch
 from langrrt import _core
 from langrrt.episodes.scenario import generate_episode
 from langrrt.models.guide import SceneModelGuide
-from langrrt.planning.export import export_model, fresh_export
+from langrrt.models.export import export_model, fresh_export
 from langrrt.planning.plan import load_cached, plan
 
 _torch = pytest.importorskip("langrrt._torch", reason="built without libtorch (LANGRRT_WITH_TORCH=OFF)")
@@ -42,6 +42,12 @@ def exports(tmp_path_factory):
     torch.save({"arch": "compositional", "view": "scene", "cnn": "overlap", "model": SceneNet(cnn="overlap").state_dict()},
                other / "model.pt")
     MODELS["overlap"] = other
+    # The sparse full-resolution detector: its windows deduplicated inside cnn.pt, in C++ as in Python.
+    sparse = tmp_path_factory.mktemp("sparse")
+    torch.manual_seed(5)
+    torch.save({"arch": "compositional", "view": "scene", "cnn": "sparse", "model": SceneNet(cnn="sparse").state_dict()},
+               sparse / "model.pt")
+    MODELS["sparse"] = sparse
     # Models with a fovea (the heads' fourth input, rendered per node in C++), both architectures.
     for name, arch in (("fovea", "compositional"), ("fovea-bow", "bow")):
         folder = tmp_path_factory.mktemp(name)
@@ -73,7 +79,7 @@ def _plans(arch, exports, ep, nodes=120, params=None):
     return py, cpp
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "fovea", "fovea-bow"])
+@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "fovea", "fovea-bow"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)

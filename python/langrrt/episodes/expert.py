@@ -33,10 +33,10 @@ import math
 from dataclasses import dataclass, field
 
 from .. import _core
+from ..shapes import object_radius
 from ..language.tree import parse_sexpr
 
 _C = _core.constants()
-_SHAPES = {s["name"]: s for s in _core.shape_table()}
 _ORACLE = _core.oracle_constants()
 
 MAX_MOVES = 600  #: move budget of one expert run
@@ -205,8 +205,7 @@ class Expert:
         return p[0], p[1]
 
     def radius(self, i: int) -> float:
-        o = self.specs[i]
-        return _SHAPES[o["shape"]]["radius_" + o["size"]]
+        return object_radius(self.specs[i])
 
     def footprint(self, i: int, lid: bool = False):
         return self.world.footprint(self.state, i, lid)

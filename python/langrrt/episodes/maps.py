@@ -18,12 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _core
+from ..shapes import COLORS, SHAPE_TABLE, SHAPES, SIZES, shape_radius
 
-SHAPES = ("block", "cup", "ball", "triangle", "quadrilateral", "house", "cart")
-COLORS = ("red", "green", "blue", "pink", "yellow", "black", "purple", "orange")
-SIZES = ("big", "small")
-
-_SHAPE_TABLE = {row["name"]: row for row in _core.shape_table()}
 _CONSTANTS = _core.constants()
 # Bounding radius of the robot around its pose point (palm behind, fingers ahead).
 ROBOT_RADIUS = math.hypot(_CONSTANTS["finger_length"], 0.5 * _CONSTANTS["palm_width"])
@@ -266,10 +262,6 @@ class Layout:
                 "objects": objects, "robot": self.robot}
 
 
-def shape_radius(shape: str, size: str) -> float:
-    return _SHAPE_TABLE[shape]["radius_big" if size == "big" else "radius_small"]
-
-
 def _try_generate(dist: MapDistribution, rng: np.random.Generator) -> dict | None:
     lay = make_layout(dist, rng)
     if lay is None:
@@ -288,7 +280,7 @@ def _try_generate(dist: MapDistribution, rng: np.random.Generator) -> dict | Non
         want_lid = shape == "cup" and (rng.random() < dist.lid_prob or lidded_full < dist.min_lidded_cups)
         if want_lid:
             size = "big"
-        row = _SHAPE_TABLE[shape]
+        row = SHAPE_TABLE[shape]
         r = row["radius_big" if size == "big" else "radius_small"]
         outside = door_outside_needed or rng.random() < dist.outside_prob
         pos = sample_outside(r, east_only=door_outside_needed) if outside else sample_inside(r)

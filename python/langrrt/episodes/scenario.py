@@ -22,7 +22,8 @@ from .. import _core
 from ..language.grammar import command_text, sample_command
 from ..language.lexicon import COLORS, NOUNS, RELATIONS, SIZES, VERBS
 from ..language.tree import Node
-from .maps import COLORS as MAP_COLORS, SHAPES, SPLITS, _r, _wrap, make_layout, shape_radius
+from ..shapes import SHAPES, shape_radius
+from .maps import SPLITS, _r, _wrap, make_layout
 
 _RELATION_AXIS = {"left_of": math.pi, "on_the_left_of": math.pi, "right_of": 0.0, "on_the_right_of": 0.0,
                   "above": math.pi / 2, "top_of": math.pi / 2, "below": -math.pi / 2, "bottom_of": -math.pi / 2}
@@ -122,7 +123,7 @@ class _Builder:
             elif node.word in SIZES:
                 size = node.word
             node = node.children[0]
-        return {"shape": node.word, "color": color or str(self.rng.choice(MAP_COLORS)),
+        return {"shape": node.word, "color": color or str(self.rng.choice(COLORS)),
                 "size": size or str(self.rng.choice(("big", "small"))), "given_color": color, "given_size": size}
 
     def place_np(self, np_: Node, outside=False, reserve=0.0, far_from=None, role="") -> int:
@@ -165,7 +166,7 @@ class _Builder:
             lid = "on"
         if role in ("grab", "carry", "touch") and spec["shape"] not in ("cup", "house", "cart") \
                 and spec["size"] == "small" and self.rng.random() < self.split.target_in_cup:
-            cup = self.add("cup", str(self.rng.choice(MAP_COLORS)), "big", pos, reserve, lid="on")
+            cup = self.add("cup", str(self.rng.choice(COLORS)), "big", pos, reserve, lid="on")
             return self.add(spec["shape"], spec["color"], spec["size"], pos, inside=cup)
         return self.add(spec["shape"], spec["color"], spec["size"], pos, reserve, lid=lid)
 
@@ -184,7 +185,7 @@ class _Builder:
         if kind == "shape":
             shape = str(rng.choice([s for s in SHAPES if s != spec["shape"]]))
         elif kind == "color":
-            color = str(rng.choice([c for c in MAP_COLORS if c != spec["color"]]))
+            color = str(rng.choice([c for c in COLORS if c != spec["color"]]))
         else:
             size = "big" if size == "small" else "small"
         r = shape_radius(shape, size)
@@ -233,7 +234,7 @@ class _Builder:
                 pos = self.spot(shape_radius(shape, size))
             except _Retry:
                 break
-            self.add(shape, str(self.rng.choice(MAP_COLORS)), size, pos)
+            self.add(shape, str(self.rng.choice(COLORS)), size, pos)
             if not self._unique(tree, referents):
                 self.objects.pop()
                 self.lay.placer.discs.pop()

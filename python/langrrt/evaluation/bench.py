@@ -79,7 +79,7 @@ def _python_rate(fn, n: int, seconds: float) -> float:
 
 def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     """Every figure of the benchmark, as a dict (what `langrrt bench --json` prints)."""
-    from ..baselines.pybox2d_world import PyBox2DWorld
+    from ..crosscheck.pybox2d_world import PyBox2DWorld
 
     if quick:
         seconds = min(seconds, 0.05)
@@ -198,15 +198,15 @@ def bench_planner(quick: bool = False) -> dict:
 
 
 def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
-    """The scene-view figures (issue: grounding), each beside the egocentric network's in the same
-    run: the scene render, phase-1 training throughput on real demonstrations (two torch threads),
-    and the network's cost per tree node in a 500-node plan of a six-word clause (one thread)."""
+    """The scene-view figures (issue: grounding): the scene render, phase-1 training throughput on
+    real demonstrations (two torch threads), and the network's cost per tree node in a 500-node
+    plan of a six-word clause (one thread). (The retired egocentric network was their baseline
+    until it went: its last figures are in docs/experiments.md.)"""
     import tempfile
     import time
 
     import torch
 
-    from ..baselines import egocentric
     from ..episodes.files import write_demos
     from ..episodes.scenario import generate_episode
     from ..models.data import load_scene_demos
@@ -219,7 +219,7 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     count = 16 if quick else 64
     with tempfile.TemporaryDirectory() as tmp:
         write_demos("train", count, 7, tmp, progress=False, workers=1)
-        sdemos, edemos = load_scene_demos(tmp), egocentric.load_demos(tmp)
+        sdemos = load_scene_demos(tmp)
     threads = torch.get_num_threads()
     torch.manual_seed(0)
 
@@ -237,12 +237,10 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
 
     torch.set_num_threads(2)
     try:
-        snet, enet = SceneNet(), egocentric.CompositionalNet()
+        snet = SceneNet()
         sb = [sdemos[k:k + 16] for k in range(0, len(sdemos), 16)]
-        eb = [edemos[k:k + 8] for k in range(0, len(edemos), 8)]
         frames = rate(lambda b: frames_loss(snet, b, 1.0), sb)
         recurrent = rate(lambda b: recurrent_loss(snet, b, 1, 1.0), [sdemos[:48]] if len(sdemos) >= 48 else [sdemos])
-        ego = rate(lambda b: egocentric.batch_loss(enet, b, 1), eb)
         torch.set_num_threads(1)
         tree = "(grab (below (orange ball) (black triangle)))"
         ep = dict(generate_episode("test-56", 11, 0), tree=tree)
@@ -250,7 +248,6 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         nodes = 100 if quick else 500
         with torch.no_grad():
             scene_times = _timed_plan(ep, SceneModelGuide(snet.eval(), tree, w), nodes, w)
-            ego_times = _timed_plan(ep, egocentric.ModelGuide(enet.eval(), tree), nodes, w)
     finally:
         torch.set_num_threads(threads)
     median = lambda ts: round(1000 * float(np.median(ts)), 3)  # noqa: E731
@@ -258,9 +255,7 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         "world_observations_per_s": round(scene_obs, 1),
         "train_steps_per_s": round(frames, 1),
         "train_recurrent_steps_per_s": round(recurrent, 1),
-        "train_steps_per_s_egocentric": round(ego, 1),
         "node_eval_ms": median(scene_times),
-        "node_eval_ms_egocentric": median(ego_times),
         "node_eval_ms_mean": round(1000 * float(np.mean(scene_times)), 3),
         "scene_workload": {"demonstrations": count, "clause": tree, "nodes": nodes},
     }
@@ -319,7 +314,7 @@ def bench_torchscript(quick: bool = False) -> dict:
     import torch
 
     from ..episodes.scenario import generate_episode
-    from ..planning.export import fresh_export
+    from ..models.export import fresh_export
     from ..planning.plan import default_model, plan, torch_available
 
     try:
@@ -390,10 +385,9 @@ def format_bench(r: dict) -> str:
         f"Python guide       {r['python_guide_us_per_node']:>12.2f} us per node over the null guide",
         f"scene views/s      {r['world_observations_per_s']:>12,.0f}   (256x256, the whole map at 20 px/m)",
         f"scene training     {r['train_steps_per_s']:>12,.0f}   real demonstration steps/s, frames (recurrent: "
-        f"{r['train_recurrent_steps_per_s']:,.0f}); egocentric network {r['train_steps_per_s_egocentric']:,.0f}"
-        f"   x{r['train_steps_per_s'] / max(r['train_steps_per_s_egocentric'], 1e-9):.1f}",
-        f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network; "
-        f"egocentric {r['node_eval_ms_egocentric']:.3f} ms ({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
+        f"{r['train_recurrent_steps_per_s']:,.0f})",
+        f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network "
+        f"({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
     ]
     if "parse_ratio" in r:
         lines.append(f"langrrt parse      {r['parse_unknown_s']:>12.3f} s with three unknown words, {r['parse_lexicon_s']:.3f} s "

@@ -59,7 +59,7 @@ def _standalone(ep: dict, model: str, nodes: int, out: Path) -> None:
     import sys
 
     from ..io import write_atomic
-    from ..planning.export import fresh_export
+    from ..models.export import fresh_export
 
     exe = Path(sys.executable).with_name("langrrt-plan")
     exe = str(exe) if exe.exists() else shutil.which("langrrt-plan")

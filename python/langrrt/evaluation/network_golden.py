@@ -69,7 +69,7 @@ class ExportedModules:
     word as "word/arity"; `lexicon` lists the words' keys."""
 
     def __init__(self, export: Path):
-        from ..planning.export import load_export
+        from ..models.export import load_export
 
         self.folder = Path(export)
         self.manifest = load_export(self.folder)
@@ -87,7 +87,7 @@ class ExportedModules:
         return key in self.files
 
     def __getitem__(self, key: str):
-        from ..planning.export import load_script
+        from ..models.export import load_script
 
         if key not in self._loaded:
             self._loaded[key] = load_script(self.folder / self.files[key])

@@ -1,5 +1,5 @@
 """`langrrt eval --ompl-log FILE`: an evaluation's runs in OMPL's benchmark log format, written by
-OMPL's own ompl::tools::Benchmark (cpp/planner/benchmark_log.cpp), so that OMPL's
+OMPL's own ompl::tools::Benchmark (cpp/bench/benchmark_log.cpp), so that OMPL's
 ompl_benchmark_statistics.py turns it into a database and Planner Arena plots it.
 
 One log holds one experiment, and an experiment here is one column of a table (its episodes the

@@ -57,7 +57,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[3]
 SUITE = ROOT / "tests" / "regression"
-PLANNERS = ("rrt", "oracle", "python", "langrrt-plan")
+#: The suite's runs: two planners (rrt, oracle) and the two paths of the learned guide (the Python
+#: guide, langrrt-plan's TorchScript one); not planning.defaults.PLANNERS, the planners by name.
+RUNS = ("rrt", "oracle", "python", "langrrt-plan")
 EXACT = ("rrt", "oracle")  #: planners whose outcomes are golden bit for bit on every machine
 LEARNED = ("python", "langrrt-plan")  #: the learned guides: equal to each other, near their golden
 FIELDS = ("success", "nodes", "path_moves", "path_length_m", "path_sha", "stop_prob", "reason")
@@ -136,7 +138,7 @@ def _episode_files(names: list[str] | None) -> list[Path]:
 
 
 def _default_export():
-    from ..planning.export import export_dir, fresh_export
+    from ..models.export import export_dir, fresh_export
     from ..planning.plan import default_model
 
     model = default_model("ours")
@@ -146,7 +148,7 @@ def _default_export():
     return model, export
 
 
-def run_suite(names: list[str] | None = None, planners: tuple = PLANNERS, params: dict | None = None) -> dict:
+def run_suite(names: list[str] | None = None, planners: tuple = RUNS, params: dict | None = None) -> dict:
     """{episode: {planner: outcome}} for the suite's episodes (or those `names`); `params` set
     planner tunables (as `plan(**params)`; the sensitivity tests change one)."""
     import torch
@@ -295,10 +297,10 @@ def learned_golden(now: dict) -> dict:
 # Reports and the command line
 
 def format_table(now: dict) -> str:
-    lines = [f"{'episode':<16}" + "".join(f"{p:>22}" for p in PLANNERS)]
+    lines = [f"{'episode':<16}" + "".join(f"{p:>22}" for p in RUNS)]
     for ep, row in sorted(now.items()):
         cells = []
-        for p in PLANNERS:
+        for p in RUNS:
             o = row.get(p)
             cells.append(f"{'-':>22}" if o is None else f"{('ok' if o['success'] else 'fail'):>6} {o['nodes']:>4} n {o['path_moves']:>3} mv {o['stop_prob']:.2f}")
         lines.append(f"{ep:<16}" + "".join(f"{c:>22}" for c in cells))
@@ -343,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--golden", default=str(SUITE / "golden.json"), help="the goldens' file")
     ap.add_argument("--network-golden", default=str(SUITE / "network.json"), help="the network goldens' file")
     ap.add_argument("--only", help="episodes to run, separated by commas (default: all)")
-    ap.add_argument("--planners", default=",".join(PLANNERS), help="planners to run (default: all)")
+    ap.add_argument("--planners", default=",".join(RUNS), help="planners to run (default: all)")
     ap.add_argument("--no-network", action="store_true", help="skip the network's goldens")
     ap.add_argument("--model", help="check this model folder's network (with its export) instead of the default")
     ap.add_argument("--param", action="append", metavar="NAME=VALUE", help="set a planner tunable (sensitivity tests)")
@@ -358,9 +360,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {p.relative_to(ROOT)}")
         return 0
     planners = tuple(p for p in args.planners.split(",") if p)
-    bad = set(planners) - set(PLANNERS)
+    bad = set(planners) - set(RUNS)
     if bad:
-        print(f"error: --planners: unknown {', '.join(sorted(bad))} (expected {', '.join(PLANNERS)})", file=sys.stderr)
+        print(f"error: --planners: unknown {', '.join(sorted(bad))} (expected {', '.join(RUNS)})", file=sys.stderr)
         return 2
     from .. import _core
 
@@ -390,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(now))
     exact_now = {ep: {p: o for p, o in row.items() if p in EXACT} for ep, row in now.items()}
     exact_golden = golden.get("exact", {})
-    if names or set(planners) != set(PLANNERS):
+    if names or set(planners) != set(RUNS):
         exact_golden = {ep: {p: o for p, o in row.items() if p in planners} for ep, row in exact_golden.items() if ep in now}
     learned_g = {ep: o for ep, o in golden.get("learned", {}).items() if ep in now} if names else golden.get("learned", {})
     diff = exact_changes(exact_golden, exact_now) + parity_changes(now)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io import write_atomic
+from ..planning.defaults import LEARNED, NAMES, PLANNERS
 
 EXPERIMENTS = {
     "concepts": {"columns": {"two": "test-2", "five_six": "test-56"}, "nodes": 500},
@@ -20,8 +21,9 @@ EXPERIMENTS = {
 }
 #: Relations the oracle judges alike (cpp/language/oracle.cpp): a parse that swaps them means the same.
 _SAME_RELATION = {"on_the_left_of": "left_of", "on_the_right_of": "right_of", "top_of": "above", "bottom_of": "below"}
-PLANNERS = ("rnn", "bow", "ours", "oracle")
-NAMES = {"rnn": "RNN-Only", "bow": "BoW", "ours": "Ours", "oracle": "RRT+Oracle"}
+#: The planners of the paper's tables, in their order (what eval runs unless told; any of
+#: planning.defaults.PLANNERS may be named).
+TABLE_PLANNERS = ("rnn", "bow", "ours", "oracle")
 #: The paper's figures (Kuo, Katz, Barbu 2020, Tables I-III).
 PAPER = {
     "concepts": {"rnn": {"two": .25, "five_six": .24}, "bow": {"two": .61, "five_six": .36},
@@ -86,7 +88,7 @@ def _job(args):
     for p in planners:
         record = p in ("ours", "bow")  # the learned stop's ranking of the tree's nodes
         target = ep
-        if para and p != "oracle":  # RRT+Oracle keeps its true goal test: that is what it stands for
+        if para and p in LEARNED:  # RRT+Oracle keeps its true goal test (what it stands for), RRT reads no command
             if rw["parsed"] is None:
                 out[p] = {"success": False, "first_success_nodes": None, "guide": "", "parsed": False}
                 continue
@@ -205,10 +207,10 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
     folder = None
     if results_dir is not None:
         # One folder per setting that changes an outcome; the models by the digest of their weights.
-        from ..planning.export import model_digest
+        from ..models.export import model_digest
         from ..planning.plan import default_model
 
-        digests = {p: model_digest(models.get(p) or default_model(p))[:12] for p in planners if p in ("ours", "bow", "rnn")}
+        digests = {p: model_digest(models.get(p) or default_model(p))[:12] for p in planners if p in LEARNED}
         setting = json.dumps({"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED,
                               "budgets": budgets, "models": digests}, sort_keys=True)
         import hashlib
@@ -299,6 +301,11 @@ def budget_plot(res: dict, path: str) -> None:
     save_figure(fig, path)
 
 
+def _paper_figure(paper: dict, planner: str, column: str) -> str:
+    """The paper's figure for a cell, "-" for a planner the paper did not run (plain RRT)."""
+    return f"{paper[planner][column]:.2f}" if planner in paper else "-"
+
+
 def format_table(res: dict) -> str:
     """The success rates with their 95% intervals and the paper's figure, then how often the tree
     held a completing node and the median nodes to it."""
@@ -311,7 +318,7 @@ def format_table(res: dict) -> str:
              f"{'planner':<12s}" + "".join(f"{c:>28s}" for c in columns)]
     for p, cols in res["results"].items():
         cells = "".join(f"{cols[c]['success_rate']:.3f} [{cols[c]['ci95'][0]:.2f}, {cols[c]['ci95'][1]:.2f}] "
-                        f"({paper[p][c]:.2f})".rjust(28) for c in columns)
+                        f"({_paper_figure(paper, p, c)})".rjust(28) for c in columns)
         lines.append(f"{NAMES[p]:<12s}" + cells)
     lines.append("the tree holds a completing node / median nodes to the first (episodes Ours and RRT+Oracle both solve)")
     for p, cols in res["results"].items():
@@ -347,7 +354,7 @@ def markdown_table(res: dict, command: str = "") -> str:
         cells = []
         for c in columns:
             e = cols[c]
-            cells.append(f"{e['success_rate']:.3f} [{e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}] ({paper[p][c]:.2f})")
+            cells.append(f"{e['success_rate']:.3f} [{e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}] ({_paper_figure(paper, p, c)})")
             cells.append(f"{e['tree_success_rate']:.3f}" if "tree_success_rate" in e else "–")
         lines.append(f"| {NAMES[p]} | " + " | ".join(cells) + " |")
     n = next(iter(res["results"].values()))[columns[0]]["n"]
@@ -386,7 +393,7 @@ def run_all(count: int, seed: int, workers: int, models: dict, results_dir: str 
     out = {}
     for name in experiments or EXPERIMENTS:
         budgets = ALL_BUDGETS.get(name)
-        res = run_eval(name, list(PLANNERS), None, count, seed, workers, models, progress, budgets, results_dir,
+        res = run_eval(name, list(TABLE_PLANNERS), None, count, seed, workers, models, progress, budgets, results_dir,
                        backend, ray_address)
         write_atomic(Path(results_dir) / f"{name}.json", (json.dumps(res, indent=1) + "\n").encode())
         bar_plot(res, str(docs / f"{name}.png"))
@@ -439,8 +446,9 @@ def bar_plot(res: dict, path: str) -> None:
         rate = np.array([c["success_rate"] for c in cols])
         err = np.array([[r - c["ci95"][0], c["ci95"][1] - r] for r, c in zip(rate, cols)]).T
         ax.bar(xs, rate, width * 0.92, yerr=err, capsize=3, label=NAMES[p], color=f"C{k}")
-        ax.plot(xs, [PAPER[res["experiment"]][p][c] for c in columns], "k_", markersize=12, markeredgewidth=2,
-                label="the paper" if k == 0 else None)
+        if p in PAPER[res["experiment"]]:  # plain RRT has no figure in the paper
+            ax.plot(xs, [PAPER[res["experiment"]][p][c] for c in columns], "k_", markersize=12, markeredgewidth=2,
+                    label="the paper" if k == 0 else None)
     n = next(iter(res["results"].values()))[columns[0]]["n"]
     ax.set_xticks(np.arange(len(columns)), columns)
     ax.set_xlabel("episode split")

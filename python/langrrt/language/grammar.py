@@ -43,38 +43,6 @@ def grammar_with(lexical_rules: list[str]) -> CFG:
     return CFG.fromstring(GRAMMAR_RULES + "\n".join(lexical_rules))
 
 
-def tree_from_parse(t) -> Node:
-    """The command tree of an NLTK parse whose leaves are lexicon words."""
-    label = t.label()
-    if label == "S":
-        sents = []
-        while True:
-            sents.append(tree_from_parse(t[0]))
-            if len(t) == 1:
-                break
-            t = t[1]
-        return sents[0] if len(sents) == 1 else Node("seq", tuple(sents))
-    if label == "SENT":
-        verb = t[0][0]
-        args = [tree_from_parse(c) for c in t[1:]]
-        return Node(verb, tuple(args))
-    if label == "NP":
-        if len(t) == 1:
-            return tree_from_parse(t[0])
-        return Node(t[1][0], (tree_from_parse(t[0]), tree_from_parse(t[2])))
-    if label == "NB":
-        if len(t) == 1:
-            return tree_from_parse(t[0])
-        return Node(t[0][0][0], (tree_from_parse(t[1]),))
-    if label == "NH":
-        if len(t) == 1:
-            return Node(t[0][0])
-        return Node(t[1][0][0], (tree_from_parse(t[0]),))
-    if label == "PP":
-        return Node(t[0][0], (tree_from_parse(t[1]),))
-    raise ValueError(f"unexpected constituent {label}")
-
-
 # ---------------------------------------------------------------------------------------------
 # Sampling
 

@@ -1,20 +1,28 @@
-"""The command lexicon (DESIGN §3): 35 entries, each one component network, and their spellings."""
+"""The command lexicon (DESIGN §3): 35 entries, each one component network, and their spellings.
+
+The words are the C++ core's (cpp/language/command.cpp, whose nouns, colours and sizes are the
+world's shapes, colours and sizes): the grammar the core checks trees against and the one the
+parser and generator write are one list."""
 
 from __future__ import annotations
 
-VERBS = ("push", "grab", "approach", "touch", "open", "leave", "carry")
-NOUNS = ("block", "cup", "ball", "triangle", "quadrilateral", "house", "cart")
-COLORS = ("red", "green", "blue", "pink", "yellow", "black", "purple", "orange")
-SIZES = ("big", "small")
-RELATIONS = ("left_of", "right_of", "top_of", "bottom_of", "on_the_left_of", "on_the_right_of",
-             "near", "above", "below")
-PREPOSITIONS = ("towards", "away_from")
+from .. import _core
+from ..shapes import SHAPE_TABLE
+
+_WORDS: dict[str, tuple[str, ...]] = _core.vocabulary()
+VERBS = _WORDS["verb"]
+NOUNS = _WORDS["noun"]
+COLORS = _WORDS["color"]
+SIZES = _WORDS["size"]
+RELATIONS = _WORDS["relation"]
+PREPOSITIONS = _WORDS["preposition"]
 
 #: Verbs that take a prepositional phrase (a destination) besides their patient.
 VERBS_WITH_DESTINATION = ("push", "carry")
-#: Which head nouns each verb can take in a sensible command (what the generator samples).
-GRASPABLE = ("block", "cup", "ball", "triangle", "quadrilateral")
-PUSHABLE = ("block", "cup", "ball", "triangle", "quadrilateral", "cart")
+#: Which head nouns each verb can take in a sensible command (what the generator samples): what
+#: the world lets the robot grasp or push.
+GRASPABLE = tuple(n for n in NOUNS if SHAPE_TABLE[n]["graspable"])
+PUSHABLE = tuple(n for n in NOUNS if SHAPE_TABLE[n]["pushable"])
 VERB_PATIENTS = {"push": PUSHABLE, "grab": GRASPABLE, "carry": GRASPABLE, "open": ("cup",),
                  "approach": NOUNS, "touch": NOUNS, "leave": NOUNS}
 

@@ -13,6 +13,7 @@ import torch
 
 from .. import _core
 from ..language.tree import parse_sexpr
+from ..shapes import object_radius
 from .basics import GRIPPER, MOVE_SCALE, Plan
 from .view import GRID, SCENE_PPM, SCENE_SIZE, cell_world, proprio_of
 
@@ -46,12 +47,10 @@ def patients(ep: dict, world, states, clause) -> np.ndarray:
     for the diagnostics only (evaluation reads referents, training never does)."""
     out = np.full((len(states), 3), np.nan, dtype=np.float32)
     refs = ep.get("referents", {}).get("clauses", [])
-    shapes = {t["name"]: t for t in _core.shape_table()}
     for i, s in enumerate(states):
         if clause[i] < len(refs):
             k = world.index_of(refs[clause[i]]["patient"])
-            spec = ep["map"]["objects"][k]
-            out[i] = [*s.object_poses[k][:2], shapes[spec["shape"]]["radius_" + spec["size"]]]
+            out[i] = [*s.object_poses[k][:2], object_radius(ep["map"]["objects"][k])]
     return out
 
 

@@ -20,9 +20,13 @@ def bf16_supported() -> bool:
         return False
 
 
+#: Training's CNN precisions: auto (bfloat16 where the CPU has it), bf16, fp32.
+CNN_PRECISIONS = ("auto", "bf16", "fp32")
+
+
 def cnn_bf16(precision: str) -> bool:
-    """Training's CNN precision, 'auto' (bfloat16 where the CPU has it), 'bf16' or 'fp32'."""
-    if precision not in ("auto", "bf16", "fp32"):
+    """Whether training's CNN runs in bfloat16 at `precision` (one of CNN_PRECISIONS)."""
+    if precision not in CNN_PRECISIONS:
         raise ValueError(f"cnn precision: expected auto, bf16 or fp32, not {precision!r}")
     return precision == "bf16" or (precision == "auto" and bf16_supported())
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import torch
 
 from .. import _core
-from .network import SceneNet
+from .network import DEFAULT_CNN, SceneNet
 
 
 def load_model(folder: str | Path) -> SceneNet:
@@ -37,7 +37,7 @@ def load_cached(folder: str) -> SceneNet:
 
 def from_checkpoint(ck: dict) -> SceneNet:
     """A network from a checkpoint's architecture and weights, in eval mode."""
-    net = SceneNet(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", "patch"), bool(ck.get("fovea", False)))
+    net = SceneNet(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", DEFAULT_CNN), bool(ck.get("fovea", False)))
     net.load_state_dict(ck["model"])
     return net.eval()
 

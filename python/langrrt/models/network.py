@@ -121,6 +121,12 @@ class FrameOutputs:
 #: child's map) or "leaves" (the paper's: a word with children sees the scene only through its
 #: children's maps).
 WORD_SCENE = ("all", "leaves")
+#: The shipped scene CNN (models.cnn.CNNS), what a network gets unless told otherwise and what a
+#: checkpoint from before the choice existed holds (the C++ guide's incremental features are its
+#: arithmetic: cpp/torchscript/lexicon.h, kIncrementalCnn).
+DEFAULT_CNN = "patch"
+#: The architectures: the compositional network, and the bag of words (DESIGN §6).
+ARCHITECTURES = ("compositional", "bow")
 
 
 class SceneNet(nn.Module):
@@ -128,7 +134,7 @@ class SceneNet(nn.Module):
 
     view = "scene"
 
-    def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = "patch", fovea: bool = False):
+    def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = DEFAULT_CNN, fovea: bool = False):
         super().__init__()
         if word_scene not in WORD_SCENE:
             raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
@@ -148,7 +154,7 @@ class SceneNet(nn.Module):
             self.words = nn.ModuleDict({w: SoftWord(0) for w in words})
             self.heads = nn.ModuleDict({w: CentroidHead(nf) for w in words})
         else:
-            raise ValueError(f"arch: unknown architecture {arch!r} (expected compositional, bow)")
+            raise ValueError(f"arch: unknown architecture {arch!r} (expected {', '.join(ARCHITECTURES)})")
         self._plans: dict = {}
 
     @property
@@ -225,11 +231,9 @@ class SceneNet(nn.Module):
             return FrameOutputs(mean, log_std, grip, stop, new_h, [0], [w], maps, index)
         parts = [self.heads[key.split("/")[0]](new_h[j:j + 1], rel[j:j + 1], proprio, fovea)
                  for j, key in enumerate(plan.keys)]
-        mean, log_std, grip, stop = (torch.cat(t) for t in zip(*parts))
-        prec = torch.exp(-2.0 * log_std)
-        tot = prec.sum(0, keepdim=True)
-        return FrameOutputs((prec * mean).sum(0, keepdim=True) / tot, -0.5 * torch.log(tot), grip.sum(0, keepdim=True),
-                            stop.sum(0, keepdim=True), new_h, [0], [w], maps, index)
+        words_mean, words_log_std, words_grip, words_stop = (torch.cat(t) for t in zip(*parts))
+        mean, log_std, grip, stop = product_of_experts(words_mean, words_log_std, words_grip, words_stop)
+        return FrameOutputs(mean, log_std, grip, stop, new_h, [0], [w], maps, index)
 
     def forward_frames(self, plans: Sequence[Plan], scene_features: Tensor, scene_centres: Tensor,
                        feature_index: Tensor, pose: Tensor, proprio: Tensor, hidden: List[Tensor] | None,
@@ -246,35 +250,55 @@ class SceneNet(nn.Module):
         First the maps, level by level, once per *context*: a frame, or with hidden None a
         distinct (plan, arrangement), which all its frames share. Then, per frame, each word's GRU
         (one call per module) and the heads."""
-        n, g2 = len(plans), scene_features.shape[-1] * scene_features.shape[-2]
+        n = len(plans)
         rows = None if projections is None else projections.get("rows")
         if n == 1 and not roots_only:
             return self._forward_one(plans[0], scene_features, scene_centres, int(feature_index[0]), pose, proprio,
                                      None if hidden is None else hidden[0], projections, fovea)
-        fi = feature_index.tolist()
-        if hidden is None:
-            ids: dict = {}
-            ctx_of = [ids.setdefault((p, s), len(ids)) for p, s in zip(plans, fi)]
-            contexts = list(ids)
-        else:
-            ctx_of, contexts = list(range(n)), list(zip(plans, fi))
-        infos = [self._info(p) for p, _ in contexts]
-        ctx_offsets = np.cumsum([0] + [p.words for p, _ in contexts]).tolist()
+        ctx = _Contexts(self, plans, feature_index.tolist(), hidden)
         h_all = torch.cat(hidden) if hidden is not None else None  # frame nodes = context nodes here
-        # The maps, level by level; each (word, arity) module once per level on all its nodes.
+        logmaps = self._context_maps(ctx, scene_features, rows, projections, h_all)
+        a = logmaps.exp()
+        pooled_ctx = _pool_under_maps(a, ctx.node_scene, scene_features, rows)
+        centroid_ctx = a @ CELL_OFFSETS + scene_centres.index_select(0, torch.tensor(ctx.node_scene))
+        # Per frame node (with roots_only, the roots alone: the other words' new hidden states
+        # would be computed for nothing when the frame's hidden states are not carried on).
+        roots_only = roots_only and self.arch == "compositional"
+        words = [1 if roots_only else p.words for p in plans]
+        node_offsets = np.cumsum([0] + words).tolist()
+        frame_t = torch.from_numpy(np.repeat(np.arange(n), words))
+        first = [p.words - 1 if roots_only else 0 for p in plans]
+        node_map = torch.from_numpy(np.concatenate([ctx.offsets[ctx.of_frame[i]] + f + np.arange(w)
+                                                    for i, (w, f) in enumerate(zip(words, first))]))
+        rel = robot_frame(centroid_ctx.index_select(0, node_map), pose.index_select(0, frame_t))
+        prop = proprio.index_select(0, frame_t)
+        x = torch.cat([pooled_ctx.index_select(0, node_map), rel / COORD_SCALE, prop], 1)
+        h_prev = h_all if h_all is not None else torch.zeros(len(frame_t), HIDDEN)
+        keys = [key for p in plans for key in (p.keys[-1:] if roots_only else p.keys)]
+        new_h = self._frame_grus(keys, x, h_prev, hidden is not None)
+        if self.arch == "compositional":
+            roots = torch.tensor([o + w - 1 for o, w in zip(node_offsets, words)])
+            mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio, fovea)
+            return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
+        fov = None if fovea is None else fovea.index_select(0, frame_t)
+        words_mean, words_log_std, words_grip, words_stop = self._bow_heads(keys, new_h, rel, prop, fov)
+        mean, log_std, grip, stop = product_of_experts(words_mean, words_log_std, words_grip, words_stop, frame_t, n)
+        return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
+
+    def _context_maps(self, ctx: "_Contexts", scene_features: Tensor, rows, projections: dict | None,
+                      h_all: Tensor | None) -> Tensor:
+        """Every context node's log-map (nodes, G*G), level by level: each (word, arity) module once
+        per level on all its nodes, on the arrangements they stand in."""
         groups: dict[tuple[int, str], list[int]] = {}
-        node_scene: list[int] = []
-        for c, ((p, s), info) in enumerate(zip(contexts, infos)):
+        for c, ((p, _), info) in enumerate(zip(ctx.contexts, ctx.infos)):
             for j, key in enumerate(p.keys):
-                groups.setdefault((info.heights[j], key), []).append(ctx_offsets[c] + j)
-                node_scene.append(s)
-        node_ctx = np.repeat(np.arange(len(contexts)), [p.words for p, _ in contexts]).tolist()
-        maps: List[Tensor | None] = [None] * ctx_offsets[-1]
+                groups.setdefault((info.heights[j], key), []).append(ctx.offsets[c] + j)
+        maps: List[Tensor | None] = [None] * ctx.offsets[-1]
         order = sorted(groups.items(), key=lambda kv: kv[0][0])
         uniqs, wheres = [], []
         for _, ks in order:
             scenes: dict[int, int] = {}
-            wheres.append([scenes.setdefault(node_scene[k], len(scenes)) for k in ks])
+            wheres.append([scenes.setdefault(ctx.node_scene[k], len(scenes)) for k in ks])
             uniqs.append(list(scenes))
         if projections is None:  # every group's arrangements gathered at once, then split (cheap to differentiate)
             chunks = _gather(scene_features, None, [u for us in uniqs for u in us]).split(
@@ -296,90 +320,101 @@ class SceneNet(nn.Module):
                 projected = projected.expand(len(ks), -1, -1)
             elif len(uniq) < len(ks):  # some nodes share an arrangement (otherwise `where` is the identity)
                 projected = projected.index_select(0, torch.tensor(where))
-            info_kids = [infos[node_ctx[k]].children[k - ctx_offsets[node_ctx[k]]] for k in ks]
-            child = [torch.stack([maps[ctx_offsets[node_ctx[k]] + kids[i]] for k, kids in zip(ks, info_kids)])
+            node_ctx = ctx.node_ctx
+            info_kids = [ctx.infos[node_ctx[k]].children[k - ctx.offsets[node_ctx[k]]] for k in ks]
+            child = [torch.stack([maps[ctx.offsets[node_ctx[k]] + kids[i]] for k, kids in zip(ks, info_kids)])
                      for i in range(module.arity)]
             h = None if h_all is None else h_all.index_select(0, torch.tensor(ks))
             for k, m in zip(ks, module.attend(projected, child, h).unbind(0)):
                 maps[k] = m
-        logmaps = torch.stack(maps)
-        a = logmaps.exp()
-        ns = torch.tensor(node_scene)
-        # What each context node's map pools: the scene features under it (one product per
-        # arrangement, not a gathered copy of its features per node), and where it lies.
-        by_scene: dict[int, list[int]] = {}
-        for k, u in enumerate(node_scene):
-            by_scene.setdefault(u, []).append(k)
-        c_s = scene_features.shape[1]
-        if len(by_scene) == 1:
-            one = scene_features[node_scene[0]] if rows is None else rows[node_scene[0]]
-            pooled_ctx = a @ one.reshape(c_s, g2).T
-        else:  # one batched product: each arrangement's maps padded to the most any has
-            width = max(len(ks) for ks in by_scene.values())
-            pad = np.full((len(by_scene), width), len(node_scene))  # the index of an appended zero map
-            slot = np.empty(len(node_scene), dtype=np.int64)
-            for r, ks in enumerate(by_scene.values()):
-                pad[r, :len(ks)] = ks
-                slot[ks] = r * width + np.arange(len(ks))
-            a_pad = torch.cat([a, a.new_zeros(1, g2)]).index_select(0, torch.from_numpy(pad.ravel()))
-            sf_used = _gather(scene_features, rows, list(by_scene)).flatten(2)
-            pooled = torch.bmm(a_pad.view(len(by_scene), width, g2), sf_used.transpose(1, 2))
-            pooled_ctx = pooled.reshape(-1, c_s).index_select(0, torch.from_numpy(slot))
-        centroid_ctx = a @ CELL_OFFSETS + scene_centres.index_select(0, ns)
-        # Per frame node (with roots_only, the roots alone: the other words' new hidden states
-        # would be computed for nothing when the frame's hidden states are not carried on).
-        roots_only = roots_only and self.arch == "compositional"
-        words = [1 if roots_only else p.words for p in plans]
-        node_offsets = np.cumsum([0] + words).tolist()
-        frame_of = np.repeat(np.arange(n), words)
-        first = [p.words - 1 if roots_only else 0 for p in plans]
-        node_map = torch.from_numpy(np.concatenate([ctx_offsets[ctx_of[i]] + f + np.arange(w)
-                                                    for i, (w, f) in enumerate(zip(words, first))]))
-        frame_t = torch.from_numpy(frame_of)
-        rel = robot_frame(centroid_ctx.index_select(0, node_map), pose.index_select(0, frame_t))
-        prop = proprio.index_select(0, frame_t)
-        x = torch.cat([pooled_ctx.index_select(0, node_map), rel / COORD_SCALE, prop], 1)
-        h_prev = h_all if h_all is not None else torch.zeros(len(frame_of), HIDDEN)
+        return torch.stack(maps)
+
+    def _frame_grus(self, keys: List[str], x: Tensor, h_prev: Tensor, carried: bool) -> Tensor:
+        """Each frame node's new hidden state, one GRU call per module on all its nodes (`keys`:
+        each node's module key, in node order; `carried`: h_prev holds real hidden states)."""
         by_key: dict[str, list[int]] = {}
-        k = 0
-        for p in plans:
-            for key in (p.keys[-1:] if roots_only else p.keys):
-                by_key.setdefault(key, []).append(k)
-                k += 1
+        for k, key in enumerate(keys):
+            by_key.setdefault(key, []).append(k)
         if len(by_key) == 1:
-            new_h = self._module(next(iter(by_key))).cell(x, h_prev)
-        else:
-            parts, order = [], []
-            for key, ks in by_key.items():
-                idx = torch.tensor(ks)
-                parts.append(_gru(self._module(key).cell, x.index_select(0, idx),
-                                  h_prev.index_select(0, idx) if hidden is not None else None))
-                order.extend(ks)
-            new_h = torch.cat(parts).index_select(0, torch.argsort(torch.tensor(order)))
-        if self.arch == "compositional":
-            roots = torch.tensor([o + w - 1 for o, w in zip(node_offsets, words)])
-            mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio, fovea)
-            return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
-        # BoW: each word's own head, combined as a product of experts per frame.
-        order = []
+            return self._module(next(iter(by_key))).cell(x, h_prev)
+        parts, order = [], []
+        for key, ks in by_key.items():
+            idx = torch.tensor(ks)
+            parts.append(_gru(self._module(key).cell, x.index_select(0, idx),
+                              h_prev.index_select(0, idx) if carried else None))
+            order.extend(ks)
+        return torch.cat(parts).index_select(0, torch.argsort(torch.tensor(order)))
+
+    def _bow_heads(self, keys: List[str], new_h: Tensor, rel: Tensor, prop: Tensor,
+                   fov: Tensor | None) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """BoW: each node's word's own head (one call per word on all its nodes), back in node
+        order: [mean, log_std, grip_logits, stop_logit]."""
         by_word: dict[str, list[int]] = {}
-        k = 0
-        for p in plans:
-            for key in p.keys:
-                by_word.setdefault(key.split("/")[0], []).append(k)
-                k += 1
-        chunks = []
-        fov = None if fovea is None else fovea.index_select(0, frame_t)
+        for k, key in enumerate(keys):
+            by_word.setdefault(key.split("/")[0], []).append(k)
+        chunks, order = [], []
         for word, ks in by_word.items():
             idx = torch.tensor(ks)
             chunks.append(self.heads[word](new_h[idx], rel[idx], prop[idx], None if fov is None else fov[idx]))
             order.extend(ks)
         inv = torch.argsort(torch.tensor(order))
-        res = [torch.cat([c[j] for c in chunks])[inv] for j in range(4)]
-        prec = torch.exp(-2.0 * res[1])
-        tot = torch.zeros(n, 3).index_add(0, frame_t, prec)
-        mean = torch.zeros(n, 3).index_add(0, frame_t, prec * res[0]) / tot
-        grip = torch.zeros(n, 3).index_add(0, frame_t, res[2])
-        stop = torch.zeros(n).index_add(0, frame_t, res[3])
-        return FrameOutputs(mean, -0.5 * torch.log(tot), grip, stop, new_h, node_offsets, words, logmaps, node_map)
+        mean, log_std, grip, stop = (torch.cat([c[j] for c in chunks])[inv] for j in range(4))
+        return mean, log_std, grip, stop
 
+
+def product_of_experts(mean: Tensor, log_std: Tensor, grip: Tensor, stop: Tensor, frame: Tensor | None = None,
+                       frames: int = 1) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """BoW's combination of its words' heads into one proposal per frame: the Gaussians' product
+    (precision-weighted mean, summed precision), the gripper logits and stop logits summed. Rows
+    are words; `frame` (rows,) says whose frame each is, None: all one frame. (The C++ guide's
+    one, torch_guide.cpp, is the same arithmetic.)"""
+    if frame is None:
+        def total(t: Tensor) -> Tensor:
+            return t.sum(0, keepdim=True)
+    else:
+        def total(t: Tensor) -> Tensor:
+            return t.new_zeros((frames,) + tuple(t.shape[1:])).index_add(0, frame, t)
+    prec = torch.exp(-2.0 * log_std)
+    tot = total(prec)
+    return total(prec * mean) / tot, -0.5 * torch.log(tot), total(grip), total(stop)
+
+
+class _Contexts:
+    """The contexts of a batch of frames: with hidden None each distinct (plan, arrangement) once
+    (its frames share its maps), otherwise each frame; their nodes laid end to end."""
+
+    def __init__(self, net: SceneNet, plans: Sequence[Plan], fi: List[int], hidden):
+        if hidden is None:
+            ids: dict = {}
+            self.of_frame = [ids.setdefault((p, s), len(ids)) for p, s in zip(plans, fi)]
+            self.contexts = list(ids)
+        else:
+            self.of_frame, self.contexts = list(range(len(plans))), list(zip(plans, fi))
+        self.infos = [net._info(p) for p, _ in self.contexts]
+        self.offsets = np.cumsum([0] + [p.words for p, _ in self.contexts]).tolist()
+        #: each context node's arrangement and context
+        self.node_scene = [s for p, s in self.contexts for _ in p.keys]
+        self.node_ctx = np.repeat(np.arange(len(self.contexts)), [p.words for p, _ in self.contexts]).tolist()
+
+
+def _pool_under_maps(a: Tensor, node_scene: List[int], scene_features: Tensor, rows) -> Tensor:
+    """What each context node's map `a` (nodes, G*G) pools: the scene features under it, one product
+    per arrangement (not a gathered copy of its features per node)."""
+    c_s, g2 = scene_features.shape[1], scene_features.shape[-1] * scene_features.shape[-2]
+    by_scene: dict[int, list[int]] = {}
+    for k, u in enumerate(node_scene):
+        by_scene.setdefault(u, []).append(k)
+    if len(by_scene) == 1:
+        one = scene_features[node_scene[0]] if rows is None else rows[node_scene[0]]
+        return a @ one.reshape(c_s, g2).T
+    # One batched product: each arrangement's maps padded to the most any has.
+    width = max(len(ks) for ks in by_scene.values())
+    pad = np.full((len(by_scene), width), len(node_scene))  # the index of an appended zero map
+    slot = np.empty(len(node_scene), dtype=np.int64)
+    for r, ks in enumerate(by_scene.values()):
+        pad[r, :len(ks)] = ks
+        slot[ks] = r * width + np.arange(len(ks))
+    a_pad = torch.cat([a, a.new_zeros(1, g2)]).index_select(0, torch.from_numpy(pad.ravel()))
+    sf_used = _gather(scene_features, rows, list(by_scene)).flatten(2)
+    pooled = torch.bmm(a_pad.view(len(by_scene), width, g2), sf_used.transpose(1, 2))
+    return pooled.reshape(-1, c_s).index_select(0, torch.from_numpy(slot))

@@ -23,12 +23,12 @@ import numpy as np
 from .. import _core
 from ..language.lexicon import CLASSES
 from ..language.tree import Node
+from ..shapes import object_radius
 from .basics import post_order
 
 NEAR = 0.3  #: metres beyond an object's outline within which a cell counts as on it
 WORD_CLASSES = ("patient_phrase", "clause_root", "noun", "colour", "size", "relation")
 _ATTRIBUTE = {"noun": "shape", "colour": "color", "size": "size"}
-_RADIUS = {t["name"]: t for t in _core.shape_table()}
 
 
 def word_referents(world: _core.World, clause: Node, objects: list) -> list[dict]:
@@ -80,7 +80,7 @@ def score_map(probs: np.ndarray, cells: np.ndarray, poses: np.ndarray, radii: np
 
 
 def radii_of(objects: list) -> np.ndarray:
-    return np.array([_RADIUS[o["shape"]]["radius_" + o["size"]] for o in objects], dtype=np.float64)
+    return np.array([object_radius(o) for o in objects], dtype=np.float64)
 
 
 class ObjectScores:

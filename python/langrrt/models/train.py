@@ -35,7 +35,7 @@ from .basics import move_log_likelihood
 from .data import SceneDemo, load_scene_demos
 from .distributed import Ranks, from_environment
 from .frames import clause_plan, cnn_bf16, demo_features, recurrent_steps
-from .network import SceneNet
+from .network import DEFAULT_CNN, SceneNet
 
 
 @dataclass
@@ -47,7 +47,7 @@ class SceneTrainConfig:
     batch: int = 16  #: demonstrations per batch (frames)
     recurrent_batch: int = 48  #: demonstrations per batch with the recurrence (more: fewer module calls per step)
     stop_lr: float = 1e-2  #: phase 2's learning rate (only the heads' stop outputs learn)
-    lr: float = 2e-3
+    lr: float = 1e-3  #: phase 1's learning rate (the shipped models' recipe)
     aux_weight: float = 1.0  #: the auxiliary loss's weight (0: off)
     grip_weight: float = 1.0  #: weight of the gripper term on the steps that open or close (1: the plain likelihood)
     clip: float = 20.0  #: gradient norm clip
@@ -58,7 +58,7 @@ class SceneTrainConfig:
     minutes: float = 0.0  #: stop the current stage's epoch after this many minutes in all (0: no limit)
     cnn_precision: str = "auto"  #: the CNN's precision in training: auto (bfloat16 where the CPU has it), bf16, fp32
     word_scene: str = "all"  #: which words read the scene features themselves: all, or leaves (the paper's)
-    cnn: str = "patch"  #: the scene CNN (models.cnn.CNNS)
+    cnn: str = DEFAULT_CNN  #: the scene CNN (models.cnn.CNNS)
     fovea: bool = False  #: the fovea: an egocentric 1.6 m view around the fingers into the proposal heads
 
 

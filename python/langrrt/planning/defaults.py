@@ -5,7 +5,15 @@ from __future__ import annotations
 
 from .. import _core
 
+#: The planners by name, wherever planners are named (plan, eval, the CLI): plain RRT, RRT+Oracle
+#: (the oracle's verdict as stop probability), the compositional network, BoW, RNN-Only.
 PLANNERS = ("rrt", "oracle", "ours", "bow", "rnn")
+#: The planners a trained network guides (they read a model folder).
+LEARNED = ("ours", "bow", "rnn")
+#: How tables and figures name them.
+NAMES = {"rrt": "RRT", "oracle": "RRT+Oracle", "ours": "Ours", "bow": "BoW", "rnn": "RNN-Only"}
+#: The node budget's default (cpp/planner/planner.h: kDefaultNodes).
+DEFAULT_NODES: int = _core.DEFAULT_NODES
 #: How a network guides: "torchscript" (the exported lexicon in C++, langrrt._torch: no Python per
 #: node), "python" (the PyTorch modules through a Python guide: development, the parity tests),
 #: "auto" (torchscript when the model has a fresh export, MODEL/torchscript, else python).

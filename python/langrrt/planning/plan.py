@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 
 from .. import _core
-from .defaults import DEFAULTS, GUIDE_PATHS, PLANNERS, default_model  # noqa: F401 (re-exported)
+from .defaults import DEFAULT_NODES, DEFAULTS, GUIDE_PATHS, LEARNED, PLANNERS, default_model  # noqa: F401 (re-exported)
 
 
 @dataclass
@@ -64,11 +64,12 @@ def load_cached(folder: str):
     return load(folder)
 
 
-def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0, guide: _core.Guide | None = None,
+def plan(episode: dict, planner: str = "oracle", nodes: int = DEFAULT_NODES, seed: int = 0, guide: _core.Guide | None = None,
          world: _core.World | None = None, time_limit: float = 0.0, model: str | None = None,
          budgets: tuple = (), guide_path: str = "auto", record_nodes: bool = False, **params) -> PlanResult:
     """Plans for `episode` (a dict with "map" and "tree"). `params` set the planner's tunables
-    (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early).
+    (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early;
+    the budget is `nodes`, and `max_nodes` among them is refused).
     `budgets` (node counts): `success_at` says for each whether the path the planner would have
     returned from its first that many nodes completes the command (the tree grows the same way).
     `guide_path` (ours, bow): see GUIDE_PATHS. `record_nodes`: fill `node_stops` and
@@ -85,7 +86,7 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = 500, seed: int = 0
         raise _core.InputError(f"planner: the {planner} planner needs an episode with a command (tree)")
     if guide_path not in GUIDE_PATHS:
         raise _core.InputError(f"guide: unknown path {guide_path!r} (expected {', '.join(GUIDE_PATHS)})")
-    if guide is None and planner in ("ours", "bow", "rnn"):
+    if guide is None and planner in LEARNED:
         import torch
 
         # Batch-1 inference gains nothing from more threads and loses much on a loaded machine.
@@ -123,7 +124,7 @@ def _torch_guide(folder: str, tree: str, world, guide_path: str):
     """The C++ TorchScript guide for `folder`'s export, or None where the Python guide is to run."""
     if guide_path == "python":
         return None
-    from .export import export_dir, fresh_export
+    from ..models.export import export_dir, fresh_export
 
     export = fresh_export(folder)
     if export is None or not torch_available():

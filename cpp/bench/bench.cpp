@@ -1,4 +1,4 @@
-#include "planner/bench.h"
+#include "bench/bench.h"
 
 #include <chrono>
 

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from .. import _core
+from ..shapes import COLOR_RGB, SHAPE_TABLE
 
 try:  # optional: only the benchmark and the cross-check need it
     import Box2D as _b2
@@ -22,8 +23,6 @@ except ImportError:  # pragma: no cover
     _b2 = None
 
 _C = _core.constants()
-_SHAPES = {row["name"]: row for row in _core.shape_table()}
-_COLORS = _core.color_table()
 
 
 def _box(cx, cy, length, width):
@@ -83,13 +82,13 @@ class PyBox2DWorld:
             t_static.append(_box(door["button"][0], door["button"][1], bs, bs))
         self.objects = []
         for o in map_json["objects"]:
-            row = _SHAPES[o["shape"]]
+            row = SHAPE_TABLE[o["shape"]]
             local = np.array(row["footprint_" + o["size"]], float)
             radius = row["radius_" + o["size"]]
             self.objects.append({"shape": o["shape"], "local": local, "radius": radius,
                                  "round": o["shape"] == "ball", "pushable": row["pushable"],
                                  "fixed": row["fixed"], "inside": o["inside"] is not None,
-                                 "color": _COLORS[o["color"]]})
+                                 "color": COLOR_RGB[o["color"]]})
             if row["fixed"]:
                 t_static.append(_transform(local, o["pose"]))
         self.static = t_static

@@ -1,4 +1,4 @@
-#include "planner/benchmark_log.h"
+#include "bench/benchmark_log.h"
 
 #include <ompl/base/spaces/SE2StateSpace.h>
 #include <ompl/tools/benchmark/Benchmark.h>

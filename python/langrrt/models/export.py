@@ -31,7 +31,7 @@ from pathlib import Path
 import torch
 
 from .. import _core
-from ..models.basics import MOVE_SCALE
+from .basics import MOVE_SCALE
 
 FORMAT_VERSION = 1
 
@@ -56,9 +56,9 @@ def load_script(path: str | os.PathLike):
 
 def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     """Export the scene-view model in folder `model` to folder `out`; returns the manifest."""
-    from ..models.loading import load_model
-    from ..models.network import SceneNet
-    from ..models.view import (
+    from .loading import load_model
+    from .network import SceneNet
+    from .view import (
         ATTENTION,
         C_FOVEA,
         C_ROBOT,
@@ -72,7 +72,7 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
         SCENE_PPM,
         SCENE_SIZE,
     )
-    from .defaults import DEFAULTS
+    from ..planning.defaults import DEFAULTS
 
     try:
         net = load_model(model)

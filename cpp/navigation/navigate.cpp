@@ -1,4 +1,4 @@
-#include "planner/navigate.h"
+#include "navigation/navigate.h"
 
 #include <algorithm>
 #include <cmath>

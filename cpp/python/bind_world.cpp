@@ -1,109 +1,23 @@
-// langrrt._core: the C++ world for Python. Maps and states cross as JSON-like dicts (validated on
-// the way in), observations and renders as numpy arrays rendered in place (no copies), bad input as
-// langrrt.InputError (a ValueError).
+// Bindings of the world: moves, states, World (extend, the views, the renders, geometry queries),
+// the physics constants, the shape and colour tables, the scene window.
 #include <pybind11/numpy.h>
 #include <pybind11/operators.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <cmath>
-#include <map>
 
-#include "planner/bench.h"
+#include "python/bind_common.h"
 #include "world/errors.h"
-#include "language/oracle.h"
-#include <ompl/util/Console.h>
-#include "planner/navigate.h"
 #include "world/render.h"
 #include "world/scene_window.h"
 #include "world/world.h"
 
 namespace py = pybind11;
-using namespace langrrt;
+
+namespace langrrt::bind {
 
 namespace {
-
-// Python object -> nlohmann JSON, keeping NaN and infinities so the validator can name them.
-Json toJson(const py::handle& o, const std::string& path) {
-  if (o.is_none()) return nullptr;
-  if (py::isinstance<py::bool_>(o)) return o.cast<bool>();
-  if (py::isinstance<py::int_>(o)) {
-    try {
-      return o.cast<long long>();
-    } catch (const py::cast_error&) {
-      throw InputError(path + ": integer out of range");
-    }
-  }
-  if (py::isinstance<py::float_>(o)) return o.cast<double>();
-  if (py::isinstance<py::str>(o)) return o.cast<std::string>();
-  if (py::isinstance<py::dict>(o)) {
-    Json j = Json::object();
-    for (auto item : o.cast<py::dict>()) {
-      if (!py::isinstance<py::str>(item.first)) throw InputError(path + ": keys must be strings");
-      const std::string key = item.first.cast<std::string>();
-      j[key] = toJson(item.second, path + "." + key);
-    }
-    return j;
-  }
-  if (py::isinstance<py::list>(o) || py::isinstance<py::tuple>(o)) {
-    Json j = Json::array();
-    size_t i = 0;
-    for (auto item : o) j.push_back(toJson(item, path + "[" + std::to_string(i++) + "]"));
-    return j;
-  }
-  if (py::hasattr(o, "__float__") && py::hasattr(o, "dtype")) return o.attr("__float__")().cast<double>();
-  throw InputError(path + ": unsupported value of type " + std::string(py::str(o.get_type().attr("__name__"))));
-}
-
-Json parseInput(const py::object& o, const std::string& path) {
-  if (py::isinstance<py::str>(o)) {
-    try {
-      return Json::parse(o.cast<std::string>());
-    } catch (const Json::parse_error& e) {
-      throw InputError(path + ": invalid JSON at byte " + std::to_string(e.byte));
-    }
-  }
-  return toJson(o, path);
-}
-
-py::object fromJson(const Json& j) {
-  // Leaked on purpose: a static py::object would be released after the interpreter is gone.
-  static py::object* loads = new py::object(py::module_::import("json").attr("loads"));
-  return (*loads)(j.dump());
-}
-
-Gripper parseGripper(const py::object& g) {
-  if (py::isinstance<py::str>(g)) {
-    const std::string s = g.cast<std::string>();
-    if (s == "keep") return Gripper::Keep;
-    if (s == "open") return Gripper::Open;
-    if (s == "close") return Gripper::Close;
-    throw InputError("move.gripper: unknown command '" + s + "' (expected keep, open or close)");
-  }
-  if (py::isinstance<py::int_>(g)) {
-    const int v = g.cast<int>();
-    if (v >= 0 && v <= 2) return static_cast<Gripper>(v);
-  }
-  throw InputError("move.gripper: expected 'keep', 'open', 'close' or 0, 1, 2");
-}
-
-Move parseMove(const py::object& m) {
-  if (py::isinstance<Move>(m)) return m.cast<Move>();
-  if (!py::isinstance<py::sequence>(m) || py::isinstance<py::str>(m))
-    throw InputError("move: expected (forward, lateral, turn[, gripper]) or a Move");
-  auto seq = m.cast<py::sequence>();
-  if (seq.size() < 3 || seq.size() > 4) throw InputError("move: expected 3 or 4 entries");
-  Move mv;
-  try {
-    mv.forward = seq[0].cast<double>();
-    mv.lateral = seq[1].cast<double>();
-    mv.turn = seq[2].cast<double>();
-  } catch (const py::cast_error&) {
-    throw InputError("move: forward, lateral and turn must be numbers");
-  }
-  if (seq.size() == 4) mv.gripper = parseGripper(seq[3]);
-  return mv;
-}
 
 const char* outcomeName(Outcome o) {
   switch (o) {
@@ -121,48 +35,9 @@ const char* outcomeName(Outcome o) {
   return "?";
 }
 
-Pose2 toPose(const std::tuple<double, double, double>& p) {
-  const Pose2 out{std::get<0>(p), std::get<1>(p), std::get<2>(p)};
-  if (!std::isfinite(out.x) || !std::isfinite(out.y) || !std::isfinite(out.theta))
-    throw InputError("pose: not a finite number");
-  return out;
-}
-
-ObservationSpec spec(int size, double extent) {
-  if (size < 8 || size > 1024) throw InputError("size: expected 8 to 1024 pixels");
-  if (!(extent > 0.1 && extent < 100)) throw InputError("extent: expected 0.1 to 100 metres");
-  return {size, extent};
-}
-
-std::vector<BenchCase> benchCases(const std::vector<WorldState>& states, const std::vector<py::object>& moves) {
-  if (states.empty() || states.size() != moves.size())
-    throw InputError("bench: need as many moves as states, at least one");
-  std::vector<BenchCase> cases;
-  for (size_t i = 0; i < states.size(); ++i) cases.push_back({states[i], parseMove(moves[i])});
-  return cases;
-}
-
 }  // namespace
 
-void bindPlanner(py::module_& m);  // bind_planner.cpp
-
-PYBIND11_MODULE(_core, m) {
-  ompl::msg::setLogLevel(ompl::msg::LOG_WARN);  // OMPL reports every parameter set at debug level
-  m.doc() = "langrrt's C++ core: Box2D world, FCL collision, observation rendering";
-  // Registered by hand so that a message with stray bytes from the input never fails to decode.
-  // Leaked on purpose, like `loads` above.
-  static auto* input_error = new py::exception<InputError>(m, "InputError", PyExc_ValueError);
-  py::register_exception_translator([](std::exception_ptr p) {
-    try {
-      if (p) std::rethrow_exception(p);
-    } catch (const InputError& e) {
-      const std::string msg = e.what();
-      py::str text = py::reinterpret_steal<py::str>(
-          PyUnicode_DecodeUTF8(msg.data(), static_cast<py::ssize_t>(msg.size()), "replace"));
-      PyErr_SetObject(input_error->ptr(), text.ptr());
-    }
-  });
-
+void bindWorld(py::module_& m) {
   py::enum_<Gripper>(m, "Gripper")
       .value("KEEP", Gripper::Keep)
       .value("OPEN", Gripper::Open)
@@ -385,85 +260,11 @@ PYBIND11_MODULE(_core, m) {
           py::arg("state"), py::arg("pose"),
           "Whether the robot at `pose` (with the opening, held thing and door of `state`) would hit static "
           "geometry or leave the bounds.")
-      .def(
-          "navigation_valid",
-          [](const World& w, const WorldState& s, std::tuple<double, double, double> pose, const std::vector<int>& ignore,
-             double clearance) { return navigationValid(w, s, toPose(pose), ignore, clearance); },
-          py::arg("state"), py::arg("pose"), py::arg("ignore") = std::vector<int>{}, py::arg("clearance") = 0.03,
-          "Whether the robot at `pose` is clear of static geometry and, by `clearance`, of movable objects not in "
-          "`ignore` (object indices).")
-      .def(
-          "navigation_segment_valid",
-          [](const World& w, const WorldState& s, std::tuple<double, double, double> a,
-             std::tuple<double, double, double> b, const std::vector<int>& ignore, double clearance) {
-            return navigationSegmentValid(w, s, toPose(a), toPose(b), ignore, clearance);
-          },
-          py::arg("state"), py::arg("a"), py::arg("b"), py::arg("ignore") = std::vector<int>{},
-          py::arg("clearance") = 0.03)
-      .def(
-          "navigate",
-          [](const World& w, const WorldState& s, const std::vector<std::tuple<double, double, double>>& goals,
-             const std::vector<int>& ignore, double clearance, int max_iterations, std::uint64_t seed) {
-            if (!(clearance >= 0 && clearance < 1)) throw InputError("clearance: expected 0 to 1 m");
-            if (max_iterations < 1) throw InputError("max_iterations: expected at least 1");
-            NavigationRequest r;
-            for (const auto& g : goals) r.goals.push_back(toPose(g));
-            r.ignore = ignore;
-            r.clearance = clearance;
-            r.max_iterations = max_iterations;
-            r.seed = seed;
-            std::vector<Pose2> path;
-            {
-              py::gil_scoped_release release;
-              path = navigate(w, s, r);
-            }
-            py::list out;
-            for (const Pose2& p : path) out.append(py::make_tuple(p.x, p.y, p.theta));
-            return out;
-          },
-          py::arg("state"), py::arg("goals"), py::arg("ignore") = std::vector<int>{}, py::arg("clearance") = 0.03,
-          py::arg("max_iterations") = 5000, py::arg("seed") = 0,
-          "A collision-free path (poses, straight segments) from the robot's pose to one of `goals` with OMPL's "
-          "RRTConnect, clear of static geometry and of movable objects not in `ignore`; [] if none found.")
       .def("index_of", [](const World& w, int id) { return w.map().indexOf(id); })
       .def_property_readonly("bounds", [](const World& w) {
         const AABB& b = w.map().bounds;
         return py::make_tuple(b.xmin, b.ymin, b.xmax, b.ymax);
       });
-
-  py::class_<OracleProgress>(m, "OracleProgress", "Where a branch stands: the clause worked on, whether done.")
-      .def_readonly("clause", &OracleProgress::clause)
-      .def_readonly("satisfied", &OracleProgress::satisfied);
-
-  py::class_<Oracle>(m, "Oracle", "Whether states carry out a command (DESIGN §3); incremental along a branch.")
-      .def(py::init([](const World& w, const std::string& tree, const WorldState* initial) {
-             return Oracle(w, tree, initial ? *initial : w.initialState());
-           }),
-           py::arg("world"), py::arg("tree"), py::arg("initial") = nullptr, py::keep_alive<1, 2>(),
-           "Noun phrases are resolved in `initial` (the world's initial state by default).")
-      .def("start", &Oracle::start, py::arg("state"))
-      .def("advance", &Oracle::advance, py::arg("progress"), py::arg("state"))
-      .def(
-          "judge",
-          [](const Oracle& o, const std::vector<WorldState>& states) {
-            const Verdict v = o.judge(states);
-            py::dict d;
-            d["satisfied"] = v.satisfied;
-            d["clause"] = v.clause;
-            d["clauses"] = v.clauses;
-            d["reason"] = v.reason;
-            return d;
-          },
-          py::arg("states"))
-      .def("resolve", &Oracle::resolve, py::arg("noun_phrase"),
-           "Object indices the noun phrase (an s-expression) denotes in the initial state.")
-      .def_property_readonly("clauses", &Oracle::clauseCount);
-
-  bindPlanner(m);
-
-  m.def(
-      "check_tree", [](const std::string& t) { return toSexpr(parseCommandTree(t)); }, py::arg("tree"),
-      "The tree in canonical form; InputError if it breaks the grammar.");
 
   m.def(
       "scene_window",
@@ -496,17 +297,6 @@ PYBIND11_MODULE(_core, m) {
       "world/scene_window.h): None if the views are equal, else {cells: (i0, i1, j0, j1) inclusive, "
       "crop_cells: the cells of the crop that recomputes them, crop_px: (y0, y1, x0, x1) its pixels, "
       "whole: True where the whole CNN is as cheap}.");
-  m.def("oracle_constants", []() {
-    const OracleThresholds& t = oracleThresholds();
-    py::dict d;
-    d["approach_distance"] = t.approach_distance;
-    d["touch_distance"] = t.touch_distance;
-    d["leave_distance"] = t.leave_distance;
-    d["move_distance"] = t.move_distance;
-    d["near_distance"] = t.near_distance;
-    d["relation_cone_deg"] = t.relation_cone_deg;
-    return d;
-  });
 
   m.def("constants", []() {
     const PhysicsParams& p = physicsParams();
@@ -533,37 +323,6 @@ PYBIND11_MODULE(_core, m) {
     d["button_press_distance"] = p.button_press_distance;
     return d;
   });
-
-  m.def(
-      "_set_constant",
-      [](const std::string& name, double value) {
-        PhysicsParams p = physicsParams();
-        OracleThresholds t = oracleThresholds();
-        const std::map<std::string, double*> fields = {
-            {"box2d_scale", &p.box2d_scale}, {"move_duration", &p.move_duration},
-            {"linear_damping", &p.linear_damping}, {"angular_damping", &p.angular_damping},
-            {"friction", &p.friction}, {"density", &p.density},
-            {"penetration_tolerance", &p.penetration_tolerance}, {"button_press_distance", &p.button_press_distance},
-            {"approach_distance", &t.approach_distance}, {"touch_distance", &t.touch_distance},
-            {"leave_distance", &t.leave_distance}, {"move_distance", &t.move_distance},
-            {"near_distance", &t.near_distance}, {"relation_cone_deg", &t.relation_cone_deg}};
-        const auto it = fields.find(name);
-        if (it == fields.end()) {
-          std::string names;
-          for (const auto& [k, _] : fields) names += (names.empty() ? "" : ", ") + k;
-          throw InputError("constant: unknown '" + name + "' (expected one of " + names + ")");
-        }
-        if (!std::isfinite(value)) throw InputError("constant: " + name + " must be finite");
-        const double old = *it->second;
-        *it->second = value;
-        setPhysicsParams(p);
-        setOracleThresholds(t);
-        return old;
-      },
-      py::arg("name"), py::arg("value"),
-      "For the regression suite's sensitivity tests only: sets one physics constant or oracle "
-      "threshold for this process (every World and Oracle made after reads it) and returns the old "
-      "value. Not thread-safe; never while a plan runs.");
 
   m.def("shape_table", []() {
     py::list out;
@@ -596,43 +355,6 @@ PYBIND11_MODULE(_core, m) {
     }
     return d;
   });
-
-  m.def(
-      "bench_extensions",
-      [](const World& w, const std::vector<WorldState>& states, const std::vector<py::object>& moves, double secs) {
-        const auto cases = benchCases(states, moves);
-        py::gil_scoped_release release;
-        return extensionsPerSecond(w, cases, secs);
-      },
-      py::arg("world"), py::arg("states"), py::arg("moves"), py::arg("seconds") = 1.0);
-  m.def(
-      "bench_node_pipeline",
-      [](const World& w, const std::vector<WorldState>& states, const std::vector<py::object>& moves, double secs,
-         int size, double extent) {
-        const auto cases = benchCases(states, moves);
-        const ObservationSpec sp = spec(size, extent);
-        py::gil_scoped_release release;
-        return nodePipelinePerSecond(w, cases, sp, secs);
-      },
-      py::arg("world"), py::arg("states"), py::arg("moves"), py::arg("seconds") = 1.0, py::arg("size") = 64,
-      py::arg("extent") = 4.0);
-  m.def(
-      "bench_scene_views",
-      [](const World& w, const std::vector<WorldState>& states, double secs) {
-        if (states.empty()) throw InputError("bench: need at least one state");
-        const SceneSpec sp;
-        sp.frame(w);
-        py::gil_scoped_release release;
-        return sceneViewsPerSecond(w, states, sp, secs);
-      },
-      py::arg("world"), py::arg("states"), py::arg("seconds") = 1.0);
-  m.def(
-      "bench_observations",
-      [](const World& w, const std::vector<WorldState>& states, double secs, int size, double extent) {
-        if (states.empty()) throw InputError("bench: need at least one state");
-        const ObservationSpec sp = spec(size, extent);
-        py::gil_scoped_release release;
-        return observationsPerSecond(w, states, sp, secs);
-      },
-      py::arg("world"), py::arg("states"), py::arg("seconds") = 1.0, py::arg("size") = 64, py::arg("extent") = 4.0);
 }
+
+}  // namespace langrrt::bind

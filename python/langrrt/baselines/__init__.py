@@ -1,1 +1,0 @@
-"""Independent Python implementations, for cross-checks and benchmark baselines."""

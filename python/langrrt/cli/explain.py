@@ -1,0 +1,46 @@
+"""langrrt explain: the attention-map figure."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from .. import _core
+from .common import model_folder, positive, seed_number, UsageError
+
+
+def add_parser(sub) -> None:
+    from ..planning.defaults import DEFAULT_NODES
+
+    xp = sub.add_parser("explain", help="the attention-map figure: each word's map at the start and the returned node, "
+                                         "the tree and the path")
+    xp.add_argument("--episode", required=True)
+    xp.add_argument("--model", help="a scene-view model folder (default: the shipped compositional model)")
+    xp.add_argument("--out", required=True, help="the PNG to write")
+    xp.add_argument("--nodes", type=positive, default=DEFAULT_NODES)
+    xp.add_argument("--seed", type=seed_number, default=1)
+    xp.add_argument("--json", action="store_true")
+    xp.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..evaluation.explain import explain
+    from ..io import load_world
+
+    model_folder(args.model)
+    ep, _ = load_world(args.episode)
+
+    def progress(line: str) -> None:  # explain takes about 10 s: say what it is doing (stderr)
+        print(f"explain: {line}", file=sys.stderr, flush=True)
+
+    try:
+        drawn = explain(ep, args.out, model=args.model, nodes=args.nodes, seed=args.seed, progress=progress)
+    except _core.InputError as e:
+        raise UsageError(f"{args.episode}: {e}") from None
+    if args.json:
+        print(json.dumps(drawn))
+    else:
+        verdict = {True: "satisfied", False: "not satisfied", None: "no command"}[drawn["success"]]
+        print(f"ours: {verdict}; {drawn['nodes']} nodes, path of {drawn['steps']} moves; wrote {args.out} "
+              f"({drawn['width']}x{drawn['height']}, {drawn['panels']} panels)")
+    return 0

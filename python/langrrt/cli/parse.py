@@ -1,0 +1,31 @@
+"""langrrt parse: a command's tree, concepts and substitutions."""
+
+from __future__ import annotations
+
+import json
+
+from .common import UsageError
+
+
+def add_parser(sub) -> None:
+    pa = sub.add_parser("parse", help="parse a command: tree, concepts, substitutions")
+    pa.add_argument("text")
+    pa.add_argument("--json", action="store_true")
+    pa.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..language import ParseError, parse
+
+    try:
+        result = parse(args.text)
+    except ParseError as e:
+        raise UsageError(str(e)) from None
+    if args.json:
+        print(json.dumps(result.to_json(), ensure_ascii=False))
+    else:
+        print(result.tree)
+        print(f"concepts: {result.concepts}")
+        for sub in result.substitutions:
+            print(f"substitution: {sub}" + (f" (WordNet {sub.via}, {sub.score:.2f})" if sub.kind == "wordnet" else ""))
+    return 0

@@ -1,0 +1,110 @@
+"""langrrt train: a network from demonstrations; its defaults are SceneTrainConfig's."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from .common import episode_files, positive, seed_number, UsageError
+
+
+def add_parser(sub) -> None:
+    from ..models.cnn import CNNS
+    from ..models.frames import CNN_PRECISIONS
+    from ..models.network import ARCHITECTURES, WORD_SCENE
+    from ..models.train import SceneTrainConfig
+
+    cfg = SceneTrainConfig()  # the defaults: the Python API's and the command's are one
+    t = sub.add_parser("train", help="train a network from demonstrations (two phases)")
+    t.add_argument("--data", required=True, help="a folder written by langrrt demos")
+    t.add_argument("--arch", choices=list(ARCHITECTURES), default=cfg.arch)
+    t.add_argument("--out", required=True)
+    t.add_argument("--epochs2", type=positive, default=cfg.epochs_stop, help="phase 2 epochs (stop probability)")
+    t.add_argument("--batch", type=positive, default=cfg.batch, help="demonstrations per batch")
+    t.add_argument("--lr", type=float, default=cfg.lr, help="phase 1's learning rate")
+    t.add_argument("--seed", type=seed_number, default=cfg.seed)
+    t.add_argument("--limit", type=positive, help="use only the first N demonstrations")
+    t.add_argument("--threads", type=positive, default=cfg.threads,
+                   help="torch threads (training is bound by many small operations: 1 thread does nearly as well)")
+    t.add_argument("--epochs-frames", type=seed_number, default=cfg.epochs_frames, help="phase 1 epochs on frames, hidden states zero")
+    t.add_argument("--epochs-recurrent", type=seed_number, default=cfg.epochs_recurrent, help="phase 1 epochs with the recurrence")
+    t.add_argument("--aux-weight", type=float, default=cfg.aux_weight,
+                   help="weight of the auxiliary loss (root map on where the clause ends; 0: off)")
+    t.add_argument("--grip-weight", type=float, default=cfg.grip_weight,
+                   help="weight of the gripper term where the demonstration opens or closes (1: the plain likelihood)")
+    t.add_argument("--cnn-precision", choices=list(CNN_PRECISIONS), default=cfg.cnn_precision,
+                   help="the CNN's precision in training (auto: bfloat16 where the CPU runs it natively; "
+                        "inference is always float32)")
+    t.add_argument("--cnn", choices=list(CNNS), default=cfg.cnn,
+                   help="the scene CNN: patch (4x4 patches, the shipped one), overlap (8x8 windows of stride 4 and a "
+                        "max per cell), strided or dense (3x3 detectors from full resolution; slow), sparse (dense "
+                        "computed on the view's distinct 14x14 windows only: the same features, a few times "
+                        "the patch CNN's cost)")
+    t.add_argument("--word-scene", choices=list(WORD_SCENE), default=cfg.word_scene,
+                   help="which words read the scene features themselves: all (default), or leaves (the paper's: a word "
+                        "with children sees the scene only through its children's maps)")
+    t.add_argument("--fovea", action="store_true",
+                   help="give the proposal heads a fovea: the egocentric view 1.6 m across at 40 px/m around the "
+                        "fingers, through a small CNN of its own (what a grasp needs; the map's cells are 0.4 m)")
+    t.add_argument("--extra-data", help="more demonstrations, trained on with --data's (e.g. langrrt demos --from-model)")
+    t.add_argument("--val-episodes", help="held-out episodes (langrrt maps): object accuracy at their starts and "
+                                         "closed-loop reach after every epoch")
+    t.add_argument("--val-episode-limit", type=positive, default=70, help="only the first N of --val-episodes")
+    t.add_argument("--val-data", help="held-out demonstrations: diagnostics after every epoch, and curves.png")
+    t.add_argument("--minutes", type=float, default=cfg.minutes, help="time budget of the whole run (0: none)")
+    t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    t.add_argument("--quiet", action="store_true")
+    t.set_defaults(func=run)
+
+
+def _command_line() -> str:
+    """This run's command, as recorded in training.json."""
+    import shlex
+
+    return "langrrt " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def run(args) -> int:
+    from ..models.distributed import from_environment
+    from ..models.train import SceneTrainConfig, train_scene
+
+    if not Path(args.data).is_dir():
+        raise UsageError(f"--data: {args.data} is not a folder of demonstrations")
+    if args.val_data and not Path(args.val_data).is_dir():
+        raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
+    if args.extra_data and not Path(args.extra_data).is_dir():
+        raise UsageError(f"--extra-data: {args.extra_data} is not a folder of demonstrations")
+    val_episodes = episode_files(args.val_episodes, "--val-episodes", args.val_episode_limit) if args.val_episodes else None
+    cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
+                           epochs_stop=args.epochs2, batch=args.batch, lr=args.lr, aux_weight=args.aux_weight,
+                           grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
+                           cnn=args.cnn, fovea=args.fovea,
+                           seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
+    command = _command_line()
+    ranks = from_environment()  # one, or torchrun's
+    try:
+        record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
+                             progress=not args.quiet, command=command, val_episodes=val_episodes,
+                             extra_data=args.extra_data, ranks=ranks)
+    except FileNotFoundError as e:
+        raise UsageError(str(e)) from None
+    finally:
+        ranks.close()
+    if not ranks.main:
+        return 0  # rank 0 reports (and wrote everything)
+    for epoch in record["epochs"]:
+        d = epoch.get("diagnostics", {})
+        extra = ""
+        if "direction_agreement" in d:
+            extra += (f", agreement {d['direction_agreement']} (constant ahead {d['direction_agreement_baseline']}),"
+                      f" patient phrase on its object {d['object_accuracy'].get('patient_phrase')}"
+                      f" (chance {d['object_chance'].get('patient_phrase')})")
+        if "start" in d:
+            st = d["start"]
+            extra += (f"; at episode starts: patient phrase {st['object_accuracy'].get('patient_phrase')},"
+                      f" closed-loop reach {st['closed_loop_reach']['all']}")
+        print(f"{epoch['stage']} epoch {epoch['epoch']}: loss {epoch['loss']}, {epoch['steps_per_s']} steps/s{extra}")
+    curves = args.val_data or args.val_episodes
+    print(f"wrote {args.out}/model.pt and {args.out}/training.json" + (f" and {args.out}/curves.png" if curves else ""))
+    return 0
