@@ -82,3 +82,15 @@ def test_the_vocabulary_is_the_cores():
         cls = lexicon.word_class(word)
         if cls == "noun":
             assert _core.check_tree(f"(approach {word})") == f"(approach {word})"
+
+
+def test_eval_runs_plain_rrt_beside_the_oracle(capsys):
+    """rrt is a planner wherever planners are named: eval runs it (the paper has no figure for it)."""
+    import json
+
+    from langrrt.cli import main
+
+    assert main(["eval", "--experiment", "concepts", "--planners", "rrt,oracle", "--count", "1", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert set(res["results"]) == {"rrt", "oracle"}
+    assert res["results"]["rrt"]["two"]["n"] == 1
