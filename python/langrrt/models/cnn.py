@@ -67,6 +67,77 @@ class DetectorCNN(nn.Module):
         return torch.relu(self.mix(x))
 
 
+class SparseDetectorCNN(DetectorCNN):
+    """DetectorCNN (stride 1) computed only where the view is not the same: equal to its dense
+    forward (to float rounding; values and gradients), at a few times the patch CNN's cost.
+
+    A cell's features depend only on its 8x8 pixels and a 3-pixel halo (three 3x3 layers): a 14x14
+    window. Most windows of a scene view are empty floor or the dark outside, and many others repeat
+    (a wall's straight run): about 77 of the 1,024 are distinct in a view. So the three layers run
+    as valid convolutions on the distinct windows only (deduplicated by a 64-bit hash of their
+    bytes with the cell's border class, checked byte for byte), and the cells' maxima are gathered
+    back to the 32x32 grid before `mix`. Exactness at the image border: every layer of the dense
+    pass zero-pads its own input, so each layer's outputs that lie outside the image are zeroed (a
+    mask per border class), and the input's own padding is the value that centres to zero."""
+
+    def __init__(self):
+        super().__init__(stride=1)
+        self.cell_px = 8  #: pixels a cell (256 / 32); attributes, as TorchScript reads no class constants
+        self.halo_px = 3  #: pixels beyond the cell that the three 3x3 layers reach
+        g = torch.Generator().manual_seed(0x5EED)
+        #: odd multipliers of the window hash (a fixed buffer: the same hash in training and export)
+        self.register_buffer("hash_weights", torch.randint(1, 2**62, (3 * 14 * 14,), generator=g) * 2 + 1,
+                             persistent=False)
+
+    def windows(self, image: Tensor):
+        """uint8 (B, H, W, 3) -> the distinct windows (U, 3, 14, 14) uint8, the border class of each
+        (U,), and for every cell (B * G * G,) the index of its window."""
+        b, h, w, _ = image.shape
+        c, r = self.cell_px, self.halo_px
+        size = c + 2 * r
+        gh, gw = h // c, w // c
+        padded = nn.functional.pad(image.permute(0, 3, 1, 2), (r, r, r, r), value=128.0)  # (x - 128) / 64 = 0
+        win = padded.unfold(2, size, c).unfold(3, size, c)  # (B, 3, GH, GW, size, size)
+        win = win.permute(0, 2, 3, 1, 4, 5).reshape(b * gh * gw, 3, size, size)
+        rows = torch.arange(gh).clamp(max=1) + (torch.arange(gh) == gh - 1).long()  # 0 top, 1 inside, 2 bottom
+        cols = torch.arange(gw).clamp(max=1) + (torch.arange(gw) == gw - 1).long()
+        border = (rows[:, None] * 3 + cols[None, :]).reshape(-1).repeat(b)
+        flat = win.reshape(win.shape[0], -1).long()
+        key = (flat * self.hash_weights).sum(1) * 16 + border  # wraps modulo 2^64: a hash
+        _, inverse = torch.unique(key, return_inverse=True)
+        first = torch.full((int(inverse.max()) + 1,), flat.shape[0], dtype=torch.long)
+        first = first.scatter_reduce(0, inverse, torch.arange(flat.shape[0]), reduce="amin")
+        if not bool((flat == flat[first[inverse]]).all()):  # a hash collision: never seen; stay exact
+            _, inverse = torch.unique(torch.cat([flat, border[:, None]], 1), dim=0, return_inverse=True)
+            first = torch.full((int(inverse.max()) + 1,), flat.shape[0], dtype=torch.long)
+            first = first.scatter_reduce(0, inverse, torch.arange(flat.shape[0]), reduce="amin")
+        return win[first], border[first], inverse
+
+    def _masks(self, border: Tensor, n: int, offset: int, size: int) -> Tensor:
+        """(U, 1, n, n): 1 where a layer's output at window position q (image pixel q - offset from
+        the cell's first) lies inside the image, for each window's border class."""
+        q = torch.arange(n) - offset
+        top = (q >= 0).float()
+        bottom = (q < self.cell_px).float()  # the last cell ends at the image's edge
+        inside = torch.ones(n)
+        lines = torch.stack([top, inside, bottom])  # by row (or column) class
+        return (lines[border // 3][:, :, None] * lines[border % 3][:, None, :]).unsqueeze(1)
+
+    def forward(self, image: Tensor) -> Tensor:
+        b, h, w, _ = image.shape
+        gh, gw = h // self.cell_px, w // self.cell_px
+        win, border, inverse = self.windows(image)
+        x = (win.float() - 128.0) / 64.0
+        x = torch.relu(nn.functional.conv2d(x, self.c1.weight, self.c1.bias))  # 12 x 12: pixels -2 .. 9 of the cell
+        x = x * self._masks(border, 12, 2, 12)
+        x = torch.relu(nn.functional.conv2d(x, self.c2.weight, self.c2.bias))  # 10 x 10: pixels -1 .. 8
+        x = x * self._masks(border, 10, 1, 10)
+        x = torch.relu(nn.functional.conv2d(x, self.c3.weight, self.c3.bias))  # 8 x 8: the cell itself
+        cells = nn.functional.max_pool2d(x, self.cell_px).flatten(1)  # (U, 32)
+        grid = cells[inverse].view(b, gh, gw, -1).permute(0, 3, 1, 2)
+        return torch.relu(self.mix(grid))
+
+
 class OverlapCNN(nn.Module):
     """Windows that hold a whole object: an 8x8 convolution of stride 4 (the windows overlap by
     half, so every object up to 5 px lies wholly inside one), a 1x1 convolution combining the
@@ -108,4 +179,5 @@ class FoveaCNN(nn.Module):
 
 
 #: The scene CNNs by name (benchmarks/feature_probe.py probes any of them).
-CNNS = {"patch": SceneCNN, "overlap": OverlapCNN, "dense": DetectorCNN, "strided": functools.partial(DetectorCNN, 2)}
+CNNS = {"patch": SceneCNN, "overlap": OverlapCNN, "dense": DetectorCNN, "strided": functools.partial(DetectorCNN, 2),
+        "sparse": SparseDetectorCNN}
