@@ -85,23 +85,10 @@ const std::vector<std::string>& lexiconWords(WordClass c) {
   static const std::vector<std::string> colors = worldNames<Color>(kNumColors, colorName);
   static const std::vector<std::string> sizes = worldNames<Size>(2, sizeName);
   static const std::vector<std::string> none;
-  switch (c) {
-    case WordClass::Verb:
-      return kVerbs;
-    case WordClass::Noun:
-      return nouns;
-    case WordClass::Color:
-      return colors;
-    case WordClass::Size:
-      return sizes;
-    case WordClass::Relation:
-      return kRelations;
-    case WordClass::Preposition:
-      return kPrepositions;
-    case WordClass::Seq:
-      break;
-  }
-  return none;
+  // In WordClass's order; Seq is a word of no class's list.
+  static const std::vector<std::string>* const by_class[] = {&kVerbs, &nouns, &colors, &sizes, &kRelations,
+                                                             &kPrepositions, &none};
+  return *by_class[static_cast<int>(c)];
 }
 
 WordClass wordClass(const std::string& w) {

@@ -6,6 +6,8 @@
 
 #include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "world/json_file.h"
 #include "world/render.h"
@@ -27,6 +29,9 @@ Move parseMove(const py::object& m);
 Pose2 toPose(const std::tuple<double, double, double>& p);
 /// The egocentric view's size (pixels) and extent (metres), checked.
 ObservationSpec spec(int size, double extent);
+/// The physics parameters of type double by name: the one list constants() reports and
+/// _set_constant sets (bind_world.cpp).
+const std::vector<std::pair<const char*, double PhysicsParams::*>>& physicsFields();
 
 // One per stage, in the order the module registers them (a later stage's signatures name the
 // earlier stages' classes).

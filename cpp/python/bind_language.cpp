@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <map>
+#include <utility>
+#include <vector>
 
 #include "language/command.h"
 #include "language/oracle.h"
@@ -15,6 +17,19 @@
 namespace py = pybind11;
 
 namespace langrrt::bind {
+
+namespace {
+
+// The oracle's thresholds by name: the one list oracle_constants() reports and _set_constant sets.
+const std::vector<std::pair<const char*, double OracleThresholds::*>>& oracleFields() {
+  static const std::vector<std::pair<const char*, double OracleThresholds::*>> fields = {
+      {"approach_distance", &OracleThresholds::approach_distance}, {"touch_distance", &OracleThresholds::touch_distance},
+      {"leave_distance", &OracleThresholds::leave_distance},       {"move_distance", &OracleThresholds::move_distance},
+      {"near_distance", &OracleThresholds::near_distance},         {"relation_cone_deg", &OracleThresholds::relation_cone_deg}};
+  return fields;
+}
+
+}  // namespace
 
 void bindLanguage(py::module_& m) {
   py::class_<OracleProgress>(m, "OracleProgress", "Where a branch stands: the clause worked on, whether done.")
@@ -62,14 +77,9 @@ void bindLanguage(py::module_& m) {
       "list the grammar checks against and langrrt.language.lexicon reads.");
 
   m.def("oracle_constants", []() {
-    const OracleThresholds& t = oracleThresholds();
+    OracleThresholds t = oracleThresholds();
     py::dict d;
-    d["approach_distance"] = t.approach_distance;
-    d["touch_distance"] = t.touch_distance;
-    d["leave_distance"] = t.leave_distance;
-    d["move_distance"] = t.move_distance;
-    d["near_distance"] = t.near_distance;
-    d["relation_cone_deg"] = t.relation_cone_deg;
+    for (const auto& [name, field] : oracleFields()) d[name] = t.*field;
     return d;
   });
 
@@ -79,14 +89,9 @@ void bindLanguage(py::module_& m) {
       [](const std::string& name, double value) {
         PhysicsParams p = physicsParams();
         OracleThresholds t = oracleThresholds();
-        const std::map<std::string, double*> fields = {
-            {"box2d_scale", &p.box2d_scale}, {"move_duration", &p.move_duration},
-            {"linear_damping", &p.linear_damping}, {"angular_damping", &p.angular_damping},
-            {"friction", &p.friction}, {"density", &p.density},
-            {"penetration_tolerance", &p.penetration_tolerance}, {"button_press_distance", &p.button_press_distance},
-            {"approach_distance", &t.approach_distance}, {"touch_distance", &t.touch_distance},
-            {"leave_distance", &t.leave_distance}, {"move_distance", &t.move_distance},
-            {"near_distance", &t.near_distance}, {"relation_cone_deg", &t.relation_cone_deg}};
+        std::map<std::string, double*> fields;
+        for (const auto& [name, field] : physicsFields()) fields[name] = &(p.*field);
+        for (const auto& [name, field] : oracleFields()) fields[name] = &(t.*field);
         const auto it = fields.find(name);
         if (it == fields.end()) {
           std::string names;

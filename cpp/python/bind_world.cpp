@@ -6,6 +6,8 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "python/bind_common.h"
 #include "world/errors.h"
@@ -35,7 +37,29 @@ const char* outcomeName(Outcome o) {
   return "?";
 }
 
+// A new uint8 array of `shape`, filled by `render` in place without the GIL.
+template <typename Render>
+py::array_t<uint8_t> rendered(std::vector<py::ssize_t> shape, Render render) {
+  py::array_t<uint8_t> img(shape);
+  uint8_t* out = img.mutable_data();
+  {
+    py::gil_scoped_release release;
+    render(out);
+  }
+  return img;
+}
+
 }  // namespace
+
+const std::vector<std::pair<const char*, double PhysicsParams::*>>& physicsFields() {
+  static const std::vector<std::pair<const char*, double PhysicsParams::*>> fields = {
+      {"box2d_scale", &PhysicsParams::box2d_scale},     {"move_duration", &PhysicsParams::move_duration},
+      {"linear_damping", &PhysicsParams::linear_damping}, {"angular_damping", &PhysicsParams::angular_damping},
+      {"friction", &PhysicsParams::friction},           {"density", &PhysicsParams::density},
+      {"penetration_tolerance", &PhysicsParams::penetration_tolerance},
+      {"button_press_distance", &PhysicsParams::button_press_distance}};
+  return fields;
+}
 
 void bindWorld(py::module_& m) {
   py::enum_<Gripper>(m, "Gripper")
@@ -140,13 +164,7 @@ void bindWorld(py::module_& m) {
           "observe",
           [](const World& w, const WorldState& s, int size, double extent) {
             const ObservationSpec sp = spec(size, extent);
-            py::array_t<uint8_t> img({size, size, 3});
-            uint8_t* out = img.mutable_data();
-            {
-              py::gil_scoped_release release;
-              renderObservation(w, s, sp, out);
-            }
-            return img;
+            return rendered({size, size, 3}, [&](uint8_t* out) { renderObservation(w, s, sp, out); });
           },
           py::arg("state"), py::arg("size") = 64, py::arg("extent") = 4.0,
           "The egocentric RGB view, (size, size, 3) uint8, fingers pointing up.")
@@ -157,13 +175,7 @@ void bindWorld(py::module_& m) {
             if (!(px_per_m >= 1 && px_per_m <= 400)) throw InputError("px_per_m: expected 1 to 400");
             const SceneSpec sp{size, px_per_m};
             sp.frame(w);  // the map must fit: an error here, never a silent crop
-            py::array_t<uint8_t> img({size, size, 3});
-            uint8_t* out = img.mutable_data();
-            {
-              py::gil_scoped_release release;
-              renderScene(w, s, sp, out);
-            }
-            return img;
+            return rendered({size, size, 3}, [&](uint8_t* out) { renderScene(w, s, sp, out); });
           },
           py::arg("state"), py::arg("size") = 256, py::arg("px_per_m") = 20.0,
           "The scene view: the whole map north up at a fixed scale, centred, without the robot, (size, size, 3) "
@@ -179,14 +191,10 @@ void bindWorld(py::module_& m) {
           "observe_batch",
           [](const World& w, const std::vector<WorldState>& states, int size, double extent) {
             const ObservationSpec sp = spec(size, extent);
-            py::array_t<uint8_t> img({static_cast<int>(states.size()), size, size, 3});
-            uint8_t* out = img.mutable_data();
-            {
-              py::gil_scoped_release release;
-              const size_t stride = static_cast<size_t>(size) * size * 3;
+            const size_t stride = static_cast<size_t>(size) * size * 3;
+            return rendered({static_cast<int>(states.size()), size, size, 3}, [&](uint8_t* out) {
               for (size_t i = 0; i < states.size(); ++i) renderObservation(w, states[i], sp, out + i * stride);
-            }
-            return img;
+            });
           },
           py::arg("states"), py::arg("size") = 64, py::arg("extent") = 4.0)
       .def("proprio",
@@ -310,17 +318,10 @@ void bindWorld(py::module_& m) {
     d["max_step"] = kMaxStep;
     d["max_turn"] = kMaxTurn;
     d["button_size"] = kButtonSize;
-    d["box2d_scale"] = p.box2d_scale;
-    d["move_duration"] = p.move_duration;
+    for (const auto& [name, field] : physicsFields()) d[name] = p.*field;
     d["substeps"] = p.substeps;
-    d["linear_damping"] = p.linear_damping;
-    d["angular_damping"] = p.angular_damping;
-    d["friction"] = p.friction;
-    d["density"] = p.density;
     d["velocity_iterations"] = p.velocity_iterations;
     d["position_iterations"] = p.position_iterations;
-    d["penetration_tolerance"] = p.penetration_tolerance;
-    d["button_press_distance"] = p.button_press_distance;
     return d;
   });
 
