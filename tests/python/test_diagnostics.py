@@ -153,9 +153,18 @@ def test_langrrt_diagnose_prints_every_figure(tmp_path):
     assert start["episodes"] == 3 and set(start["object_accuracy"]) >= {"patient_phrase", "clause_root"}
     assert sum(start["closed_loop_reach"]["episodes_per_verb"].values()) == 3
     assert 0 <= start["closed_loop_reach"]["all"] <= 1 and "n" in start["stop_at_reach"]
+    on = start["closed_loop_reach_on_target"]
+    assert on["episodes"] + on["elsewhere"]["episodes"] == 3  # every episode's patient is in view at its start
+    reached = sum(r * n for r, n in zip(start["closed_loop_reach"]["per_verb"].values(),
+                                        start["closed_loop_reach"]["episodes_per_verb"].values()))
+    split = sum((part["all"] or 0) * part["episodes"] for part in (on, on["elsewhere"]))
+    assert abs(reached - split) < 1e-3  # the two parts add up to the whole
+    for trace in start["distance_trace"].values():
+        assert trace["closest"] <= min(trace["start"], trace["end"])  # closest of each episode: so of the medians
     text = subprocess.run([sys.executable, "-m", "langrrt", "diagnose", "--model", model, "--episodes", str(eps)],
                           capture_output=True, text=True)
     assert text.returncode == 0 and "closed-loop reach" in text.stdout and "patient_phrase" in text.stdout
+    assert "on the patient at the start" in text.stdout and "distance to the patient" in text.stdout
     for args, msg in ((["--model", str(tmp_path), "--data", str(data)], "no model.pt"),
                       (["--model", model], "give --data"),
                       (["--model", model, "--episodes", str(data / "nothing")], "not a folder of episode files")):
@@ -181,3 +190,15 @@ def test_wilson_intervals_match_known_values():
                              (81, 263): (0.2553, 0.3662)}.items():
         got = wilson(k, n)
         assert abs(got[0] - lo) < 1e-3 and abs(got[1] - hi) < 1e-3, (k, n, got)
+
+
+def test_a_distance_trace_is_the_start_the_closest_and_the_end_distance_to_the_nearest_patient():
+    from types import SimpleNamespace
+
+    from langrrt.models.diagnostics import distance_trace
+
+    objects = [(3.0, 0.0, 0.0), (0.0, 4.0, 0.0)]
+    states = [SimpleNamespace(robot_pose=(x, 0.0, 0.0), object_poses=objects) for x in (0.0, 2.0, 2.5, 1.0)]
+    assert distance_trace(states, {0}) == (3.0, 0.5, 2.0)
+    assert distance_trace(states, {0, 1}) == (3.0, 0.5, 2.0)  # the nearest of the patient's objects
+    assert distance_trace(states[:1], {1}) == (4.0, 4.0, 4.0)

@@ -52,6 +52,12 @@ def run(args) -> int:
         cl = st["closed_loop_reach"]
         print(f"closed-loop reach (greedy, the oracle as stop, {cl['steps']} moves): {fmt(cl['all'])}  (" +
               ", ".join(f"{v} {fmt(a)}" for v, a in cl["per_verb"].items()) + ")")
+        on = st["closed_loop_reach_on_target"]
+        print(f"  where the root's map is on the patient at the start: {fmt(on['all'])} of {on['episodes']}; "
+              f"elsewhere: {fmt(on['elsewhere']['all'])} of {on['elsewhere']['episodes']}")
+        for verb, d in st["distance_trace"].items():
+            print(f"  {verb}: distance to the patient, medians: start {d['start']} m, closest {d['closest']} m, "
+                  f"end {d['end']} m ({d['episodes']} episodes)")
         sr = st["stop_at_reach"]
         print(f"stop probability where the command is reached: {fmt(sr['mean'])} (above 0.5: {fmt(sr['above_half'])}; "
               f"{sr['n']} states)")

@@ -36,7 +36,7 @@ import torch
 
 from ..language.tree import parse_sexpr
 from .frames import recurrent_steps
-from .objects import NEAR, ObjectScores, radii_of, visible, word_referents
+from .objects import NEAR, ObjectScores, radii_of, score_map, visible, word_referents
 
 
 def referent_share(attention: np.ndarray, cells_world: np.ndarray, patient_xy, radius: float) -> tuple[float, float]:
@@ -217,6 +217,8 @@ def at_start(net: torch.nn.Module, episodes: list[dict], reach_steps: int = 100)
     net.eval()
     objects = ObjectScores()
     reach: dict[str, list[bool]] = {}
+    on_target: dict[bool, dict[str, list[bool]]] = {True: {}, False: {}}  # by whether the root's map is on the patient
+    traces: dict[str, list[tuple[float, float, float]]] = {}
     stops: list[float] = []
     for ep in episodes:
         world = _core.World(ep["map"])
@@ -224,20 +226,48 @@ def at_start(net: torch.nn.Module, episodes: list[dict], reach_steps: int = 100)
         s0 = world.initial_state()
         cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
         cache = SceneCache(net, world)
+        first = None  # (the first clause's referents, its root's map)
         for clause in parse_sexpr(ep["tree"]).clauses:
             out = cache.step([Plan.of(clause)], [s0], None)[0]
-            objects.add(word_referents(world, clause, specs), [a[0].numpy() for a in out.attention], cells,
-                        np.asarray(s0.object_poses), radii_of(specs), visible(specs))
+            refs, maps = word_referents(world, clause, specs), [a[0].numpy() for a in out.attention]
+            objects.add(refs, maps, cells, np.asarray(s0.object_poses), radii_of(specs), visible(specs))
+            first = first or (refs[-1].get("clause_root", set()), maps[-1])
         r = greedy_rollout(net, ep, world, max_steps=reach_steps, oracle_stop=True, cache=cache)
-        reach.setdefault(parse_sexpr(ep["tree"]).clauses[0].word, []).append(bool(r["reached"]))
+        verb = parse_sexpr(ep["tree"]).clauses[0].word
+        reach.setdefault(verb, []).append(bool(r["reached"]))
         stops.extend(r["stop_at_reach"])
+        patient, root_map = first
+        scored = score_map(root_map, cells, np.asarray(s0.object_poses), radii_of(specs), visible(specs), patient)
+        if scored is not None:
+            on_target[bool(scored[0])].setdefault(verb, []).append(bool(r["reached"]))
+            traces.setdefault(verb, []).append(distance_trace(r["states"], patient))
     every = [v for vs in reach.values() for v in vs]
     mean = lambda xs: round(float(np.mean(xs)), 4) if len(xs) else None  # noqa: E731
+
+    def reach_of(rows: dict) -> dict:
+        return {"all": mean([v for vs in rows.values() for v in vs]),
+                "per_verb": {v: mean(x) for v, x in sorted(rows.items())},
+                "episodes": sum(len(x) for x in rows.values()),
+                "episodes_per_verb": {v: len(x) for v, x in sorted(rows.items())}}
+
+    median = lambda xs: round(float(np.median(xs)), 3)  # noqa: E731
     return {"episodes": len(episodes), **objects.summary(),
             "closed_loop_reach": {"all": mean(every), "per_verb": {v: mean(x) for v, x in sorted(reach.items())},
                                   "episodes_per_verb": {v: len(x) for v, x in sorted(reach.items())},
                                   "steps": reach_steps},
+            "closed_loop_reach_on_target": {**reach_of(on_target[True]), "elsewhere": reach_of(on_target[False])},
+            "distance_trace": {v: {"start": median([t[0] for t in ts]), "closest": median([t[1] for t in ts]),
+                                   "end": median([t[2] for t in ts]), "episodes": len(ts)}
+                               for v, ts in sorted(traces.items())},
             "stop_at_reach": {"mean": mean(stops), "above_half": mean([p > 0.5 for p in stops]), "n": len(stops)}}
+
+
+def distance_trace(states: list, patient: set) -> tuple[float, float, float]:
+    """(start, closest, end) distance in metres from the robot's pose to the nearest of the patient's
+    objects (their centres, where each is at that state) along a rollout's states."""
+    d = [min(float(np.hypot(s.robot_pose[0] - s.object_poses[i][0], s.robot_pose[1] - s.object_poses[i][1]))
+             for i in patient) for s in states]
+    return d[0], min(d), d[-1]
 
 
 def diagnose(net: torch.nn.Module, demos: list, episodes: list[dict] | None = None) -> dict:
@@ -255,4 +285,4 @@ def diagnose(net: torch.nn.Module, demos: list, episodes: list[dict] | None = No
     return out
 
 
-__all__ = ["at_start", "collect_scene", "cosine", "diagnose", "referent_share", "stop_auc", "summarise"]
+__all__ = ["at_start", "collect_scene", "cosine", "diagnose", "distance_trace", "referent_share", "stop_auc", "summarise"]
