@@ -28,6 +28,9 @@ def int_at_least(minimum: int, what: str):
     return parse
 
 
+#: A verdict in words (None: the episode has no command).
+VERDICTS = {True: "satisfied", False: "not satisfied", None: "no command"}
+
 positive = int_at_least(1, "a count")
 seed_number = int_at_least(0, "a seed")
 

@@ -6,7 +6,7 @@ import json
 import sys
 
 from .. import _core
-from .common import model_folder, positive, seed_number, UsageError
+from .common import VERDICTS, model_folder, positive, seed_number, UsageError
 
 
 def add_parser(sub) -> None:
@@ -37,10 +37,11 @@ def run(args) -> int:
         drawn = explain(ep, args.out, model=args.model, nodes=args.nodes, seed=args.seed, progress=progress)
     except _core.InputError as e:
         raise UsageError(f"{args.episode}: {e}") from None
-    if args.json:
-        print(json.dumps(drawn))
-    else:
-        verdict = {True: "satisfied", False: "not satisfied", None: "no command"}[drawn["success"]]
-        print(f"ours: {verdict}; {drawn['nodes']} nodes, path of {drawn['steps']} moves; wrote {args.out} "
-              f"({drawn['width']}x{drawn['height']}, {drawn['panels']} panels)")
+    print(json.dumps(drawn) if args.json else format_explain(args.out, drawn))
     return 0
+
+
+def format_explain(out: str, drawn: dict) -> str:
+    verdict = VERDICTS[drawn["success"]]
+    return (f"ours: {verdict}; {drawn['nodes']} nodes, path of {drawn['steps']} moves; wrote {out} "
+            f"({drawn['width']}x{drawn['height']}, {drawn['panels']} panels)")

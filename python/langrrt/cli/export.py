@@ -26,9 +26,10 @@ def run(args) -> int:
         manifest = export_model(args.model, args.out)
     except _core.InputError as e:
         raise UsageError(str(e)) from None
-    if args.json:
-        print(json.dumps(manifest))
-    else:
-        print(f"wrote {args.out}: {manifest['architecture']}, {len(manifest['lexicon'])} word modules, "
-              f"TorchScript (torch {manifest['torch_version']})")
+    print(json.dumps(manifest) if args.json else format_export(args.out, manifest))
     return 0
+
+
+def format_export(out: str, manifest: dict) -> str:
+    return (f"wrote {out}: {manifest['architecture']}, {len(manifest['lexicon'])} word modules, "
+            f"TorchScript (torch {manifest['torch_version']})")

@@ -39,11 +39,14 @@ def run(args) -> int:
     except _core.InputError as e:
         raise UsageError(f"{args.episode}: {e}") from None
     verdict = oracle.judge(states)
-    if args.json:
-        print(json.dumps(verdict))
-    else:
-        print("satisfied" if verdict["satisfied"] else "not satisfied")
-        print(f"clauses satisfied: {verdict['clause']} of {verdict['clauses']}")
-        if verdict["reason"]:
-            print(f"why: {verdict['reason']}")
+    print(json.dumps(verdict) if args.json else format_verdict(verdict))
     return 0
+
+
+def format_verdict(verdict: dict) -> str:
+    """The oracle's verdict as judge prints it."""
+    lines = ["satisfied" if verdict["satisfied"] else "not satisfied",
+             f"clauses satisfied: {verdict['clause']} of {verdict['clauses']}"]
+    if verdict["reason"]:
+        lines.append(f"why: {verdict['reason']}")
+    return "\n".join(lines)

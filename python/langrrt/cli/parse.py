@@ -21,11 +21,13 @@ def run(args) -> int:
         result = parse(args.text)
     except ParseError as e:
         raise UsageError(str(e)) from None
-    if args.json:
-        print(json.dumps(result.to_json(), ensure_ascii=False))
-    else:
-        print(result.tree)
-        print(f"concepts: {result.concepts}")
-        for sub in result.substitutions:
-            print(f"substitution: {sub}" + (f" (WordNet {sub.via}, {sub.score:.2f})" if sub.kind == "wordnet" else ""))
+    print(json.dumps(result.to_json(), ensure_ascii=False) if args.json else format_parse(result))
     return 0
+
+
+def format_parse(result) -> str:
+    """A parse as parse prints it: the tree, the concepts, each substitution and why."""
+    lines = [str(result.tree), f"concepts: {result.concepts}"]
+    for sub in result.substitutions:
+        lines.append(f"substitution: {sub}" + (f" (WordNet {sub.via}, {sub.score:.2f})" if sub.kind == "wordnet" else ""))
+    return "\n".join(lines)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from .. import _core
-from .common import model_folder, positive, seed_number, UsageError
+from .common import VERDICTS, model_folder, positive, seed_number, UsageError
 
 
 def add_parser(sub) -> None:
@@ -48,12 +48,12 @@ def run(args) -> int:
         from ..render import render_state, save_png
 
         save_png(args.render, render_state(world, tree=result.tree, paths=[result.path]))
-    if args.json:
-        print(json.dumps(out))
-    else:
-        verdict = {True: "satisfied", False: "not satisfied", None: "no command"}[result.success]
-        print(f"{args.planner}: {verdict}; {result.nodes} nodes in {result.seconds:.3f} s; "
-              f"path of {len(result.moves)} moves; stop probability {result.stop_prob:.2f}")
-        if result.reason:
-            print(f"why: {result.reason}")
+    print(json.dumps(out) if args.json else format_plan(args.planner, result))
     return 0
+
+
+def format_plan(planner: str, result) -> str:
+    """A plan's outcome as plan prints it (langrrt-plan prints the same first line)."""
+    line = (f"{planner}: {VERDICTS[result.success]}; {result.nodes} nodes in {result.seconds:.3f} s; "
+            f"path of {len(result.moves)} moves; stop probability {result.stop_prob:.2f}")
+    return line + (f"\nwhy: {result.reason}" if result.reason else "")
