@@ -226,7 +226,7 @@ def at_start(net: torch.nn.Module, episodes: list[dict], reach_steps: int = 100)
         s0 = world.initial_state()
         cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
         cache = SceneCache(net, world)
-        first = None  # (the first clause's referents, its root's map)
+        first: tuple | None = None  # (the first clause's referents, its root's map)
         for clause in parse_sexpr(ep["tree"]).clauses:
             out = cache.step([Plan.of(clause)], [s0], None)[0]
             refs, maps = word_referents(world, clause, specs), [a[0].numpy() for a in out.attention]
@@ -236,6 +236,7 @@ def at_start(net: torch.nn.Module, episodes: list[dict], reach_steps: int = 100)
         verb = parse_sexpr(ep["tree"]).clauses[0].word
         reach.setdefault(verb, []).append(bool(r["reached"]))
         stops.extend(r["stop_at_reach"])
+        assert first is not None  # a tree has at least one clause
         patient, root_map = first
         scored = score_map(root_map, cells, np.asarray(s0.object_poses), radii_of(specs), visible(specs), patient)
         if scored is not None:
