@@ -3,8 +3,10 @@ and the refusals that name their near misses."""
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -137,10 +139,17 @@ def test_the_index_is_rebuilt_for_another_digest_or_a_damaged_file(cache, monkey
     monkeypatch.setattr(index_module, "digest", lambda: "b" * 64)
     index_module.index.cache_clear()
     index_module.index()
-    assert len(builds) == 2 and not index_module.index_path("a" * 64).exists()  # the stale one is removed
+    assert len(builds) == 2 and index_module.index_path("a" * 64).exists()  # another checkout's: kept while in use
+    old = time.time() - (index_module.STALE_DAYS + 1) * 86400
+    os.utime(index_module.index_path("a" * 64), (old, old))
+    monkeypatch.setattr(index_module, "digest", lambda: "c" * 64)
+    index_module.index.cache_clear()
+    index_module.index()
+    assert len(builds) == 3 and not index_module.index_path("a" * 64).exists()  # unread for STALE_DAYS: removed
+    monkeypatch.setattr(index_module, "digest", lambda: "b" * 64)
     index_module.index_path("b" * 64).write_text("{not json")
     index_module.index.cache_clear()
-    assert index_module.index().match("orb", "noun").word == "ball" and len(builds) == 3
+    assert index_module.index().match("orb", "noun").word == "ball" and len(builds) == 4
 
 
 def test_the_digest_follows_wordnet_and_the_lexicon(tmp_path, monkeypatch):

@@ -21,6 +21,8 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +57,9 @@ def digest() -> str:
 
 def cache_dir() -> Path:
     return wordnet_module._cache_root().parent
+
+
+STALE_DAYS = 30  #: an index of another WordNet or lexicon not read this long is deleted
 
 
 def index_path(key: str) -> Path:
@@ -220,15 +225,23 @@ def index() -> Index:
     key = digest()
     path = index_path(key)
     data = _read(path)
+    if data is not None:
+        try:
+            os.utime(path)  # read now: kept while in use (see the clean-up below)
+        except OSError:
+            pass
     if data is None:
         data = build()
         write_atomic(path, json.dumps(data, separators=(",", ":"), sort_keys=True).encode())
-        for old in path.parent.glob("wordnet-index-*.json"):  # the index of an older WordNet or lexicon
-            if old != path:
-                try:
+        # Indexes of another WordNet or lexicon go once unused for STALE_DAYS: two checkouts at
+        # different commits (a clone under test beside the working tree) keep one each, instead
+        # of deleting each other's at every build.
+        for old in path.parent.glob("wordnet-index-*.json"):
+            try:
+                if old != path and time.time() - old.stat().st_mtime > STALE_DAYS * 86400:
                     old.unlink()
-                except OSError:
-                    pass
+            except OSError:
+                pass
     return Index(data)
 
 
