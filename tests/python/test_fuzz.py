@@ -1,4 +1,4 @@
-"""A fast slice of the fuzz campaign (benchmarks/fuzz.py; the README gives the full run's count)."""
+"""A fast slice of the fuzz campaign (benchmarks/fuzz.py; docs/testing.md gives the full run's count)."""
 
 import json
 import subprocess

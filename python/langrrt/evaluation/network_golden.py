@@ -20,7 +20,7 @@ the CPU's kernels). The outputs:
 A tensor is kept as a signature (its size, mean, rms, SAMPLES entries at fixed positions and
 PROJECTIONS projections onto fixed +-1 vectors); a guide chain as its numbers. `compare` allows
 TOLERANCE relative to the output's own scale: above the noise of a changed kernel path, below what
-a 1e-3 relative change of a weight tensor does (both measured; the README's regression section).
+a 1e-3 relative change of a weight tensor does (both measured: docs/testing.md#regression).
 """
 
 from __future__ import annotations
