@@ -205,18 +205,6 @@ def compare(golden: dict, now: dict, where: str, kind: str) -> list[tuple[str, s
     return bad
 
 
-def largest_deviation(golden: dict, now: dict, kind: str) -> float:
-    """max |now - golden| / scale over the outputs both hold: how close to TOLERANCE a run came."""
-    worst = 0.0
-    for name in set(golden) & set(now):
-        g, n = np.asarray(golden[name], dtype=float), np.asarray(now[name], dtype=float)
-        if len(g) == len(n):
-            s = _scale(name, g, kind)
-            ok = s > 0
-            worst = max(worst, float(np.max(np.abs(n - g)[ok] / s[ok])))
-    return worst
-
-
 def dumps(data: dict) -> str:
     """JSON with floats at full (repr) precision, one output a line: diffs of the goldens stay readable."""
     lines = ["{"]

@@ -325,15 +325,14 @@ def _write(path: Path, text: str) -> None:
 
 
 def _pairs(items: list[str] | None, flag: str) -> dict:
+    """{NAME: number} from NAME=NUMBER arguments; a malformed one exits naming it."""
     out = {}
     for item in items or []:
-        name, sep, value = item.partition("=")
+        name, _, value = item.partition("=")
         try:
-            out[name] = float(value) if sep else None
+            out[name] = float(value)
         except ValueError:
-            out[name] = None
-        if out[name] is None:
-            raise SystemExit(f"error: {flag} {item!r}: expected NAME=NUMBER")
+            raise SystemExit(f"error: {flag} {item!r}: expected NAME=NUMBER") from None
     return out
 
 

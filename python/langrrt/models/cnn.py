@@ -105,15 +105,13 @@ class SparseDetectorCNN(DetectorCNN):
         flat = win.reshape(win.shape[0], -1).long()
         key = (flat * self.hash_weights).sum(1) * 16 + border  # wraps modulo 2^64: a hash
         _, inverse = torch.unique(key, return_inverse=True)
-        first = torch.full((int(inverse.max()) + 1,), flat.shape[0], dtype=torch.long)
-        first = first.scatter_reduce(0, inverse, torch.arange(flat.shape[0]), reduce="amin")
+        first = _first_of_each(inverse)
         if not bool((flat == flat[first[inverse]]).all()):  # a hash collision: never seen; stay exact
             _, inverse = torch.unique(torch.cat([flat, border[:, None]], 1), dim=0, return_inverse=True)
-            first = torch.full((int(inverse.max()) + 1,), flat.shape[0], dtype=torch.long)
-            first = first.scatter_reduce(0, inverse, torch.arange(flat.shape[0]), reduce="amin")
+            first = _first_of_each(inverse)
         return win[first], border[first], inverse
 
-    def _masks(self, border: Tensor, n: int, offset: int, size: int) -> Tensor:
+    def _masks(self, border: Tensor, n: int, offset: int) -> Tensor:
         """(U, 1, n, n): 1 where a layer's output at window position q (image pixel q - offset from
         the cell's first) lies inside the image, for each window's border class."""
         q = torch.arange(n) - offset
@@ -129,13 +127,20 @@ class SparseDetectorCNN(DetectorCNN):
         win, border, inverse = self.windows(image)
         x = (win.float() - 128.0) / 64.0
         x = torch.relu(nn.functional.conv2d(x, self.c1.weight, self.c1.bias))  # 12 x 12: pixels -2 .. 9 of the cell
-        x = x * self._masks(border, 12, 2, 12)
+        x = x * self._masks(border, 12, 2)
         x = torch.relu(nn.functional.conv2d(x, self.c2.weight, self.c2.bias))  # 10 x 10: pixels -1 .. 8
-        x = x * self._masks(border, 10, 1, 10)
+        x = x * self._masks(border, 10, 1)
         x = torch.relu(nn.functional.conv2d(x, self.c3.weight, self.c3.bias))  # 8 x 8: the cell itself
         cells = nn.functional.max_pool2d(x, self.cell_px).flatten(1)  # (U, 32)
         grid = cells[inverse].view(b, gh, gw, -1).permute(0, 3, 1, 2)
         return torch.relu(self.mix(grid))
+
+
+def _first_of_each(inverse: Tensor) -> Tensor:
+    """For each group of `inverse` (torch.unique's), the index of its first member."""
+    n = inverse.shape[0]
+    first = torch.full((int(inverse.max()) + 1,), n, dtype=torch.long)
+    return first.scatter_reduce(0, inverse, torch.arange(n), reduce="amin")
 
 
 class OverlapCNN(nn.Module):
