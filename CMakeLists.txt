@@ -36,10 +36,15 @@ add_library(langrrt_world STATIC
   cpp/world/physics.cpp
   cpp/world/canvas.cpp
   cpp/world/render.cpp
-  cpp/world/scene_window.cpp
 )
 target_include_directories(langrrt_world PUBLIC cpp)
 target_link_libraries(langrrt_world PUBLIC box2d::box2d fcl nlohmann_json::nlohmann_json)
+# What the scene CNNs' geometry says of their features: the windows a change reaches, a view's
+# distinct windows (the numbers are each CNN's, from its model; none are kept here).
+add_library(langrrt_features STATIC
+  cpp/features/scene_window.cpp
+)
+target_link_libraries(langrrt_features PUBLIC langrrt_world)
 # The language side: command trees and the oracle that judges them.
 add_library(langrrt_language STATIC
   cpp/language/command.cpp
@@ -66,11 +71,11 @@ add_library(langrrt_bench STATIC
   cpp/bench/benchmark_log.cpp
 )
 target_link_libraries(langrrt_bench PUBLIC langrrt_planner)
-foreach(lib langrrt_world langrrt_language langrrt_planner langrrt_navigation langrrt_bench)
+foreach(lib langrrt_world langrrt_features langrrt_language langrrt_planner langrrt_navigation langrrt_bench)
   target_compile_options(${lib} PRIVATE -Wall -Wextra -O2)
 endforeach()
 add_library(langrrt_core INTERFACE)
-target_link_libraries(langrrt_core INTERFACE langrrt_planner langrrt_navigation langrrt_bench)
+target_link_libraries(langrrt_core INTERFACE langrrt_planner langrrt_navigation langrrt_bench langrrt_features)
 
 if(SKBUILD)
   set(PYBIND11_FINDPYTHON ON)
@@ -100,7 +105,7 @@ if(LANGRRT_WITH_TORCH)
     cpp/torchscript/lexicon.cpp
     cpp/torchscript/torch_guide.cpp
   )
-  target_link_libraries(langrrt_torchscript PUBLIC langrrt_planner ${TORCH_LIBRARIES})
+  target_link_libraries(langrrt_torchscript PUBLIC langrrt_planner langrrt_features ${TORCH_LIBRARIES})
   target_compile_options(langrrt_torchscript PRIVATE -Wall -O2)
   add_executable(langrrt-plan cpp/tools/langrrt_plan.cpp)
   find_package(PNG REQUIRED)
@@ -112,6 +117,7 @@ endif()
 # The Python extensions: _core (never linked against torch) and _torch (the TorchScript guide).
 if(SKBUILD)
   pybind11_add_module(_core cpp/python/module.cpp cpp/python/bind_common.cpp cpp/python/bind_world.cpp
+                      cpp/python/bind_features.cpp
                       cpp/python/bind_language.cpp cpp/python/bind_planner.cpp cpp/python/bind_navigation.cpp
                       cpp/python/bind_bench.cpp)
   target_link_libraries(_core PRIVATE langrrt_core)
@@ -142,6 +148,7 @@ if(LANGRRT_BUILD_TESTS)
     tests/cpp/test_map.cpp
     tests/cpp/test_world.cpp
     tests/cpp/test_render.cpp
+    tests/cpp/test_features.cpp
     tests/cpp/test_oracle.cpp
     tests/cpp/test_planner.cpp
     tests/cpp/test_navigate.cpp

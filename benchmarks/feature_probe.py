@@ -27,57 +27,16 @@ import numpy as np
 import torch
 from torch import nn
 
-from langrrt import _core
-from langrrt.episodes.maps import COLORS, SHAPES, generate_map
 from langrrt.models.cnn import CNNS
-from langrrt.models.view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
+from langrrt.models.pretrain import (ATTRS, LabelHead, LabelledMaps, accuracy, feature_channels, head_logits,
+                                     load_labelled_maps, save_backbone, targets)
+from langrrt.shapes import COLORS, SHAPES
+from langrrt.models.view import SCENE_PPM, SCENE_SIZE
 
-ATTRS = [("shape", s) for s in SHAPES] + [("color", c) for c in COLORS]
-
-
-def load_maps(split: str, seed: int, count: int):
-    """Scene views (N, S, S, 3) uint8 and per map: visible object centres (n, 2), their specs, the cells' world xy."""
-    views, objs, cells = [], [], []
-    for i in range(count):
-        m = generate_map(split, seed, i)
-        world = _core.World(m)
-        s = world.initial_state()
-        views.append(world.observe_scene(s, SCENE_SIZE, SCENE_PPM))
-        vis = [k for k, o in enumerate(m["objects"]) if o["inside"] is None]
-        objs.append((np.asarray(s.object_poses)[vis, :2], [m["objects"][k] for k in vis]))
-        cells.append(cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID))
-    return np.stack(views), objs, cells
-
-
-def targets(objs, cells):
-    """(N, A) target cell per map and attribute, -1 where not exactly one visible object has it;
-    and (N, A) that object's index among the map's visible objects."""
-    n = len(objs)
-    cell, which = np.full((n, len(ATTRS)), -1), np.full((n, len(ATTRS)), -1)
-    for i, ((xy, specs), cw) in enumerate(zip(objs, cells)):
-        for a, (field, value) in enumerate(ATTRS):
-            ks = [k for k, o in enumerate(specs) if o[field] == value]
-            if len(ks) == 1:
-                k = ks[0]
-                cell[i, a] = int(np.argmin(np.hypot(cw[:, 0] - xy[k, 0], cw[:, 1] - xy[k, 1])))
-                which[i, a] = k
-    return cell, which
-
-
-def accuracy(logits: torch.Tensor, objs, cells, which) -> dict:
-    """Per attribute kind: the share of (map, attribute) pairs whose argmax cell is nearest the object; chance beside."""
-    peak = logits.argmax(-1).numpy()  # (N, A)
-    hits = {"shape": [], "color": []}
-    chance = {"shape": [], "color": []}
-    for i, ((xy, _), cw) in enumerate(zip(objs, cells)):
-        for a, (field, _) in enumerate(ATTRS):
-            if which[i, a] < 0:
-                continue
-            p = cw[peak[i, a]]
-            hits[field].append(int(np.argmin(np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1]))) == which[i, a])
-            chance[field].append(1.0 / len(xy))
-    return {k: {"accuracy": round(float(np.mean(v)), 4), "chance": round(float(np.mean(chance[k])), 4), "n": len(v)}
-            for k, v in hits.items()}
+def load_maps(split: str, seed: int, count: int) -> LabelledMaps:
+    """The first `count` maps of (split, seed): scene views of their initial states, the visible
+    objects, the cells' world centres and the dense labels (langrrt.models.pretrain's)."""
+    return load_labelled_maps(split, seed, count)
 
 
 class Probe(nn.Module):
@@ -91,61 +50,40 @@ class Probe(nn.Module):
         return self.head(f).flatten(2)
 
 
-class DenseProbe(nn.Module):
-    """Per cell, the shape and the colour of what lies there, or nothing (1x1 convolutions), trained
-    on every object's cell at once: dense labels, where Probe has one cell per (map, attribute).
-    Read as a localisation probe by taking each attribute's log-probability over the cells."""
-
-    def __init__(self, channels: int):
-        super().__init__()
-        self.shape = nn.Conv2d(channels, len(SHAPES) + 1, 1)  # (the last class: no object)
-        self.color = nn.Conv2d(channels, len(COLORS) + 1, 1)
-
-    def forward(self, f):
-        s = torch.log_softmax(self.shape(f), 1)[:, :-1].flatten(2)
-        c = torch.log_softmax(self.color(f), 1)[:, :-1].flatten(2)
-        return torch.cat([s, c], 1)  # (B, A, G*G) in ATTRS order
-
-    def loss(self, f, labels):
-        """labels (B, 2, G*G): each cell's shape and colour index, or the no-object class."""
-        s, c = self.shape(f).flatten(2), self.color(f).flatten(2)
-        return (nn.functional.cross_entropy(s, labels[:, 0]) + nn.functional.cross_entropy(c, labels[:, 1]))
-
-
-def cell_labels(objs, cells) -> np.ndarray:
-    """(N, 2, G*G): the shape and colour index of the object whose centre is nearest each cell's
-    centre, for the one cell nearest each object; the no-object class elsewhere."""
-    out = np.empty((len(objs), 2, GRID * GRID), dtype=np.int64)
-    out[:, 0], out[:, 1] = len(SHAPES), len(COLORS)
-    for i, ((xy, specs), cw) in enumerate(zip(objs, cells)):
-        for k, o in enumerate(specs):
-            c = int(np.argmin(np.hypot(cw[:, 0] - xy[k, 0], cw[:, 1] - xy[k, 1])))
-            out[i, 0, c], out[i, 1, c] = SHAPES.index(o["shape"]), COLORS.index(o["color"])
-    return out
-
-
-def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batch: int = 32, lr: float = 3e-3,
-              dense: bool = False) -> dict:
-    views, objs, cells = train
-    cell, _ = targets(objs, cells)
-    tviews, tobjs, tcells = test
-    _, twhich = targets(tobjs, tcells)
-    with torch.no_grad():
-        channels = cnn(torch.from_numpy(views[:1])).shape[1]
-    probe = DenseProbe(channels) if dense else Probe(channels)
-    labels = torch.from_numpy(cell_labels(objs, cells)) if dense else None
+def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train: LabelledMaps, test: LabelledMaps,
+              batch: int = 32, lr: float = 3e-3, dense: bool = False, report_at: list[float] | None = None,
+              on_report=None) -> dict:
+    """Train the probe (and the CNN, if `train_cnn`) for `minutes`; the held-out accuracy at the end
+    and (`report_at`) at those minutes on the way, each with its steps; `on_report(report)` after each."""
+    cell, _ = targets(train.objects, train.cells)
+    _, twhich = targets(test.objects, test.cells)
+    channels = feature_channels(cnn)
+    probe = LabelHead(channels) if dense else Probe(channels)
+    labels = torch.from_numpy(train.labels)
     params = list(probe.parameters()) + (list(cnn.parameters()) if train_cnn else [])
     opt = torch.optim.Adam(params, lr=lr)
     cached = None
     if not train_cnn:  # frozen: the features once
         with torch.no_grad():
-            cached = torch.cat([cnn(torch.from_numpy(views[k:k + 64])) for k in range(0, len(views), 64)])
+            cached = torch.cat([cnn(torch.from_numpy(train.views[k:k + 64])) for k in range(0, len(train.views), 64)])
     y = torch.from_numpy(cell)
     rng = np.random.default_rng(0)
-    t0, steps = time.perf_counter(), 0
-    while time.perf_counter() - t0 < 60 * minutes:
-        idx = rng.choice(len(views), min(batch, len(views)), replace=False)
-        f = cached[idx] if cached is not None else cnn(torch.from_numpy(views[idx]))
+
+    def evaluate(steps: int, seconds: float) -> dict:
+        with torch.no_grad():
+            feats = [cnn(torch.from_numpy(test.views[k:k + 64])) for k in range(0, len(test.views), 64)]
+            if dense:
+                logits = torch.cat([head_logits(probe, f) for f in feats])
+            else:
+                logits = torch.cat([probe(f) for f in feats])
+        return {**accuracy(logits, test.objects, test.cells, twhich), "steps": steps, "minutes": round(seconds / 60, 2)}
+
+    reports, pending = [], sorted(report_at or [])
+    t0, steps, trained = time.perf_counter(), 0, 0.0
+    while trained < 60 * minutes:
+        t_step = time.perf_counter()
+        idx = rng.choice(len(train.views), min(batch, len(train.views)), replace=False)
+        f = cached[idx] if cached is not None else cnn(torch.from_numpy(train.views[idx]))
         if dense:
             loss = probe.loss(f, labels[idx])
         else:
@@ -157,9 +95,14 @@ def run_probe(cnn: nn.Module, train_cnn: bool, minutes: float, train, test, batc
         loss.backward()
         opt.step()
         steps += 1
-    with torch.no_grad():
-        logits = torch.cat([probe(cnn(torch.from_numpy(tviews[k:k + 64]))) for k in range(0, len(tviews), 64)])
-    return {**accuracy(logits, tobjs, tcells, twhich), "steps": steps, "minutes": round((time.perf_counter() - t0) / 60, 2),
+        trained += time.perf_counter() - t_step  # training time only: the reports on the way not counted
+        while pending and trained >= 60 * pending[0]:
+            reports.append(evaluate(steps, trained))
+            pending.pop(0)
+            if on_report is not None:
+                on_report(reports[-1])
+    final = evaluate(steps, trained)
+    return {**final, "reports": reports, "wall_minutes": round((time.perf_counter() - t0) / 60, 2),
             "cnn_trained": train_cnn, "labels": "dense" if dense else "one cell per attribute"}
 
 
@@ -194,8 +137,8 @@ def crops(views, objs, cells, size: int):
 
 
 def run_crops(minutes: float, train, test, size: int = 24) -> dict:
-    x, y, _ = crops(*train, size)
-    tx, ty, tsize = crops(*test, size)
+    x, y, _ = crops(train.views, train.objects, train.cells, size)
+    tx, ty, tsize = crops(test.views, test.objects, test.cells, size)
     net = CropNet(size)
     opt = torch.optim.Adam(net.parameters(), lr=3e-3)
     rng = np.random.default_rng(0)
@@ -213,7 +156,7 @@ def run_crops(minutes: float, train, test, size: int = 24) -> dict:
     small = np.array([s == "small" for s in tsize])
     return {"shape": {"accuracy": round(float(ok.mean()), 4), "small": round(float(ok[small].mean()), 4),
                       "big": round(float(ok[~small].mean()), 4), "chance": round(1 / len(SHAPES), 4), "n": len(ok)},
-            "localisation": crop_localisation(torch.log_softmax(scores, 1), test[1], test[2]),
+            "localisation": crop_localisation(torch.log_softmax(scores, 1), test.objects, test.cells),
             "crop_px": size, "steps": steps, "minutes": round((time.perf_counter() - t0) / 60, 2)}
 
 
@@ -242,7 +185,10 @@ def main(argv=None) -> int:
     ap.add_argument("--dense-labels", action="store_true",
                     help="train on every object's cell at once (its shape and colour, or nothing), not one cell "
                          "per (map, attribute): is the sparse signal, not the CNN, what limits it?")
-    ap.add_argument("--minutes", type=float, default=2.0)
+    ap.add_argument("--minutes", type=float, default=2.0, help="training minutes (the reports on the way not counted)")
+    ap.add_argument("--report-at", type=float, nargs="*", default=[], metavar="MIN",
+                    help="also report the held-out accuracy (and the steps) after these minutes of training")
+    ap.add_argument("--save-cnn", metavar="FILE", help="write the trained CNN's state (langrrt train --backbone FILE)")
     ap.add_argument("--train-maps", type=int, default=3000)
     ap.add_argument("--test-maps", type=int, default=400)
     ap.add_argument("--threads", type=int, default=1)
@@ -264,8 +210,14 @@ def main(argv=None) -> int:
             ap.error("give --model, --cnn or --crops")
         for p in cnn.parameters():
             p.requires_grad_(args.train_cnn)
+        def save(report: dict) -> None:  # the CNN as trained so far, a backbone for langrrt train
+            if args.save_cnn:
+                save_backbone(cnn, args.save_cnn, {"cnn": args.cnn or "", "probe": report,
+                                                   "train_maps": args.train_maps, "labels": "dense" if args.dense_labels else "single"})
+
         result = {"probe": what, **run_probe(cnn, args.train_cnn, args.minutes, train, test,
-                                             dense=args.dense_labels)}
+                                             dense=args.dense_labels, report_at=args.report_at, on_report=save)}
+        save(result)
     result.update(train_maps=args.train_maps, test_maps=args.test_maps)
     print(json.dumps(result))
     return 0

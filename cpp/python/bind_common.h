@@ -36,6 +36,7 @@ const std::vector<std::pair<const char*, double PhysicsParams::*>>& physicsField
 // One per stage, in the order the module registers them (a later stage's signatures name the
 // earlier stages' classes).
 void bindWorld(py::module_& m);       // bind_world.cpp
+void bindFeatures(py::module_& m);    // bind_features.cpp
 void bindLanguage(py::module_& m);    // bind_language.cpp
 void bindPlanner(py::module_& m);     // bind_planner.cpp
 void bindNavigation(py::module_& m);  // bind_navigation.cpp

@@ -1,5 +1,5 @@
 // Bindings of the world: moves, states, World (extend, the views, the renders, geometry queries),
-// the physics constants, the shape and colour tables, the scene window.
+// the physics constants, the shape and colour tables.
 #include <pybind11/numpy.h>
 #include <pybind11/operators.h>
 #include <pybind11/pybind11.h>
@@ -12,7 +12,6 @@
 #include "python/bind_common.h"
 #include "world/errors.h"
 #include "world/render.h"
-#include "world/scene_window.h"
 #include "world/world.h"
 
 namespace py = pybind11;
@@ -273,38 +272,6 @@ void bindWorld(py::module_& m) {
         const AABB& b = w.map().bounds;
         return py::make_tuple(b.xmin, b.ymin, b.xmax, b.ymax);
       });
-
-  m.def(
-      "scene_window",
-      [](py::array_t<uint8_t, py::array::c_style | py::array::forcecast> before,
-         py::array_t<uint8_t, py::array::c_style | py::array::forcecast> after, int grid) -> py::object {
-        if (before.ndim() != 3 || before.shape(2) != 3 || before.shape(0) != before.shape(1))
-          throw InputError("before: expected a square (size, size, 3) uint8 view");
-        if (after.ndim() != 3 || after.shape(0) != before.shape(0) || after.shape(1) != before.shape(1) ||
-            after.shape(2) != 3)
-          throw InputError("after: expected a view of the same shape as before");
-        const int size = static_cast<int>(before.shape(0));
-        const SceneReach reach;
-        if (grid < 1 || grid * reach.cell_px != size)
-          throw InputError("grid: expected the view's size over " + std::to_string(reach.cell_px) + " pixels a cell");
-        std::optional<SceneWindow> w;
-        {
-          py::gil_scoped_release release;
-          w = sceneWindow(before.data(), after.data(), size, grid, reach);
-        }
-        if (!w) return py::none();
-        py::dict d;
-        d["cells"] = py::make_tuple(w->i0, w->i1, w->j0, w->j1);
-        d["crop_cells"] = py::make_tuple(w->a0, w->a1, w->b0, w->b1);
-        d["crop_px"] = py::make_tuple(w->y0(reach), w->y1(reach), w->x0(reach), w->x1(reach));
-        d["whole"] = w->whole;
-        return std::move(d);
-      },
-      py::arg("before"), py::arg("after"), py::arg("grid"),
-      "Which feature cells differ between two scene views (the incremental features' window, "
-      "world/scene_window.h): None if the views are equal, else {cells: (i0, i1, j0, j1) inclusive, "
-      "crop_cells: the cells of the crop that recomputes them, crop_px: (y0, y1, x0, x1) its pixels, "
-      "whole: True where the whole CNN is as cheap}.");
 
   m.def("constants", []() {
     const PhysicsParams& p = physicsParams();

@@ -1,4 +1,4 @@
-// langrrt._core: the C++ core for Python, one binding file per stage (bind_world, bind_language,
+// langrrt._core: the C++ core for Python, one binding file per stage (bind_world, bind_features, bind_language,
 // bind_planner, bind_navigation, bind_bench; langrrt/_core.pyi states the API for type checkers).
 // Maps and states cross as JSON-like dicts (validated on the way in), observations and renders as
 // numpy arrays rendered in place (no copies), bad input as langrrt.InputError (a ValueError).
@@ -30,6 +30,7 @@ PYBIND11_MODULE(_core, m) {
   });
 
   bind::bindWorld(m);
+  bind::bindFeatures(m);
   bind::bindLanguage(m);
   bind::bindPlanner(m);
   bind::bindNavigation(m);

@@ -100,8 +100,26 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   if (arch != "compositional" && arch != "bow")
     throw InputError(mfile + ": architecture: expected compositional or bow, not '" + arch + "'");
   compositional_ = arch == "compositional";
-  // Which scene CNN (absent in exports before the choice existed: kIncrementalCnn, the shipped one).
-  if (m.contains("cnn")) cnn_name = field<std::string>(m, "cnn", mfile);
+  cnn_name = field<std::string>(m, "cnn", mfile);
+  const Json geo = field<Json>(m, "cnn_geometry", mfile);
+  const std::string gfile = mfile + ": cnn_geometry";
+  const auto kind = field<std::string>(geo, "kind", gfile);
+  if (kind == "crop") {
+    cnn_geometry.kind = CnnGeometry::Kind::Crop;
+    cnn_geometry.reach = SceneReach{field<int>(geo, "cell_px", gfile), field<int>(geo, "reach_before", gfile),
+                                    field<int>(geo, "reach_after", gfile), field<int>(geo, "halo", gfile)};
+    if (cnn_geometry.reach.cell_px < 1 || cnn_geometry.reach.halo < 0) throw InputError(gfile + ": sizes must be positive");
+  } else if (kind == "windows") {
+    cnn_geometry.kind = CnnGeometry::Kind::Windows;
+    const int pad = field<int>(geo, "pad_value", gfile);
+    if (pad < 0 || pad > 255) throw InputError(gfile + ": pad_value: expected 0..255");
+    cnn_geometry.windows = WindowGeometry{field<int>(geo, "cell_px", gfile), field<int>(geo, "halo_px", gfile),
+                                          static_cast<uint8_t>(pad)};
+    if (cnn_geometry.windows.cell_px < 1 || cnn_geometry.windows.halo_px < 0)
+      throw InputError(gfile + ": sizes must be positive");
+  } else if (kind != "whole") {
+    throw InputError(gfile + ": kind: expected whole, crop or windows, not '" + kind + "'");
+  }
   const Json obs = field<Json>(m, "observation", mfile);
   view_size = field<int>(obs, "size", mfile + ": observation");
   px_per_m = field<double>(obs, "px_per_m", mfile + ": observation");
@@ -116,6 +134,9 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   std::copy(ms.begin(), ms.end(), move_scale.begin());
   if (grid < 1 || view_size < 1 || px_per_m <= 0 || hidden < 1 || attention < 1 || scene_channels < 1)
     throw InputError(mfile + ": sizes must be positive");
+  if (cnn_geometry.kind == CnnGeometry::Kind::Windows && cnn_geometry.windows.cell_px * grid != view_size)
+    throw InputError(gfile + ": cell_px " + std::to_string(cnn_geometry.windows.cell_px) + " times the grid " +
+                     std::to_string(grid) + " is not the view's " + std::to_string(view_size) + " pixels");
 
   // Each cell's offset from the view's centre, as python/langrrt/models/view.py's cell_world:
   // in double, then float32, so both sides hold the same numbers.
@@ -130,6 +151,9 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     }
 
   cnn_ = loadModule(root / "cnn.pt", "CNN module");
+  if (cnn_geometry.kind == CnnGeometry::Kind::Windows &&
+      (!cnn_.find_method("window_cells") || !cnn_.find_method("mix_cells")))
+    throw InputError((root / "cnn.pt").string() + ": a 'windows' CNN without window_cells and mix_cells");
   expectShape(probeView(cnn_, view_size, (root / "cnn.pt").string(), "view"), {1, scene_channels, grid, grid},
               (root / "cnn.pt").string(), "its output");
 

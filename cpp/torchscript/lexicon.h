@@ -12,15 +12,21 @@
 #include <ATen/Parallel.h>
 #include <torch/script.h>
 
+#include "features/scene_window.h"
+
 namespace langrrt {
 
-/// The shipped scene CNN (models/network.py: DEFAULT_CNN), the one whose receptive field the
-/// incremental features' window arithmetic (world/scene_window.h) describes, and what a manifest
-/// without a "cnn" field means.
-inline const std::string kIncrementalCnn = "patch";
-
 /// Format of `manifest.json` this build reads (python/langrrt/export.py: FORMAT_VERSION).
-constexpr int kExportFormatVersion = 1;
+constexpr int kExportFormatVersion = 2;
+
+/// How a new arrangement's scene features are computed: the scene CNN's own geometry (the
+/// manifest's "cnn_geometry", python/langrrt/models/cnn.py: GEOMETRY).
+struct CnnGeometry {
+  enum class Kind { Whole, Crop, Windows };
+  Kind kind = Kind::Whole;       ///< the whole view; a crop around what changed; the distinct windows
+  SceneReach reach{};            ///< Crop: what a change reaches
+  WindowGeometry windows{};      ///< Windows: each cell's window (the CNN has window_cells and mix_cells)
+};
 
 /// One word module: the scripted module and the tensors of its layers.
 struct WordModule {
@@ -53,7 +59,8 @@ class Lexicon {
   torch::jit::Module& fovea() { return fovea_; }
 
   std::string folder;             ///< where it was loaded from
-  std::string cnn_name = kIncrementalCnn;  ///< the scene CNN
+  std::string cnn_name;           ///< the scene CNN (models.cnn.CNNS)
+  CnnGeometry cnn_geometry;       ///< how its features are computed per arrangement
   int view_size = 256;            ///< the scene view's pixels a side
   double px_per_m = 20.0;         ///< its scale
   int grid = 32;                  ///< the features are grid x grid

@@ -6,7 +6,7 @@
 
 #include "language/command.h"
 #include "world/errors.h"
-#include "world/scene_window.h"
+#include "features/scene_window.h"
 
 namespace langrrt {
 
@@ -72,9 +72,10 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
   ones_ = at::ones({lex_->grid * lex_->grid}, at::kFloat);
   image_.resize(static_cast<size_t>(spec_.size) * spec_.size * 3);
   parent_image_.resize(image_.size());
-  // The window arithmetic (world/scene_window.h) is the patch CNN's receptive field; any other
-  // CNN runs on the whole view of each new arrangement.
-  incremental_ = lex_->cnn_name == kIncrementalCnn && spec_.size == SceneReach{}.cell_px * lex_->grid;
+  // How a new arrangement's features are computed: the CNN's own geometry (the manifest's).
+  const CnnGeometry& geo = lex_->cnn_geometry;
+  incremental_ = geo.kind == CnnGeometry::Kind::Crop && spec_.size == geo.reach.cell_px * lex_->grid;
+  if (geo.kind == CnnGeometry::Kind::Windows) window_cache_.emplace(geo.windows, spec_.size);
 }
 
 int TorchGuide::sceneRow(const WorldState& s, int parent) {
@@ -87,7 +88,7 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
   std::optional<SceneWindow> w;
   if (parent >= 0 && incremental_) {
     renderScene(world_, row_states_[parent], spec_, parent_image_.data());
-    w = sceneWindow(parent_image_.data(), image_.data(), spec_.size, static_cast<int>(g));
+    w = sceneWindow(parent_image_.data(), image_.data(), spec_.size, static_cast<int>(g), lex_->cnn_geometry.reach);
     if (!w) {
       rows_.emplace(std::move(key), parent);  // the same view: the same features
       return parent;
@@ -95,11 +96,26 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
     if (w->whole) w.reset();  // most of the view: the whole CNN is as cheap
   }
   at::Tensor feats;
-  if (!w) {
+  if (window_cache_) {
+    // Python: models.cache.SceneCache._windowed.
+    const int added = window_cache_->add(image_.data(), cell_rows_);
+    if (added > 0) {
+      const int64_t side = window_cache_->side(), first = window_cache_->rows() - added;
+      at::Tensor win = at::from_blob(const_cast<uint8_t*>(window_cache_->window(static_cast<int>(first))),
+                                     {added, 3, side, side}, at::kByte);
+      at::Tensor border = at::empty({added}, at::kLong);
+      int64_t* b = border.data_ptr<int64_t>();
+      for (int r = 0; r < added; ++r) b[r] = window_cache_->border(static_cast<int>(first) + r);
+      at::Tensor fresh = lex_->cnn().get_method("window_cells")({win, border}).toTensor();
+      window_cells_ = window_cells_.defined() ? at::cat({window_cells_, fresh}) : fresh;
+    }
+    at::Tensor index = at::from_blob(cell_rows_.data(), {1, g, g}, at::kInt).to(at::kLong);
+    feats = lex_->cnn().get_method("mix_cells")({window_cells_, index}).toTensor()[0].contiguous();
+  } else if (!w) {
     at::Tensor img = at::from_blob(image_.data(), {1, spec_.size, spec_.size, 3}, at::kByte);
     feats = lex_->cnn().forward({img}).toTensor()[0].contiguous();  // as the Python cache holds them (the CNN returns channels-last)
   } else {
-    const SceneReach reach;
+    const SceneReach& reach = lex_->cnn_geometry.reach;
     const int rows = w->y1(reach) - w->y0(reach), cols = w->x1(reach) - w->x0(reach);
     crop_.resize(static_cast<size_t>(rows) * cols * 3);
     for (int y = 0; y < rows; ++y)

@@ -6,9 +6,11 @@
 // each word's map in post-order from its folded projection (once per (word, arrangement),
 // cached) and its children's maps, every word's GRU at once from the features pooled under its
 // map and where the map lies in the robot's frame, then the proposal head. A node that moves
-// something has its features computed from its parent's: the CNN on the window of cells the
-// change reaches, pasted into the parent's, and each word's projection likewise (as
-// models.cache.SceneCache; the window arithmetic is world/scene_window.h, shared with it). The
+// something has its features computed as the CNN's geometry allows (as models.cache.SceneCache;
+// the arithmetic is features/scene_window.h, shared with it): for a "crop" CNN, the CNN on the
+// window of cells the change reaches, pasted into the parent's, and each word's projection
+// likewise; for a "windows" CNN, each distinct window of the episode's views once (a per-episode
+// cache), the cells then mixed. The
 // guide state holds the clause, the words' hidden states and the node's own proposal, from
 // which a child's q is a few float operations. All of it in the order and precision of the Python guide, so both give
 // the same answers and the same trees.
@@ -24,7 +26,7 @@
 #include "planner/guide.h"
 #include "torchscript/lexicon.h"
 #include "world/render.h"
-#include "world/scene_window.h"
+#include "features/scene_window.h"
 #include "world/world.h"
 
 namespace langrrt {
@@ -81,7 +83,10 @@ class TorchGuide : public Guide {
   std::vector<at::Tensor> features_;             ///< per arrangement (C, G, G)
   std::vector<WorldState> row_states_;           ///< per arrangement, a state showing it (to render it again)
   std::map<int, Window> windows_;                ///< rows computed from their parent's, and where they differ
-  bool incremental_ = false;                     ///< the view and grid are the ones the window arithmetic assumes
+  bool incremental_ = false;                     ///< a "crop" CNN on a view and grid its reach fits
+  std::optional<WindowCache> window_cache_;      ///< a "windows" CNN: the episode's distinct windows
+  at::Tensor window_cells_;                      ///< (rows of window_cache_, C'): each window's cell features
+  std::vector<int32_t> cell_rows_;               ///< one view's cells' rows in window_cache_
   std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
   std::map<std::pair<const WordModule*, int>, Folded> folded_;  ///< per (word, arrangement)
   std::vector<uint8_t> image_;                   ///< the scene view buffer

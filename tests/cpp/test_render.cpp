@@ -1,7 +1,6 @@
 #include <gtest/gtest.h>
 
 #include "world/render.h"
-#include "world/scene_window.h"
 #include "scenes.h"
 
 using namespace langrrt;
@@ -42,34 +41,3 @@ TEST(Render, MapRenderHasTheMapsSize) {
   EXPECT_EQ(img.rgb[i + 2], blue[2]);
 }
 
-TEST(SceneWindow, EqualViewsHaveNoWindowAndOnePixelReachesItsReceptiveField) {
-  const int size = 256, grid = 32;
-  std::vector<uint8_t> a(size * size * 3, 200), b = a;
-  EXPECT_FALSE(sceneWindow(a.data(), b.data(), size, grid).has_value());
-  b[(100 * size + 40) * 3 + 1] = 7;  // one pixel: row 100, column 40
-  const auto w = sceneWindow(a.data(), b.data(), size, grid);
-  ASSERT_TRUE(w.has_value());
-  // Cell i reads rows 8i-12 .. 8i+15: row 100 reaches cells 11 (76..103) to 14 (100..127).
-  EXPECT_EQ(w->i0, 11);
-  EXPECT_EQ(w->i1, 14);
-  EXPECT_EQ(w->j0, 4);  // column 40: cells 4 (20..47) to 6 (36..63)
-  EXPECT_EQ(w->j1, 6);
-  EXPECT_EQ(w->a0, 9);  // the halo of two cells
-  EXPECT_EQ(w->b1, 8);
-  EXPECT_FALSE(w->whole);
-  const SceneReach r;
-  EXPECT_EQ(w->y0(r), 72);
-  EXPECT_EQ(w->x1(r), 72);
-}
-
-TEST(SceneWindow, ChangesAcrossTheViewRecomputeTheWhole) {
-  const int size = 256, grid = 32;
-  std::vector<uint8_t> a(size * size * 3, 200), b = a;
-  b[0] = 1;
-  b[b.size() - 1] = 1;  // opposite corners
-  const auto w = sceneWindow(a.data(), b.data(), size, grid);
-  ASSERT_TRUE(w.has_value());
-  EXPECT_EQ(w->i0, 0);
-  EXPECT_EQ(w->i1, grid - 1);
-  EXPECT_TRUE(w->whole);
-}

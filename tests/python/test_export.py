@@ -90,9 +90,9 @@ def test_bad_exports_and_models_are_named(exported, tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "manifest.json").write_text(json.dumps({"format_version": 99, "lexicon": []}))
-    with pytest.raises(langrrt.InputError, match="format_version 99, expected 1"):
+    with pytest.raises(langrrt.InputError, match=f"format_version 99, expected {FORMAT_VERSION}"):
         load_export(bad)
-    (bad / "manifest.json").write_text(json.dumps({"format_version": 1, "lexicon": [
+    (bad / "manifest.json").write_text(json.dumps({"format_version": FORMAT_VERSION, "lexicon": [
         {"word": "grab", "arity": 1, "file": "words/grab_1.pt"}]}))
     with pytest.raises(langrrt.InputError, match="missing word module grab/1"):
         load_export(bad)

@@ -14,6 +14,7 @@ import langrrt
 from langrrt.language import parse
 from langrrt.models.basics import Plan
 from langrrt.models.cache import SceneCache
+from langrrt.models.cnn import SceneCNN
 from langrrt.models.network import SceneNet
 
 
@@ -71,14 +72,14 @@ def test_a_push_recomputes_only_the_window_it_reaches_and_gives_the_features_and
         pushed = world.extend(pushed, (0.15, 0.0, 0.0)) or pushed
     assert pushed.object_poses[0].tolist() != s0.object_poses[0].tolist()
     before, after = world.observe_scene(s0), world.observe_scene(pushed)
-    w = langrrt._core.scene_window(before, after, 32)
+    w = langrrt._core.scene_window(before, after, 32, SceneCNN.GEOMETRY)
     (i0, i1, j0, j1), (a0, a1, b0, b1) = w["cells"], w["crop_cells"]
     assert (i1 - i0 + 1) * (j1 - j0 + 1) < 64 and not w["whole"]  # a few cells around the ball, not the view
     assert a0 == max(0, i0 - 2) and b1 == min(31, j1 + 2) and w["crop_px"] == (8 * a0, 8 * a1 + 8, 8 * b0, 8 * b1 + 8)
     # Every pixel that differs lies within the changed cells' receptive field.
     ys, xs = (before != after).any(2).nonzero()
     assert 8 * i0 - 12 <= ys.min() and ys.max() <= 8 * i1 + 15 and 8 * j0 - 12 <= xs.min() and xs.max() <= 8 * j1 + 15
-    assert langrrt._core.scene_window(before, before, 32) is None
+    assert langrrt._core.scene_window(before, before, 32, SceneCNN.GEOMETRY) is None
     cache = SceneCache(net, world)
     plan = Plan.of(parse("push the ball").tree.clauses[0])
     cache.step([plan], [s0], [torch.zeros(plan.words, 64)])

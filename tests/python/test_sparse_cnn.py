@@ -96,3 +96,49 @@ def test_it_scripts_to_the_same_features(pair):
         scripted = torch.jit.script(sparse)
     with torch.no_grad():
         assert _close(scripted(views), sparse(views))
+
+
+def test_the_guides_window_cache_gives_the_cnns_features_and_computes_a_move_from_a_few_windows(pair):
+    from langrrt.models.cache import SceneCache
+    from langrrt.models.network import SceneNet
+
+    torch.manual_seed(3)
+    net = SceneNet(cnn="sparse").eval()
+    ep = generate_episode("test", 9, 4)
+    world = _core.World(ep["map"])
+    s0 = world.initial_state()
+    pushed = s0
+    for _ in range(20):  # drive ahead until something moves (or give up: then only the robot moved)
+        pushed = world.extend(pushed, (0.15, 0.0, 0.0)) or world.extend(pushed, (0.0, 0.0, 0.5)) or pushed
+    cache = SceneCache(net, world)
+    assert cache.geometry == SparseDetectorCNN.GEOMETRY and cache.window_cache is not None
+    rows0 = cache.lookup([s0])
+    first = cache.window_cache.rows
+    assert 9 <= first < 300  # a view's distinct windows, of its 1,024 cells
+    with torch.no_grad():
+        for state, row in ((s0, int(rows0[0])), (pushed, int(cache.lookup([pushed], [int(rows0[0])])[0]))):
+            full = net.cnn(torch.from_numpy(world.observe_scene(state, SCENE_SIZE, SCENE_PPM)[None]))[0]
+            assert _close(cache.features()[row], full)
+    if pushed.scene_key() != s0.scene_key():
+        assert cache.window_cache.rows - first <= 40  # the cells around what moved, not the view
+
+
+def test_a_model_whose_cnn_geometry_is_not_this_versions_is_refused(tmp_path):
+    from langrrt.models.loading import load_model
+    from langrrt.models.network import SceneNet
+
+    net = SceneNet(cnn="sparse")
+    torch.save({"arch": "compositional", "view": "scene", "cnn": "sparse", "model": net.state_dict(),
+                "cnn_geometry": dict(SparseDetectorCNN.GEOMETRY, halo_px=4)}, tmp_path / "model.pt")
+    with pytest.raises(_core.InputError, match="geometry"):
+        load_model(tmp_path)
+    torch.save({"arch": "compositional", "view": "scene", "cnn": "sparse", "model": net.state_dict(),
+                "cnn_geometry": SparseDetectorCNN.GEOMETRY}, tmp_path / "model.pt")
+    assert isinstance(load_model(tmp_path).cnn, SparseDetectorCNN)
+
+
+def test_the_window_cache_refuses_a_geometry_without_its_numbers():
+    with pytest.raises(_core.InputError, match="halo_px"):
+        _core.WindowCache({"kind": "windows", "cell_px": 8, "pad_value": 128}, SCENE_SIZE)
+    with pytest.raises(_core.InputError, match="whole number"):
+        _core.WindowCache(SparseDetectorCNN.GEOMETRY, 250)

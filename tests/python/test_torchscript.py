@@ -180,6 +180,10 @@ CASES = {
     "arity disagrees": (_manifest_edit(lambda m: _first_word(m).update(arity=_first_word(m)["arity"] + 1)), "arity"),
     "shapes disagree": (_manifest_edit(lambda m: m.update(hidden=32)), "has shape"),
     "not a module": (lambda f: (f / "head.pt").write_text("junk"), "head.pt: not a TorchScript module"),
+    "no CNN geometry": (_manifest_edit(lambda m: m.pop("cnn_geometry")), "cnn_geometry"),
+    "an unknown CNN geometry": (_manifest_edit(lambda m: m["cnn_geometry"].update(kind="tiles")),
+                                "kind: expected whole, crop or windows, not 'tiles'"),
+    "a crop geometry without its reach": (_manifest_edit(lambda m: m["cnn_geometry"].pop("halo")), "halo"),
 }
 
 

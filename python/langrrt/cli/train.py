@@ -47,6 +47,14 @@ def add_parser(sub) -> None:
     t.add_argument("--fovea", action="store_true",
                    help="give the proposal heads a fovea: the egocentric view 1.6 m across at 40 px/m around the "
                         "fingers, through a small CNN of its own (what a grasp needs; the map's cells are 0.4 m)")
+    t.add_argument("--backbone", metavar="FILE", default=cfg.backbone,
+                   help="start the scene CNN from a pretrained backbone (benchmarks/feature_probe.py --save-cnn, or "
+                        "another run's OUT/backbone.pt)")
+    t.add_argument("--pretrain-minutes", type=float, default=cfg.pretrain_minutes,
+                   help="first pretrain the scene CNN this long on the train split's maps, labelled with each object's "
+                        "shape, colour and size at its cell (the words never see these labels; OUT/backbone.pt)")
+    t.add_argument("--backbone-lr-scale", type=float, default=cfg.backbone_lr_scale,
+                   help="the scene CNN's learning rate in phase 1 relative to --lr (0: frozen)")
     t.add_argument("--extra-data", help="more demonstrations, trained on with --data's (e.g. langrrt demos --from-model)")
     t.add_argument("--val-episodes", help="held-out episodes (langrrt maps): object accuracy at their starts and "
                                          "closed-loop reach after every epoch")
@@ -75,11 +83,25 @@ def run(args) -> int:
         raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
     if args.extra_data and not Path(args.extra_data).is_dir():
         raise UsageError(f"--extra-data: {args.extra_data} is not a folder of demonstrations")
+    if args.backbone and args.pretrain_minutes:
+        raise UsageError("--backbone and --pretrain-minutes: give one (a backbone file, or pretrain one here)")
+    if args.backbone:
+        from ..models.pretrain import load_backbone
+
+        if not Path(args.backbone).is_file():
+            raise UsageError(f"--backbone: {args.backbone} is not a file")
+        try:
+            load_backbone(args.backbone, args.cnn)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
+    if args.pretrain_minutes < 0 or args.backbone_lr_scale < 0:
+        raise UsageError("--pretrain-minutes and --backbone-lr-scale must not be negative")
     val_episodes = episode_files(args.val_episodes, "--val-episodes", args.val_episode_limit) if args.val_episodes else None
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch, lr=args.lr, aux_weight=args.aux_weight,
                            grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
-                           cnn=args.cnn, fovea=args.fovea,
+                           cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
+                           pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     command = _command_line()
     ranks = from_environment()  # one, or torchrun's

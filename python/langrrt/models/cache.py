@@ -1,6 +1,7 @@
 """Scene features per arrangement of one map, for inference (the Python guide, the rollout,
-explain). The window arithmetic of incremental features (which cells a change reaches, the crop
-with its halo) is the C++ core's (`_core.scene_window`), the one source the C++ guide uses too."""
+explain). How a new arrangement's features are computed follows the CNN's geometry (models.cnn):
+which cells a change reaches and the crop with its halo (`_core.scene_window`), or the view's
+distinct windows (`_core.WindowCache`): the C++ core's arithmetic, the one the C++ guide uses too."""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import torch
 from torch import Tensor
 
 from .. import _core
-from .cnn import SceneCNN
 from .network import FrameOutputs, SceneNet
 from .view import C_SCENE, GRID, SCENE_PPM, SCENE_SIZE, fovea_images, proprio_of
 from .word import paste
@@ -20,13 +20,17 @@ class SceneCache:
     nothing share their parent's. A node that moves something (a push, what the robot carries) has
     its features computed from its parent's: the CNN runs only on the window of cells the change
     can reach (a crop of the view with a halo), pasted into the parent's features, and each word's
-    projection likewise (`windows`). Equal views share one row."""
+    projection likewise (`windows`). For a CNN of "windows" geometry, each distinct window of the
+    episode's views is computed once and the cells mixed per arrangement. Equal views share one row."""
 
     def __init__(self, net: SceneNet, world: _core.World):
         self.net, self.world = net, world
-        #: whether a changed window can be recomputed alone: the window arithmetic is the shipped
-        #: CNN's receptive field (world/scene_window.h); other CNNs run on the whole view
-        self.incremental = isinstance(net.cnn, SceneCNN)
+        #: the CNN's geometry: "crop" recomputes a changed window alone, "windows" each distinct
+        #: window once, "whole" the whole view
+        self.geometry = dict(type(net.cnn).GEOMETRY)
+        self.incremental = self.geometry["kind"] == "crop"
+        self.window_cache = _core.WindowCache(self.geometry, SCENE_SIZE) if self.geometry["kind"] == "windows" else None
+        self.window_cells = torch.empty(0, 0)  # per row of window_cache, its cell's features
         self.centre = torch.tensor([world.scene_centre(SCENE_SIZE, SCENE_PPM)], dtype=torch.float32)
         self.index: dict[bytes, int] = {}  # arrangement (State.scene_key) -> row of the features
         self.states: list = []  # per row, a state showing it (to render it again)
@@ -56,12 +60,14 @@ class SceneCache:
         image = self._view(state)
         window = None
         if parent is not None and self.incremental:
-            window = _core.scene_window(self._view(self.states[parent]), image, GRID)
+            window = _core.scene_window(self._view(self.states[parent]), image, GRID, self.geometry)
             if window is None:
                 return parent  # the same view: the same features
             if window["whole"]:
                 window = None  # most of the view: the whole CNN is as cheap
-        if window is None:
+        if self.window_cache is not None:
+            feats = self._windowed(image)
+        elif window is None:
             feats = self.net.cnn(torch.from_numpy(image[None]))[0].contiguous()
         else:
             (i0, i1, j0, j1), (a0, _, b0, _), (y0, y1, x0, x1) = window["cells"], window["crop_cells"], window["crop_px"]
@@ -74,6 +80,14 @@ class SceneCache:
         if window is not None:
             self.windows[row] = (parent,) + window["cells"]
         return row
+
+    def _windowed(self, image: np.ndarray) -> Tensor:
+        """The features of a view from the episode's window cache (the C++ guide: TorchGuide::sceneRow)."""
+        index, windows, borders = self.window_cache.add(image)
+        if len(windows):
+            new = self.net.cnn.window_cells(torch.from_numpy(windows), torch.from_numpy(borders))
+            self.window_cells = new if self.window_cells.numel() == 0 else torch.cat([self.window_cells, new])
+        return self.net.cnn.mix_cells(self.window_cells, torch.from_numpy(index).view(1, GRID, GRID))[0].contiguous()
 
     def features(self) -> Tensor:
         return torch.stack(self._rows)

@@ -1,4 +1,16 @@
-"""The shared scene CNN: the one network that sees the image (every word reads its features)."""
+"""The shared scene CNN: the one network that sees the image (every word reads its features).
+
+Each CNN states its own geometry (`GEOMETRY`): what a change to the view reaches, the one thing
+the guides' feature caches need to know of it. It travels in model.pt and the export's manifest,
+and the C++ core reads its numbers from there (cpp/features/scene_window.h keeps none):
+- "crop": a crop of the view with a halo recomputes the cells a change reaches (cell_px,
+  reach_before, reach_after, halo: cell i reads pixel rows cell_px*i - reach_after ..
+  cell_px*i + reach_before);
+- "windows": a cell reads only its cell_px square and halo_px pixels around it, so features are
+  computed per distinct window (the view padded with pad_value) and then mixed across cells
+  (`window_cells`, `mix_cells`);
+- "whole": the whole view for every new arrangement.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +25,10 @@ from .view import C_FOVEA, C_SCENE
 class SceneCNN(nn.Module):
     """Scene view (B, 256, 256, 3) uint8 -> (B, 32, 32, 32): a 4x4 patch embedding of the full-
     resolution image (no pooling first: objects are 4-6 px), then two 3x3 convolutions."""
+
+    #: the 4-px patch, then a 3x3 of stride 2 (padded) and a 3x3 (padded): cell i reads pixel rows
+    #: 8i - 12 .. 8i + 15, and a crop's own zero padding reaches two cells in from its edge
+    GEOMETRY = {"kind": "crop", "cell_px": 8, "reach_before": 15, "reach_after": 12, "halo": 2}
 
     def __init__(self):
         super().__init__()
@@ -50,6 +66,7 @@ class DetectorCNN(nn.Module):
     convolution across cells. 13x (stride 2) to 27x (stride 1) the patch CNN's cost."""
 
     view_ppm = 20.0
+    GEOMETRY = {"kind": "whole"}
 
     def __init__(self, stride: int = 1):
         super().__init__()
@@ -78,7 +95,13 @@ class SparseDetectorCNN(DetectorCNN):
     bytes with the cell's border class, checked byte for byte), and the cells' maxima are gathered
     back to the 32x32 grid before `mix`. Exactness at the image border: every layer of the dense
     pass zero-pads its own input, so each layer's outputs that lie outside the image are zeroed (a
-    mask per border class), and the input's own padding is the value that centres to zero."""
+    mask per border class), and the input's own padding is the value that centres to zero.
+    The guides keep a cache of window features per episode (`_core.WindowCache`, the same in C++)
+    and call `window_cells` on the new windows and `mix_cells` on the grid."""
+
+    GEOMETRY = {"kind": "windows", "cell_px": 8, "halo_px": 3, "pad_value": 128,
+                "layers": "three 3x3 convolutions, each zero-padding its own input (masked per border class), "
+                          "a max per cell, then mix (3x3 across cells)"}
 
     def __init__(self):
         super().__init__(stride=1)
@@ -121,19 +144,27 @@ class SparseDetectorCNN(DetectorCNN):
         lines = torch.stack([top, inside, bottom])  # by row (or column) class
         return (lines[border // 3][:, :, None] * lines[border % 3][:, None, :]).unsqueeze(1)
 
-    def forward(self, image: Tensor) -> Tensor:
-        b, h, w, _ = image.shape
-        gh, gw = h // self.cell_px, w // self.cell_px
-        win, border, inverse = self.windows(image)
+    @torch.jit.export
+    def window_cells(self, win: Tensor, border: Tensor) -> Tensor:
+        """Windows (U, 3, 14, 14) uint8 and their border classes (U,) -> each window's cell (U, 32)."""
         x = (win.float() - 128.0) / 64.0
         x = torch.relu(nn.functional.conv2d(x, self.c1.weight, self.c1.bias))  # 12 x 12: pixels -2 .. 9 of the cell
         x = x * self._masks(border, 12, 2)
         x = torch.relu(nn.functional.conv2d(x, self.c2.weight, self.c2.bias))  # 10 x 10: pixels -1 .. 8
         x = x * self._masks(border, 10, 1)
         x = torch.relu(nn.functional.conv2d(x, self.c3.weight, self.c3.bias))  # 8 x 8: the cell itself
-        cells = nn.functional.max_pool2d(x, self.cell_px).flatten(1)  # (U, 32)
-        grid = cells[inverse].view(b, gh, gw, -1).permute(0, 3, 1, 2)
+        return nn.functional.max_pool2d(x, self.cell_px).flatten(1)
+
+    @torch.jit.export
+    def mix_cells(self, cells: Tensor, index: Tensor) -> Tensor:
+        """Window cells (R, 32) and each grid cell's row (B, GH, GW) -> the features (B, C, GH, GW)."""
+        grid = cells[index].permute(0, 3, 1, 2)
         return torch.relu(self.mix(grid))
+
+    def forward(self, image: Tensor) -> Tensor:
+        b, h, w, _ = image.shape
+        win, border, inverse = self.windows(image)
+        return self.mix_cells(self.window_cells(win, border), inverse.view(b, h // self.cell_px, w // self.cell_px))
 
 
 def _first_of_each(inverse: Tensor) -> Tensor:
@@ -150,6 +181,7 @@ class OverlapCNN(nn.Module):
     object-centred crop would be), and a 3x3 convolution across cells."""
 
     view_ppm = 20.0
+    GEOMETRY = {"kind": "whole"}
 
     def __init__(self, templates: int = 48):
         super().__init__()

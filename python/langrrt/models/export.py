@@ -33,7 +33,7 @@ import torch
 from .. import _core
 from .basics import MOVE_SCALE
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 _JIT_DEPRECATED = r"`torch\.jit\.\w+` is deprecated"
@@ -111,7 +111,8 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
         manifest = {
             "format_version": FORMAT_VERSION,
             "architecture": net.arch,
-            "cnn": net.cnn_name,  # the window arithmetic of incremental features holds for "patch" alone
+            "cnn": net.cnn_name,
+            "cnn_geometry": type(net.cnn).GEOMETRY,  # how the guides compute a new arrangement's features
             "lexicon": lexicon,
             "heads": heads,
             "observation": {"view": "scene", "size": SCENE_SIZE, "px_per_m": SCENE_PPM,

@@ -18,7 +18,12 @@ def load_model(folder: str | Path) -> SceneNet:
     ck = torch.load(path, map_location="cpu", weights_only=True)
     if ck.get("view") != "scene":
         raise _core.InputError(f"model: {path}: an egocentric-view model (that family was retired; retrain with langrrt train)")
-    return from_checkpoint(ck)
+    net = from_checkpoint(ck)
+    geometry = ck.get("cnn_geometry")  # (absent from models saved before it was recorded)
+    if geometry is not None and geometry != type(net.cnn).GEOMETRY:
+        raise _core.InputError(f"model: {path}: its '{net.cnn_name}' CNN's geometry {geometry} is not this "
+                               f"version's {type(net.cnn).GEOMETRY} (retrain, or use the version that trained it)")
+    return net
 
 
 _LOADED: dict = {}

@@ -122,8 +122,7 @@ class FrameOutputs:
 #: children's maps).
 WORD_SCENE = ("all", "leaves")
 #: The shipped scene CNN (models.cnn.CNNS), what a network gets unless told otherwise and what a
-#: checkpoint from before the choice existed holds (the C++ guide's incremental features are its
-#: arithmetic: cpp/torchscript/lexicon.h, kIncrementalCnn).
+#: checkpoint from before the choice existed holds.
 DEFAULT_CNN = "patch"
 #: The architectures: the compositional network, and the bag of words (DESIGN §6).
 ARCHITECTURES = ("compositional", "bow")

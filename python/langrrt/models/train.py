@@ -60,6 +60,10 @@ class SceneTrainConfig:
     word_scene: str = "all"  #: which words read the scene features themselves: all, or leaves (the paper's)
     cnn: str = DEFAULT_CNN  #: the scene CNN (models.cnn.CNNS)
     fovea: bool = False  #: the fovea: an egocentric 1.6 m view around the fingers into the proposal heads
+    backbone: str = ""  #: a pretrained scene CNN to start from (a backbone file: models.pretrain.save_backbone)
+    pretrain_minutes: float = 0.0  #: first pretrain the scene CNN this long on the train split's dense labels (0: no)
+    pretrain_maps: int = 3000  #: train-split maps (seed 1) for the pretraining
+    backbone_lr_scale: float = 1.0  #: the scene CNN's learning rate in phase 1, relative to lr (0: frozen)
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -136,11 +140,19 @@ def _save(path: Path, obj) -> None:
     write_atomic(path, buf.getvalue())
 
 
-def _optimiser(net: SceneNet, stop_only: bool, lr: float):
+def _optimiser(net: SceneNet, stop_only: bool, lr: float, cnn_lr_scale: float = 1.0):
     for p in net.parameters():
         p.requires_grad_(not stop_only)
     if not stop_only:
-        return torch.optim.Adam(net.parameters(), lr=lr)
+        cnn = list(net.cnn.parameters())
+        ids = {id(p) for p in cnn}
+        groups = [{"params": [p for p in net.parameters() if id(p) not in ids], "lr": lr}]
+        if cnn_lr_scale > 0:
+            groups.append({"params": cnn, "lr": lr * cnn_lr_scale})
+        else:  # frozen: no gradient through the CNN at all
+            for p in cnn:
+                p.requires_grad_(False)
+        return torch.optim.Adam(groups, lr=lr)
     params = [p for name, p in net.named_parameters() if name.startswith("head") or name.startswith("heads")]
     for p in params:
         p.requires_grad_(True)
@@ -203,12 +215,16 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision),
               "world_size": ranks.world}
     stage, epoch, elapsed = 0, 0, 0.0
-    opt = _optimiser(net, False, cfg.lr)
-    if resume and ckpt.exists():
+    resuming = resume and ckpt.exists()
+    if not resuming and (cfg.backbone or cfg.pretrain_minutes):
+        record["backbone"] = _backbone(net, cfg, out, progress, ranks)
+    opt = _optimiser(net, False, cfg.lr, cfg.backbone_lr_scale)
+    if resuming:
         ck = torch.load(ckpt, map_location="cpu", weights_only=True)
         net.load_state_dict(ck["model"])
         stage, epoch, elapsed = ck["stage"], ck["epoch"], ck["elapsed"]
-        opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
+        opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr,
+                         cfg.backbone_lr_scale)
         opt.load_state_dict(ck["optim"])
         torch.set_rng_state(ck["torch_rng"])
         record = json.loads(ck["record"])
@@ -248,15 +264,44 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             ranks.barrier()  # (the other ranks wait out rank 0's diagnostics and checkpoint)
         stage, epoch = stage + 1, 0
         if stage < len(STAGES):
-            opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr)
+            opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr,
+                             cfg.backbone_lr_scale)
     if ranks.main:
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
-                                 "fovea": cfg.fovea, "model": net.state_dict()})
+                                 "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "model": net.state_dict()})
         write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
         if val or val_episodes:
             learning_curves(record, out / "curves.png")
     ranks.barrier()
     return record
+
+
+def _backbone(net: SceneNet, cfg: SceneTrainConfig, out: Path, progress: bool, ranks: Ranks) -> dict:
+    """The scene CNN's starting weights: a backbone file (`cfg.backbone`), or pretrained here on the
+    train split's dense labels (`cfg.pretrain_minutes`, written to OUT/backbone.pt, which a rerun
+    reads instead of pretraining again); returns what the record says of it, with the label
+    probe's localisation on held-out test-split maps (what the features hold, for the words'
+    object accuracy to be read beside)."""
+    from .pretrain import load_backbone, load_labelled_maps, localisation, pretrain_backbone, save_backbone
+
+    path = Path(cfg.backbone) if cfg.backbone else out / "backbone.pt"
+    if cfg.backbone or path.exists():
+        data = load_backbone(str(path), cfg.cnn)
+        net.cnn.load_state_dict(data["state"])
+        info = dict(data["info"])
+    else:
+        if ranks.main:  # one rank pretrains; the others receive its weights
+            bar = (lambda r: tqdm(r, desc="maps for pretraining", leave=False)) if progress else None
+            maps = load_labelled_maps("train", 1, cfg.pretrain_maps, bar)
+            head, steps = pretrain_backbone(net.cnn, maps, cfg.pretrain_minutes, seed=cfg.seed)
+            held = load_labelled_maps("test", 2, 400)
+            info = {"cnn": cfg.cnn, "pretrained_minutes": cfg.pretrain_minutes, "steps": steps,
+                    "train_maps": cfg.pretrain_maps, "labels": "dense (shape, colour, size at each object's cell)",
+                    "probe": localisation(net.cnn, head, held), "probe_maps": "test split, seed 2, 400 maps"}
+            save_backbone(net.cnn, str(path), info)
+        ranks.broadcast_parameters(net)
+        info = load_backbone(str(path), cfg.cnn)["info"] if not ranks.main else info
+    return {"file": str(path), "lr_scale": cfg.backbone_lr_scale, **info}
 
 
 def learning_curves(record: dict, path: str | Path) -> None:
