@@ -109,3 +109,23 @@ def test_bad_backbones_are_named_with_status_2(demos, tmp_path):
     r = train("--backbone", str(tmp_path / "patch.pt"), "--pretrain-minutes", "1")
     assert r.returncode == 2 and "give one" in r.stderr
     assert not (tmp_path / "o").exists() and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_frozen_sparse_backbone_keeps_each_demonstrations_windows_and_gives_the_cnns_features(demos):
+    from langrrt.models.data import load_scene_demos, render_scenes
+    from langrrt.models.frames import demo_features
+    from langrrt.models.network import SceneNet
+
+    torch.manual_seed(2)
+    net = SceneNet(cnn="sparse")
+    ds = load_scene_demos(demos, None, False)[:3]
+    for p in net.cnn.parameters():
+        p.requires_grad_(False)
+    first = demo_features(net, ds, "fp32")[0]
+    assert len(net._frozen_window_cache) == 3
+    again = demo_features(net, ds[::-1], "fp32")[0]  # from the kept windows, in another order
+    with torch.no_grad():
+        full = net.cnn(render_scenes([(d.world, s) for d in ds for s in d.scene_states]))
+    assert float((first - full).abs().max()) <= 1e-5 * float(full.abs().max())
+    n0 = len(ds[2].scene_states)
+    assert torch.allclose(again[:n0], first[-n0:], atol=1e-6)

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from .common import episode_files, positive, seed_number, UsageError
+from .common import episode_files, model_folder, positive, seed_number, UsageError
 
 
 def add_parser(sub) -> None:
@@ -55,6 +55,14 @@ def add_parser(sub) -> None:
                         "shape, colour and size at its cell (the words never see these labels; OUT/backbone.pt)")
     t.add_argument("--backbone-lr-scale", type=float, default=cfg.backbone_lr_scale,
                    help="the scene CNN's learning rate in phase 1 relative to --lr (0: frozen)")
+    t.add_argument("--init", metavar="MODEL", default=cfg.init_model,
+                   help="start from this model folder's weights (the same architecture, CNN and fovea)")
+    t.add_argument("--rounds", type=seed_number, default=0,
+                   help="then this many rounds of demonstrations from the current model's states (langrrt demos "
+                        "--from-model), each trained on from the current weights with a budget scaled to its data "
+                        "(OUT/rounds/R; resumable)")
+    t.add_argument("--round-episodes", type=positive, default=600, help="train-split episodes per round")
+    t.add_argument("--workers", type=positive, default=1, help="processes writing a round's demonstrations")
     t.add_argument("--extra-data", help="more demonstrations, trained on with --data's (e.g. langrrt demos --from-model)")
     t.add_argument("--val-episodes", help="held-out episodes (langrrt maps): object accuracy at their starts and "
                                          "closed-loop reach after every epoch")
@@ -83,6 +91,8 @@ def run(args) -> int:
         raise UsageError(f"--val-data: {args.val_data} is not a folder of demonstrations")
     if args.extra_data and not Path(args.extra_data).is_dir():
         raise UsageError(f"--extra-data: {args.extra_data} is not a folder of demonstrations")
+    if args.rounds and args.resume:
+        raise UsageError("--rounds resumes by itself (OUT/rounds/R): drop --resume")
     if args.backbone and args.pretrain_minutes:
         raise UsageError("--backbone and --pretrain-minutes: give one (a backbone file, or pretrain one here)")
     if args.backbone:
@@ -102,13 +112,28 @@ def run(args) -> int:
                            grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
                            cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
                            pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
+                           init_model=args.init,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
+    if model_folder(args.init or None, "--init"):
+        from ..models.loading import load_model
+        from ..models.train import init_mismatch
+
+        why = init_mismatch(load_model(args.init), cfg)
+        if why:
+            raise UsageError(f"--init: {args.init}: {why}")
     command = _command_line()
     ranks = from_environment()  # one, or torchrun's
     try:
-        record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
-                             progress=not args.quiet, command=command, val_episodes=val_episodes,
-                             extra_data=args.extra_data, ranks=ranks)
+        if args.rounds:
+            from ..models.rounds import train_rounds
+
+            record = train_rounds(args.data, args.out, cfg, args.rounds, args.round_episodes, workers=args.workers,
+                                  progress=not args.quiet, command=command, val_data=args.val_data,
+                                  val_episodes=val_episodes, extra_data=args.extra_data, ranks=ranks)
+        else:
+            record = train_scene(args.data, args.out, cfg, val_data=args.val_data, resume=args.resume,
+                                 progress=not args.quiet, command=command, val_episodes=val_episodes,
+                                 extra_data=args.extra_data, ranks=ranks)
     except FileNotFoundError as e:
         raise UsageError(str(e)) from None
     finally:

@@ -108,8 +108,9 @@ class SparseDetectorCNN(DetectorCNN):
         self.cell_px = 8  #: pixels a cell (256 / 32); attributes, as TorchScript reads no class constants
         self.halo_px = 3  #: pixels beyond the cell that the three 3x3 layers reach
         g = torch.Generator().manual_seed(0x5EED)
-        #: odd multipliers of the window hash (a fixed buffer: the same hash in training and export)
-        self.register_buffer("hash_weights", torch.randint(1, 2**62, (3 * 14 * 14,), generator=g) * 2 + 1,
+        #: odd multipliers of the window hash, along a window's rows and down its columns (a fixed
+        #: buffer: the same hash in training and export)
+        self.register_buffer("hash_weights", torch.randint(1, 2**62, (2 * 14,), generator=g) * 2 + 1,
                              persistent=False)
 
     def windows(self, image: Tensor):
@@ -120,17 +121,24 @@ class SparseDetectorCNN(DetectorCNN):
         size = c + 2 * r
         gh, gw = h // c, w // c
         padded = nn.functional.pad(image.permute(0, 3, 1, 2), (r, r, r, r), value=128.0)  # (x - 128) / 64 = 0
-        win = padded.unfold(2, size, c).unfold(3, size, c)  # (B, 3, GH, GW, size, size)
-        win = win.permute(0, 2, 3, 1, 4, 5).reshape(b * gh * gw, 3, size, size)
+        win = padded.unfold(2, size, c).unfold(3, size, c)  # (B, 3, GH, GW, size, size), a view
         rows = torch.arange(gh).clamp(max=1) + (torch.arange(gh) == gh - 1).long()  # 0 top, 1 inside, 2 bottom
         cols = torch.arange(gw).clamp(max=1) + (torch.arange(gw) == gw - 1).long()
         border = (rows[:, None] * 3 + cols[None, :]).reshape(-1).repeat(b)
-        flat = win.reshape(win.shape[0], -1).long()
-        key = (flat * self.hash_weights).sum(1) * 16 + border  # wraps modulo 2^64: a hash
+        # A separable hash (wrapping modulo 2^64) of each window's pixels: each pixel's colour as one
+        # number, a weighted sum along the window's rows at every pixel row, then down the columns;
+        # a few megabytes where hashing the windows' bytes one by one moves hundreds.
+        px = padded.long()
+        px = px[:, 0] + 256 * px[:, 1] + 65536 * px[:, 2]  # (B, H + 2r, W + 2r)
+        along = (px.unfold(2, size, c) * self.hash_weights[:size]).sum(-1)  # (B, H + 2r, GW)
+        key = (along.unfold(1, size, c) * self.hash_weights[size:2 * size]).sum(-1)  # (B, GH, GW)
+        key = key.reshape(-1) * 16 + border
         _, inverse = torch.unique(key, return_inverse=True)
         first = _first_of_each(inverse)
-        if not bool((flat == flat[first[inverse]]).all()):  # a hash collision: never seen; stay exact
-            _, inverse = torch.unique(torch.cat([flat, border[:, None]], 1), dim=0, return_inverse=True)
+        win = win.permute(0, 2, 3, 1, 4, 5).reshape(b * gh * gw, 3, size, size)
+        if not bool((win == win[first[inverse]]).all()):  # a hash collision: never seen; stay exact
+            flat = torch.cat([win.reshape(win.shape[0], -1).long(), border[:, None]], 1)
+            _, inverse = torch.unique(flat, dim=0, return_inverse=True)
             first = _first_of_each(inverse)
         return win[first], border[first], inverse
 

@@ -8,7 +8,9 @@ import torch
 
 from .data import SceneDemo, render_scenes
 from .network import SceneNet
-from .view import fovea_images
+from .view import GRID, fovea_images
+
+_GRID = (GRID, GRID)
 
 
 def bf16_supported() -> bool:
@@ -43,18 +45,50 @@ def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"
         index.append(d.scene + len(items))
         items.extend((d.world, s) for s in d.scene_states)
         centres.extend([d.centre] * len(d.scene_states))
-    images = render_scenes(items)
+    if _frozen_windows(net):
+        feats = _frozen_window_features(net, demos)
+    else:
+        feats = _features(net, render_scenes(items), precision)
+    fovea = None
+    if net.uses_fovea:
+        fovea = net.fovea_features(torch.cat([fovea_images(d.world, d.states) for d in demos]))
+    return (feats, torch.stack(centres), torch.cat(index), torch.cat([d.robot for d in demos]),
+            torch.cat([d.proprio for d in demos]), fovea)
+
+
+def _features(net: SceneNet, images: torch.Tensor, precision: str) -> torch.Tensor:
     if cnn_bf16(precision):
         with torch.autocast("cpu", dtype=torch.bfloat16):
             feats = net.cnn(images)
         feats = feats.float()
     else:
         feats = net.cnn(images)
-    fovea = None
-    if net.uses_fovea:
-        fovea = net.fovea_features(torch.cat([fovea_images(d.world, d.states) for d in demos]))
-    return (feats, torch.stack(centres), torch.cat(index), torch.cat([d.robot for d in demos]),
-            torch.cat([d.proprio for d in demos]), fovea)
+    return feats
+
+
+def _frozen_windows(net: SceneNet) -> bool:
+    """A frozen CNN of "windows" geometry (a pretrained backbone, --backbone-lr-scale 0): its
+    window features are constants of the demonstration, kept from the first epoch on."""
+    return type(net.cnn).GEOMETRY["kind"] == "windows" and not any(p.requires_grad for p in net.cnn.parameters())
+
+
+def _frozen_window_features(net: SceneNet, demos: list[SceneDemo]) -> torch.Tensor:
+    """The frozen windows CNN's features of the demonstrations' arrangements: each demonstration's
+    distinct windows through the window layers once per training (about 100 a demonstration, 12
+    KB), then every batch only `mix_cells` over them, which is what `forward` computes."""
+    cache = net.__dict__.setdefault("_frozen_window_cache", {})  # id(demo) -> (demo, cells, index)
+    cells, index, offset = [], [], 0
+    for d in demos:
+        hit = cache.get(id(d))
+        if hit is None or hit[0] is not d:
+            with torch.no_grad():
+                win, border, inverse = net.cnn.windows(render_scenes([(d.world, s) for s in d.scene_states]))
+                hit = cache[id(d)] = (d, net.cnn.window_cells(win, border), inverse.view(len(d.scene_states), *_GRID))
+        cells.append(hit[1])
+        index.append(hit[2] + offset)
+        offset += hit[1].shape[0]
+    with torch.no_grad():
+        return net.cnn.mix_cells(torch.cat(cells), torch.cat(index))
 
 
 def clause_plan(d: SceneDemo, t: int):

@@ -64,6 +64,7 @@ class SceneTrainConfig:
     pretrain_minutes: float = 0.0  #: first pretrain the scene CNN this long on the train split's dense labels (0: no)
     pretrain_maps: int = 3000  #: train-split maps (seed 1) for the pretraining
     backbone_lr_scale: float = 1.0  #: the scene CNN's learning rate in phase 1, relative to lr (0: frozen)
+    init_model: str = ""  #: start from this model folder's weights (its architecture, CNN and fovea must be these)
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -187,7 +188,7 @@ def train_step(net: SceneNet, opt, batch: list[SceneDemo], stage: str, cfg: Scen
 
 def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_data: str | Path | None = None,
                 resume: bool = False, progress: bool = True, command: str = "", demos=None, val=None,
-                val_episodes: list[dict] | None = None, extra_data: str | Path | None = None,
+                val_episodes: list[dict] | None = None, extra_data: str | Path | list | None = None,
                 ranks: Ranks | None = None) -> dict:
     """Trains a scene network; after every epoch the diagnostics on `val` (demonstrations) and,
     with `val_episodes`, at those episodes' start states and driving from them. Under torchrun
@@ -203,19 +204,23 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     out.mkdir(parents=True, exist_ok=True)
     ckpt = out / "checkpoint.pt"
     demos = demos if demos is not None else load_scene_demos(data, cfg.limit, progress)
-    if extra_data:  # e.g. demonstrations from the planner's states (langrrt demos --from-model)
-        demos = demos + load_scene_demos(extra_data, None, progress)
+    extras = [] if not extra_data else [extra_data] if isinstance(extra_data, (str, Path)) else list(extra_data)
+    for folder in extras:  # e.g. demonstrations from the planner's states (langrrt demos --from-model)
+        demos = demos + load_scene_demos(folder, None, progress)
     if val is None and val_data:
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
     net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea)
     ranks.broadcast_parameters(net)
-    record = {"command": command, "data": str(data), "extra_data": str(extra_data or ""), "val_data": str(val_data or ""), "demonstrations": len(demos),
+    record = {"command": command, "data": str(data), "extra_data": ",".join(map(str, extras)), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision),
               "world_size": ranks.world}
     stage, epoch, elapsed = 0, 0, 0.0
     resuming = resume and ckpt.exists()
+    if cfg.init_model and not resuming:
+        _initialise(net, cfg.init_model)
+        record["init_model"] = cfg.init_model
     if not resuming and (cfg.backbone or cfg.pretrain_minutes):
         record["backbone"] = _backbone(net, cfg, out, progress, ranks)
     opt = _optimiser(net, False, cfg.lr, cfg.backbone_lr_scale)
@@ -274,6 +279,29 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
             learning_curves(record, out / "curves.png")
     ranks.barrier()
     return record
+
+
+def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
+    """Why a model cannot start a training of `cfg` (another architecture, word module, CNN or
+    fovea), or None."""
+    if (other.arch, other.word_scene, other.cnn_name, other.uses_fovea) == (cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea):
+        return None
+    return (f"a {other.arch} / --word-scene {other.word_scene} / --cnn {other.cnn_name} model"
+            f"{' with a fovea' if other.uses_fovea else ' without a fovea'}, not this training's")
+
+
+def _initialise(net: SceneNet, folder: str) -> None:
+    """net's weights from the model in `folder`, which must be of the same kind."""
+    from .loading import load_model
+
+    other = load_model(folder)
+    if (other.arch, other.word_scene, other.cnn_name, other.uses_fovea) != (net.arch, net.word_scene, net.cnn_name,
+                                                                           net.uses_fovea):
+        raise ValueError(f"init model {folder}: not of this training's kind")
+    missing = [k for k in net.state_dict() if k not in other.state_dict()]
+    net.load_state_dict(other.state_dict(), strict=False)  # a word it lacks keeps its fresh weights
+    if missing and not all(k.startswith("words.") for k in missing):
+        raise ValueError(f"init model {folder}: lacks {missing[0]}")
 
 
 def _backbone(net: SceneNet, cfg: SceneTrainConfig, out: Path, progress: bool, ranks: Ranks) -> dict:
@@ -356,4 +384,4 @@ def _dig(d, keys):
     return d
 
 
-__all__ = ["SceneTrainConfig", "frames_loss", "learning_curves", "recurrent_loss", "train_scene", "train_step"]
+__all__ = ["SceneTrainConfig", "frames_loss", "init_mismatch", "learning_curves", "recurrent_loss", "train_scene", "train_step"]
