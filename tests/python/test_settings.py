@@ -52,7 +52,8 @@ def test_train_takes_its_defaults_from_the_training_config():
                         ("epochs_recurrent", "epochs_recurrent"), ("aux_weight", "aux_weight"),
                         ("grip_weight", "grip_weight"), ("seed", "seed"), ("threads", "threads"),
                         ("minutes", "minutes"), ("batch", "batch"), ("fovea", "fovea"), ("backbone", "backbone"),
-                        ("pretrain_minutes", "pretrain_minutes"), ("backbone_lr_scale", "backbone_lr_scale")):
+                        ("pretrain_minutes", "pretrain_minutes"), ("backbone_lr_scale", "backbone_lr_scale"),
+                        ("init", "init_model"), ("ceiling", "ceiling")):
         assert getattr(args, flag) == getattr(cfg, field), flag
     assert cfg.cnn == DEFAULT_CNN == _default(SceneNet.__init__, "cnn")
     assert {f.name for f in dataclasses.fields(SceneTrainConfig)} >= {"lr", "cnn", "arch"}

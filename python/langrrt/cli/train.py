@@ -55,6 +55,9 @@ def add_parser(sub) -> None:
                         "shape, colour and size at its cell (the words never see these labels; OUT/backbone.pt)")
     t.add_argument("--backbone-lr-scale", type=float, default=cfg.backbone_lr_scale,
                    help="the scene CNN's learning rate in phase 1 relative to --lr (0: frozen)")
+    t.add_argument("--ceiling", action="store_true",
+                   help="a diagnostic model, never shipped: every word's map is the exact referent mask of its phrase "
+                        "(from the oracle), so its figures say how far the head and stop go with perfect maps")
     t.add_argument("--init", metavar="MODEL", default=cfg.init_model,
                    help="start from this model folder's weights (the same architecture, CNN and fovea)")
     t.add_argument("--rounds", type=seed_number, default=0,
@@ -112,7 +115,7 @@ def run(args) -> int:
                            grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
                            cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
                            pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
-                           init_model=args.init,
+                           init_model=args.init, ceiling=args.ceiling,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     if model_folder(args.init or None, "--init"):
         from ..models.loading import load_model

@@ -89,6 +89,12 @@ class SceneCache:
             self.window_cells = new if self.window_cells.numel() == 0 else torch.cat([self.window_cells, new])
         return self.net.cnn.mix_cells(self.window_cells, torch.from_numpy(index).view(1, GRID, GRID))[0].contiguous()
 
+    @property
+    def _shown(self) -> "_Shown":
+        if not hasattr(self, "_shown_rows"):
+            self._shown_rows = _Shown(self)
+        return self._shown_rows
+
     def features(self) -> Tensor:
         return torch.stack(self._rows)
 
@@ -96,6 +102,8 @@ class SceneCache:
     def step(self, plans, states, hidden, parents=None) -> "FrameOutputs":
         """The network on (plan, state, hidden) triples; `parents` as in lookup."""
         idx = self.lookup(states, parents)
+        if self.net.ceiling:  # its maps are the referent masks of what each row shows
+            self.net.bind_rows(self._shown)
         pose = torch.tensor([s.robot_pose for s in states], dtype=torch.float32)
         prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
         # The rows are read through projections["rows"]; one node needs no stacked copy of them all.
@@ -106,3 +114,13 @@ class SceneCache:
         outs.scene_rows = idx.tolist()  #: each frame's row (a node's children compute theirs from it)
         return outs
 
+
+
+class _Shown:
+    """A SceneCache's rows as (world, state) pairs (what a ceiling model's masks are made of)."""
+
+    def __init__(self, cache: SceneCache):
+        self.cache = cache
+
+    def __getitem__(self, row: int):
+        return self.cache.world, self.cache.states[row]

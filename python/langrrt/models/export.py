@@ -80,6 +80,9 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
         raise _core.InputError(f"model: {e}") from None
     if not isinstance(net, SceneNet):
         raise _core.InputError(f"model: {model} is not a scene-view model (only those export)")
+    if net.ceiling:
+        raise _core.InputError(f"model: {model} is a ceiling model (its maps come from the oracle): diagnostic "
+                               "only, it does not export")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))

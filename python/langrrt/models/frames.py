@@ -45,6 +45,8 @@ def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"
         index.append(d.scene + len(items))
         items.extend((d.world, s) for s in d.scene_states)
         centres.extend([d.centre] * len(d.scene_states))
+    if net.ceiling:  # its maps are the referent masks of what each row shows
+        net.bind_rows(items)
     if _frozen_windows(net):
         feats = _frozen_window_features(net, demos)
     else:

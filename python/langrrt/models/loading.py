@@ -42,7 +42,10 @@ def load_cached(folder: str) -> SceneNet:
 
 def from_checkpoint(ck: dict) -> SceneNet:
     """A network from a checkpoint's architecture and weights, in eval mode."""
-    net = SceneNet(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", DEFAULT_CNN), bool(ck.get("fovea", False)))
+    kind = SceneNet
+    if ck.get("ceiling"):
+        from .ceiling import CeilingNet as kind
+    net = kind(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", DEFAULT_CNN), bool(ck.get("fovea", False)))
     net.load_state_dict(ck["model"])
     return net.eval()
 

@@ -132,6 +132,8 @@ class SceneNet(nn.Module):
     """The compositional network (arch 'compositional') or BoW (arch 'bow') on the scene view."""
 
     view = "scene"
+    ceiling = False  #: whether the words' maps are the referent masks (models.ceiling: diagnostic only)
+    one_frame_path = True  #: whether one frame takes _forward_one (a tree node's cost), not the batched path
 
     def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = DEFAULT_CNN, fovea: bool = False):
         super().__init__()
@@ -251,7 +253,7 @@ class SceneNet(nn.Module):
         (one call per module) and the heads."""
         n = len(plans)
         rows = None if projections is None else projections.get("rows")
-        if n == 1 and not roots_only:
+        if n == 1 and not roots_only and self.one_frame_path:
             return self._forward_one(plans[0], scene_features, scene_centres, int(feature_index[0]), pose, proprio,
                                      None if hidden is None else hidden[0], projections, fovea)
         ctx = _Contexts(self, plans, feature_index.tolist(), hidden)

@@ -65,6 +65,7 @@ class SceneTrainConfig:
     pretrain_maps: int = 3000  #: train-split maps (seed 1) for the pretraining
     backbone_lr_scale: float = 1.0  #: the scene CNN's learning rate in phase 1, relative to lr (0: frozen)
     init_model: str = ""  #: start from this model folder's weights (its architecture, CNN and fovea must be these)
+    ceiling: bool = False  #: the diagnostic ceiling: every word's map the exact referent mask (models.ceiling)
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -211,7 +212,12 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
-    net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea)
+    if cfg.ceiling:
+        from .ceiling import CeilingNet
+
+        net: SceneNet = CeilingNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea)
+    else:
+        net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea)
     ranks.broadcast_parameters(net)
     record = {"command": command, "data": str(data), "extra_data": ",".join(map(str, extras)), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision),
@@ -273,7 +279,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
                              cfg.backbone_lr_scale)
     if ranks.main:
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
-                                 "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "model": net.state_dict()})
+                                 "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "ceiling": cfg.ceiling,
+                                 "model": net.state_dict()})
         write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
         if val or val_episodes:
             learning_curves(record, out / "curves.png")
@@ -284,6 +291,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
 def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
     """Why a model cannot start a training of `cfg` (another architecture, word module, CNN or
     fovea), or None."""
+    if other.ceiling != cfg.ceiling:
+        return "a ceiling model and a network that learns its maps do not share weights this way"
     if (other.arch, other.word_scene, other.cnn_name, other.uses_fovea) == (cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea):
         return None
     return (f"a {other.arch} / --word-scene {other.word_scene} / --cnn {other.cnn_name} model"
