@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 import os
 import platform
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -202,7 +204,6 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     real demonstrations (two torch threads), and the network's cost per tree node in a 500-node
     plan of a six-word clause (one thread). (The retired egocentric network was their baseline
     until it went: its last figures are in docs/experiments.md.)"""
-    import tempfile
     import time
 
     import torch
@@ -241,6 +242,9 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         sb = [sdemos[k:k + 16] for k in range(0, len(sdemos), 16)]
         frames = rate(lambda b: frames_loss(snet, b, 1.0), sb)
         recurrent = rate(lambda b: recurrent_loss(snet, b, 1, 1.0), [sdemos[:48]] if len(sdemos) >= 48 else [sdemos])
+        # The sparse full-resolution detector (issue: grounding), the same batches beside the patch CNN.
+        sparse_net = SceneNet(cnn="sparse")
+        sparse_frames = rate(lambda b: frames_loss(sparse_net, b, 1.0), sb)
         torch.set_num_threads(1)
         tree = "(grab (below (orange ball) (black triangle)))"
         ep = dict(generate_episode("test-56", 11, 0), tree=tree)
@@ -248,6 +252,7 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         nodes = 100 if quick else 500
         with torch.no_grad():
             scene_times = _timed_plan(ep, SceneModelGuide(snet.eval(), tree, w), nodes, w)
+            sparse_times = _timed_plan(ep, SceneModelGuide(sparse_net.eval(), tree, w), nodes, w)
     finally:
         torch.set_num_threads(threads)
     median = lambda ts: round(1000 * float(np.median(ts)), 3)  # noqa: E731
@@ -257,6 +262,9 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         "train_recurrent_steps_per_s": round(recurrent, 1),
         "node_eval_ms": median(scene_times),
         "node_eval_ms_mean": round(1000 * float(np.mean(scene_times)), 3),
+        "sparse_train_steps_per_s": round(sparse_frames, 1),
+        "sparse_node_eval_ms": median(sparse_times),
+        "sparse_node_eval_ms_mean": round(1000 * float(np.mean(sparse_times)), 3),
         "scene_workload": {"demonstrations": count, "clause": tree, "nodes": nodes},
     }
 
@@ -290,7 +298,6 @@ def bench_ranks(seconds: float = 1.0, quick: bool = False) -> dict:
     """Training throughput on one rank and on two (gloo, one thread each: what `torchrun
     --nproc-per-node 2` runs), the same batches, side by side; and one rank on two threads (what
     `langrrt train` does by default on a two-core machine)."""
-    import tempfile
 
     from ..episodes.files import write_demos
     from ..models.distributed import spawn
@@ -326,24 +333,53 @@ def bench_torchscript(quick: bool = False) -> dict:
     eps = [generate_episode("test", 13, i) for i in range(2 if quick else 12)]
     nodes = 100 if quick else 500
     threads = torch.get_num_threads()
-    times: dict[str, list[float]] = {"torchscript": [], "python": []}
+    times: dict[str, list[float]] = {"torchscript": [], "python": [], "sparse": []}
+    tmp = tempfile.TemporaryDirectory()
     try:
         torch.set_num_threads(1)
+        sparse = _sparse_model(model, tmp.name)  # the shipped model with the sparse detector in its CNN's place
         for ep in eps:
             world = _core.World(ep["map"])
-            for path in times:  # the whole plan, guide construction and scene features included
+            for path in ("torchscript", "python"):  # the whole plan, guide construction and scene features included
                 t0 = time.perf_counter()
                 r = plan(ep, "ours", nodes=nodes, seed=0, world=world, guide_path=path)
                 times[path].append(time.perf_counter() - t0)
                 assert r.guide == path
+            t0 = time.perf_counter()
+            r = plan(ep, "ours", nodes=nodes, seed=0, world=world, guide_path="torchscript", model=sparse)
+            times["sparse"].append(time.perf_counter() - t0)
     finally:
         torch.set_num_threads(threads)
+        tmp.cleanup()
     med = {k: float(np.median(v)) for k, v in times.items()}
     return {"plan_cpp_s": round(med["torchscript"], 4), "plan_python_s": round(med["python"], 4),
             "plan_cpp_speedup": round(med["python"] / med["torchscript"], 2),
             "plan_cpp_s_mean": round(float(np.mean(times["torchscript"])), 4),
             "plan_cpp_s_max": round(float(np.max(times["torchscript"])), 4),
+            "plan_cpp_sparse_s": round(float(np.median(times["sparse"])), 4),
+            "plan_cpp_sparse_s_max": round(float(np.max(times["sparse"])), 4),
             "plan_workload": {"episodes": len(eps), "split": "test", "seed": 13, "nodes": nodes, "threads": 1}}
+
+
+def _sparse_model(model: str, folder: str) -> str:
+    """A copy of `model` whose scene CNN is the sparse detector (freshly initialised: its cost, not
+    its answers, is what the bench measures), exported for the C++ guide; returns its folder."""
+    import torch
+
+    from ..models.export import export_model
+    from ..models.loading import load_model
+    from ..models.network import SceneNet
+
+    net = load_model(model)
+    torch.manual_seed(0)
+    sparse = SceneNet(net.arch, net.word_scene, "sparse", net.uses_fovea)
+    state = {k: v for k, v in net.state_dict().items() if not k.startswith("cnn.")}
+    sparse.load_state_dict({**sparse.state_dict(), **state})
+    out = Path(folder)
+    torch.save({"arch": net.arch, "view": "scene", "word_scene": net.word_scene, "cnn": "sparse",
+                "fovea": net.uses_fovea, "model": sparse.state_dict()}, out / "model.pt")
+    export_model(out, out / "torchscript")
+    return str(out)
 
 
 def _timed_plan(ep: dict, guide, nodes: int, world) -> list[float]:
@@ -388,6 +424,9 @@ def format_bench(r: dict) -> str:
         f"{r['train_recurrent_steps_per_s']:,.0f})",
         f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network "
         f"({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
+        f"  sparse detector  {r['sparse_node_eval_ms']:>12.3f} ms per node (mean {r['sparse_node_eval_ms_mean']:.3f})   "
+        f"x{r['sparse_node_eval_ms'] / max(r['node_eval_ms'], 1e-9):.2f} the patch CNN's; training "
+        f"{r['sparse_train_steps_per_s']:,.0f} steps/s   x{r['sparse_train_steps_per_s'] / max(r['train_steps_per_s'], 1e-9):.2f}",
     ]
     if "parse_ratio" in r:
         lines.append(f"langrrt parse      {r['parse_unknown_s']:>12.3f} s with three unknown words, {r['parse_lexicon_s']:.3f} s "
@@ -402,4 +441,7 @@ def format_bench(r: dict) -> str:
         lines.append(f"500-node plan      {r['plan_cpp_s']:>12.3f} s median, C++ TorchScript guide (mean {r['plan_cpp_s_mean']:.3f}, "
                      f"most {r['plan_cpp_s_max']:.3f}); Python guide {r['plan_python_s']:.3f} s   x{r['plan_cpp_speedup']}"
                      f"   ({w['episodes']} {w['split']} episodes, seed {w['seed']}, {w['nodes']} nodes, one thread)")
+        lines.append(f"  sparse detector  {r['plan_cpp_sparse_s']:>12.3f} s median, C++ guide (most "
+                     f"{r['plan_cpp_sparse_s_max']:.3f})   x{r['plan_cpp_sparse_s'] / max(r['plan_cpp_s'], 1e-9):.2f} the "
+                     f"patch CNN's plan (the shipped model's other weights, a fresh sparse CNN)")
     return "\n".join(lines)
