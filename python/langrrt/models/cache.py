@@ -83,6 +83,7 @@ class SceneCache:
 
     def _windowed(self, image: np.ndarray) -> Tensor:
         """The features of a view from the episode's window cache (the C++ guide: TorchGuide::sceneRow)."""
+        assert self.window_cache is not None
         index, windows, borders = self.window_cache.add(image)
         if len(windows):
             new = self.net.cnn.window_cells(torch.from_numpy(windows), torch.from_numpy(borders))
@@ -103,7 +104,7 @@ class SceneCache:
         """The network on (plan, state, hidden) triples; `parents` as in lookup."""
         idx = self.lookup(states, parents)
         if self.net.ceiling:  # its maps are the referent masks of what each row shows
-            self.net.bind_rows(self._shown)
+            self.net.bind_rows(self._shown)  # type: ignore[operator]  # CeilingNet's
         pose = torch.tensor([s.robot_pose for s in states], dtype=torch.float32)
         prop = torch.tensor([proprio_of(s) for s in states], dtype=torch.float32)
         # The rows are read through projections["rows"]; one node needs no stacked copy of them all.

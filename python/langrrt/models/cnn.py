@@ -66,7 +66,7 @@ class DetectorCNN(nn.Module):
     convolution across cells. 13x (stride 2) to 27x (stride 1) the patch CNN's cost."""
 
     view_ppm = 20.0
-    GEOMETRY = {"kind": "whole"}
+    GEOMETRY: dict[str, int | str] = {"kind": "whole"}
 
     def __init__(self, stride: int = 1):
         super().__init__()
@@ -99,7 +99,7 @@ class SparseDetectorCNN(DetectorCNN):
     The guides keep a cache of window features per episode (`_core.WindowCache`, the same in C++)
     and call `window_cells` on the new windows and `mix_cells` on the grid."""
 
-    GEOMETRY = {"kind": "windows", "cell_px": 8, "halo_px": 3, "pad_value": 128,
+    GEOMETRY: dict[str, int | str] = {"kind": "windows", "cell_px": 8, "halo_px": 3, "pad_value": 128,
                 "layers": "three 3x3 convolutions, each zero-padding its own input (masked per border class), "
                           "a max per cell, then mix (3x3 across cells)"}
 
@@ -130,8 +130,10 @@ class SparseDetectorCNN(DetectorCNN):
         # a few megabytes where hashing the windows' bytes one by one moves hundreds.
         px = padded.long()
         px = px[:, 0] + 256 * px[:, 1] + 65536 * px[:, 2]  # (B, H + 2r, W + 2r)
-        along = (px.unfold(2, size, c) * self.hash_weights[:size]).sum(-1)  # (B, H + 2r, GW)
-        key = (along.unfold(1, size, c) * self.hash_weights[size:2 * size]).sum(-1)  # (B, GH, GW)
+        weights = self.hash_weights
+        assert isinstance(weights, Tensor)
+        along = (px.unfold(2, size, c) * weights[:size]).sum(-1)  # (B, H + 2r, GW)
+        key = (along.unfold(1, size, c) * weights[size:2 * size]).sum(-1)  # (B, GH, GW)
         key = key.reshape(-1) * 16 + border
         _, inverse = torch.unique(key, return_inverse=True)
         first = _first_of_each(inverse)

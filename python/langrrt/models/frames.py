@@ -46,7 +46,7 @@ def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"
         items.extend((d.world, s) for s in d.scene_states)
         centres.extend([d.centre] * len(d.scene_states))
     if net.ceiling:  # its maps are the referent masks of what each row shows
-        net.bind_rows(items)
+        net.bind_rows(items)  # type: ignore[operator]  # CeilingNet's
     if _frozen_windows(net):
         feats = _frozen_window_features(net, demos)
     else:

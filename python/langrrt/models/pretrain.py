@@ -82,8 +82,8 @@ class LabelHead(nn.Module):
 
     def loss(self, features: Tensor, labels: Tensor) -> Tensor:
         """The summed cross-entropies, each averaged over the cells; labels (B, len(LABELLED), G*G)."""
-        return sum(nn.functional.cross_entropy(h(features).flatten(2), labels[:, a])
-                   for a, h in enumerate(self.heads))
+        terms = [nn.functional.cross_entropy(h(features).flatten(2), labels[:, a]) for a, h in enumerate(self.heads)]
+        return torch.stack(terms).sum()
 
     def log_probs(self, features: Tensor, attribute: str) -> Tensor:
         """(B, len(values), G*G): the log-probability that each cell holds an object of each value
@@ -110,8 +110,8 @@ def targets(objs, cells):
 def accuracy(logits: torch.Tensor, objs, cells, which) -> dict:
     """Per attribute kind: the share of (map, attribute) pairs whose argmax cell is nearest the object; chance beside."""
     peak = logits.argmax(-1).numpy()  # (N, A)
-    hits = {"shape": [], "color": []}
-    chance = {"shape": [], "color": []}
+    hits: dict[str, list] = {"shape": [], "color": []}
+    chance: dict[str, list] = {"shape": [], "color": []}
     for i, ((xy, _), cw) in enumerate(zip(objs, cells)):
         for a, (field, _) in enumerate(ATTRS):
             if which[i, a] < 0:
