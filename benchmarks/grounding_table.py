@@ -1,9 +1,12 @@
 """The grounding tables (docs/models.md, docs/notes.md) from `langrrt diagnose --episodes DIR --json` outputs.
 
     python benchmarks/grounding_table.py "shipped=out/diag-default-test-2.json" "leaves=out/diag-leaves-test-2.json"
+    python benchmarks/grounding_table.py --reach "shipped=..." "ceiling=..."
 
 One row per model: object accuracy at the episodes' start states per word class (chance in the
-header), closed-loop reach over all verbs and per verb, and the stop probability at reach.
+header), closed-loop reach over all verbs and per verb, and the stop probability at reach. With
+`--reach` (issue: driving): per verb, the closed-loop reach, then the reach over the episodes
+whose clause root's map peaks on the patient at the start and how many those are.
 """
 
 from __future__ import annotations
@@ -31,13 +34,30 @@ def table(named: list[tuple[str, dict]]) -> str:
     return "\n".join(lines)
 
 
+def reach_table(named: list[tuple[str, dict]]) -> str:
+    head = ["model", "reach, all", "on target, all"] + [f"{v}: reach / on target (n)" for v in VERBS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    fmt = lambda x: "–" if x is None else f"{x:.2f}"  # noqa: E731
+    for name, d in named:
+        s = d["start"]
+        reach, on = s["closed_loop_reach"], s["closed_loop_reach_on_target"]
+        cells = [name, fmt(reach["all"]), f"{fmt(on['all'])} ({on['episodes']})"]
+        for v in VERBS:
+            cells.append(f"{fmt(reach['per_verb'].get(v))} / {fmt(on['per_verb'].get(v))} "
+                         f"({on['episodes_per_verb'].get(v, 0)})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str]) -> int:
+    reach = "--reach" in argv
+    argv = [a for a in argv if a != "--reach"]
     named = []
     for arg in argv:
         name, _, path = arg.partition("=")
         with open(path) as f:
             named.append((name, json.load(f)))
-    print(table(named))
+    print(reach_table(named) if reach else table(named))
     return 0
 
 

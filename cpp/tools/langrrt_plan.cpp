@@ -37,6 +37,7 @@ constexpr int kEpisodeVersion = 1;  ///< python/langrrt/io.py: EPISODE_VERSION
 
 const std::string kUsage =
     "usage: langrrt-plan --episode E --model DIR [--nodes N] [--seed S] [--json] [--out R.json] [--render PNG]\n"
+    "       langrrt-plan --episodes DIR --model DIR [--nodes N] [--seed S] [--json]\n"
     "\n"
     "Plans an episode with an exported lexicon (langrrt export) as the planner's guide, in C++ with\n"
     "libtorch and no Python, and judges the returned path with the oracle.\n"
@@ -45,6 +46,7 @@ const std::string kUsage =
     "(grab (red ball))): parsing English stays in Python (langrrt parse, langrrt maps).\n"
     "\n"
     "  --episode E       episode JSON (langrrt maps writes them)\n"
+    "  --episodes DIR    every episode JSON in DIR (by name), the export loaded once: one result line each\n"
     "  --model DIR       a model folder (model.pt, with its export in DIR/torchscript, as make setup and\n"
     "                    langrrt export write it), or an export folder itself (manifest.json)\n"
     "  --nodes N         tree nodes to build (default " + std::to_string(langrrt::kDefaultNodes) + ")\n"
@@ -56,7 +58,7 @@ const std::string kUsage =
     "Exit status: 0 planned (whatever the verdict), 2 bad input.\n";
 
 struct Args {
-  std::string episode, model, out, render;
+  std::string episode, episodes, model, out, render;
   int nodes = langrrt::kDefaultNodes;
   long long seed = 0;
   bool json = false;
@@ -88,6 +90,8 @@ Args parseArgs(int argc, char** argv) {
       std::exit(0);
     } else if (f == "--episode") {
       a.episode = value();
+    } else if (f == "--episodes") {
+      a.episodes = value();
     } else if (f == "--model") {
       a.model = value();
     } else if (f == "--nodes") {
@@ -104,7 +108,9 @@ Args parseArgs(int argc, char** argv) {
       throw InputError("unknown argument '" + f + "' (see --help)");
     }
   }
-  if (a.episode.empty()) throw InputError("--episode: required");
+  if (a.episode.empty() == a.episodes.empty()) throw InputError("--episode or --episodes: give one");
+  if (!a.episodes.empty() && (!a.out.empty() || !a.render.empty()))
+    throw InputError("--episodes: --out and --render take one episode (--episode)");
   if (a.model.empty()) throw InputError("--model: required (a model folder, or an export folder: langrrt export)");
   return a;
 }
@@ -223,9 +229,10 @@ std::string exportFolder(const std::string& model) {
   return exp.string();
 }
 
-int run(const Args& a) {
-  const std::string exported = exportFolder(a.model);  // what is wrong with the model is said first
-  const Json ep = loadEpisode(a.episode);
+/// One episode planned with a loaded lexicon: its result (the fields of langrrt plan --json), and
+/// the text line, the --out file and the --render picture where asked.
+void planEpisode(const Args& a, const std::string& path, const Json& ep,
+                 const std::shared_ptr<langrrt::Lexicon>& lexicon) {
   std::unique_ptr<langrrt::World> world;
   std::unique_ptr<langrrt::Oracle> oracle;
   const std::string tree = ep["tree"].get<std::string>();
@@ -233,14 +240,13 @@ int run(const Args& a) {
     world = std::make_unique<langrrt::World>(langrrt::World::fromJson(ep["map"], "map"));
     oracle = std::make_unique<langrrt::Oracle>(*world, tree, world->initialState());
   } catch (const InputError& e) {
-    throw InputError(a.episode + ": " + e.what());
+    throw InputError(path + ": " + e.what());
   }
-  auto lexicon = std::make_shared<langrrt::Lexicon>(exported);
   std::unique_ptr<langrrt::TorchGuide> guide;
   try {
     guide = std::make_unique<langrrt::TorchGuide>(lexicon, *world, tree);
   } catch (const InputError& e) {
-    throw InputError(a.episode + ": " + e.what());
+    throw InputError(path + ": " + e.what());
   }
   langrrt::PlanRequest req;
   req.nodes = a.nodes;
@@ -263,7 +269,7 @@ int run(const Args& a) {
   for (const auto& s : o.states) r["states"].push_back(world->stateToJson(s));
   r["reason"] = o.success ? "" : o.reason;
   r["first_success_nodes"] = o.first_success_nodes ? Json(*o.first_success_nodes) : Json(nullptr);
-  r["episode"] = a.episode;
+  r["episode"] = path;
   const std::string planner = lexicon->compositional() ? "ours" : "bow";
   r["planner"] = planner;
   r["seed"] = a.seed;
@@ -280,20 +286,41 @@ int run(const Args& a) {
   if (!a.render.empty()) {
     std::vector<langrrt::Overlay> overlays;
     for (const auto& e : o.tree) overlays.push_back({{{e[0], e[1]}, {e[2], e[3]}}, {120, 160, 200}, 0.012});
-    langrrt::Overlay path{{}, {20, 20, 160}, 0.03};
-    for (const auto& s : o.states) path.points.push_back({s.robot.pose.x, s.robot.pose.y});
-    overlays.push_back(path);
+    langrrt::Overlay line{{}, {20, 20, 160}, 0.03};
+    for (const auto& s : o.states) line.points.push_back({s.robot.pose.x, s.robot.pose.y});
+    overlays.push_back(line);
     writePng(a.render, langrrt::renderMap(*world, world->initialState(), 80.0, overlays));
   }
   if (a.json) {
     std::cout << r.dump() << "\n";
   } else {
-    char line[256];
-    std::snprintf(line, sizeof line, "%s: %s; %d nodes in %.3f s; path of %zu moves; stop probability %.2f", planner.c_str(),
+    char text[256];
+    std::snprintf(text, sizeof text, "%s: %s; %d nodes in %.3f s; path of %zu moves; stop probability %.2f", planner.c_str(),
                   o.success ? "satisfied" : "not satisfied", o.nodes, o.seconds, o.moves.size(), o.stop_prob);
-    std::cout << line << "\n";
+    std::cout << (a.episodes.empty() ? "" : path + ": ") << text << "\n";
     if (!o.success && !o.reason.empty()) std::cout << "why: " << o.reason << "\n";
   }
+  std::cout.flush();
+}
+
+/// The episode files --episodes names: every *.json in the folder, by name.
+std::vector<std::string> episodeFiles(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw InputError("--episodes: " + dir + ": no such directory");
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw InputError("--episodes: " + dir + ": no episode files (*.json)");
+  return files;
+}
+
+int run(const Args& a) {
+  const std::string exported = exportFolder(a.model);  // what is wrong with the model is said first
+  const std::vector<std::string> files = a.episodes.empty() ? std::vector<std::string>{a.episode} : episodeFiles(a.episodes);
+  std::vector<Json> episodes;  // every file read and checked before anything is planned
+  for (const std::string& f : files) episodes.push_back(loadEpisode(f));
+  auto lexicon = std::make_shared<langrrt::Lexicon>(exported);  // loaded once for them all
+  for (size_t i = 0; i < files.size(); ++i) planEpisode(a, files[i], episodes[i], lexicon);
   return 0;
 }
 

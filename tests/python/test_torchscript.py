@@ -153,6 +153,31 @@ def test_langrrt_plan_prints_what_langrrt_plan_json_prints(exports, episode_file
     assert "parsing English stays in Python" in help_text
 
 
+def test_langrrt_plan_plans_a_folder_of_episodes_with_one_load_as_it_plans_each(exports, tmp_path):
+    folder = tmp_path / "eps"
+    folder.mkdir()
+    for i in range(3):
+        (folder / f"e{i}.json").write_text(json.dumps(generate_episode("test", 9, 5 + i)))
+    (folder / "notes.txt").write_text("not an episode")
+    r = _run_plan("--episodes", folder, "--model", exports["compositional"], "--nodes", 40, "--seed", 1, "--json")
+    assert r.returncode == 0, r.stderr
+    lines = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [x["episode"] for x in lines] == [str(folder / f"e{i}.json") for i in range(3)]
+    for i, got in enumerate(lines):  # the same as planning each alone
+        one = _run_plan("--episode", folder / f"e{i}.json", "--model", exports["compositional"], "--nodes", 40,
+                        "--seed", 1, "--json")
+        want = json.loads(one.stdout)
+        assert {k: v for k, v in got.items() if k != "seconds"} == {k: v for k, v in want.items() if k != "seconds"}
+    (folder / "e9.json").write_text("{")  # a bad file: said before anything is planned
+    r = _run_plan("--episodes", folder, "--model", exports["compositional"], "--nodes", 40)
+    assert r.returncode == 2 and r.stdout == "" and "e9.json" in r.stderr
+    for flags, message in ((["--episodes", tmp_path / "none"], "no such directory"),
+                           (["--episodes", folder, "--episode", folder / "e0.json"], "give one"),
+                           (["--episodes", folder, "--out", tmp_path / "r.json"], "take one episode")):
+        r = _run_plan(*flags, "--model", exports["compositional"])
+        assert r.returncode == 2 and message in r.stderr, r.stderr
+
+
 def _broken(exports, tmp_path, edit):
     folder = tmp_path / "broken"
     shutil.copytree(exports["compositional"], folder)
