@@ -16,7 +16,8 @@ spec.loader.exec_module(probe)
 
 
 def test_a_probe_peaked_on_each_unique_object_scores_one_and_elsewhere_zero():
-    _, objs, cells = probe.load_maps("test", 2, 6)
+    maps = probe.load_maps("test", 2, 6)
+    objs, cells = maps.objects, maps.cells
     target, which = probe.targets(objs, cells)
     assert (target >= 0).any() and ((target >= 0) == (which >= 0)).all()
     logits = torch.full((len(objs), len(probe.ATTRS), len(cells[0])), -5.0)
@@ -39,18 +40,23 @@ def test_a_probe_peaked_on_each_unique_object_scores_one_and_elsewhere_zero():
     assert probe.accuracy(wrong, objs, cells, which)["shape"]["accuracy"] < 0.2
 
 
-def test_a_short_probe_run_prints_its_figures():
-    model = str(Path(__file__).resolve().parents[2] / "export" / "default")
-    r = subprocess.run([sys.executable, str(BENCH / "feature_probe.py"), "--model", model, "--minutes", "0.02",
-                        "--train-maps", "30", "--test-maps", "10"], capture_output=True, text=True, timeout=300)
+def test_a_short_probe_run_prints_its_figures_on_the_way_and_saves_its_cnn_as_a_backbone(tmp_path):
+    r = subprocess.run([sys.executable, str(BENCH / "feature_probe.py"), "--cnn", "patch", "--train-cnn", "--minutes",
+                        "0.03", "--report-at", "0.01", "--save-cnn", str(tmp_path / "b.pt"), "--train-maps", "30",
+                        "--test-maps", "10"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert 0 <= out["shape"]["accuracy"] <= 1 and out["steps"] >= 1 and out["cnn_trained"] is False
+    assert 0 <= out["shape"]["accuracy"] <= 1 and out["steps"] >= 1 and out["cnn_trained"] is True
+    assert len(out["reports"]) == 1 and out["reports"][0]["steps"] <= out["steps"]
+    from langrrt.models.pretrain import load_backbone
+
+    saved = load_backbone(str(tmp_path / "b.pt"), "patch")
+    assert saved["info"]["probe"]["steps"] == out["steps"] and "patch.weight" in saved["state"]
 
 
 def test_dense_labels_mark_each_objects_cell_with_its_shape_and_colour_and_nothing_elsewhere():
-    _, objs, cells = probe.load_maps("test", 2, 4)
-    labels = probe.cell_labels(objs, cells)
+    maps = probe.load_maps("test", 2, 4)
+    objs, cells, labels = maps.objects, maps.cells, maps.labels  # (shape, colour, size) per cell
     none_shape, none_colour = len(probe.SHAPES), len(probe.COLORS)
     for i, ((xy, specs), cw) in enumerate(zip(objs, cells)):
         marked = np.flatnonzero(labels[i, 0] != none_shape)
@@ -61,7 +67,7 @@ def test_dense_labels_mark_each_objects_cell_with_its_shape_and_colour_and_nothi
         assert (labels[i, 0] == none_shape).sum() == len(cw) - len(marked)
     # A dense probe whose logits say exactly those labels localises every unique attribute.
     target, which = probe.targets(objs, cells)
-    head = probe.DenseProbe(4)
+    head = probe.LabelHead(4)
     scores = torch.full((len(objs), len(probe.ATTRS), len(cells[0])), -30.0)
     for i in range(len(objs)):
         for c in np.flatnonzero(labels[i, 0] != none_shape):
@@ -69,11 +75,13 @@ def test_dense_labels_mark_each_objects_cell_with_its_shape_and_colour_and_nothi
             scores[i, len(probe.SHAPES) + labels[i, 1, c], c] = 0.0
     assert probe.accuracy(scores, objs, cells, which)["shape"]["accuracy"] == 1.0
     f = torch.randn(2, 4, 32, 32)
-    assert head(f).shape == (2, len(probe.ATTRS), 1024) and head.loss(f, torch.from_numpy(labels[:2])).item() > 0
+    assert probe.head_logits(head, f).shape == (2, len(probe.ATTRS), 1024)
+    assert head.loss(f, torch.from_numpy(labels[:2])).item() > 0
 
 
 def test_crop_localisation_asks_the_map_probes_question_of_the_crops():
-    _, objs, cells = probe.load_maps("test", 2, 6)
+    maps = probe.load_maps("test", 2, 6)
+    objs, cells = maps.objects, maps.cells
     shapes = [probe.SHAPES.index(o["shape"]) for _, specs in objs for o in specs]
     exact = torch.full((len(shapes), len(probe.SHAPES)), -9.0)
     exact[torch.arange(len(shapes)), torch.tensor(shapes)] = 0.0  # every crop classified right
