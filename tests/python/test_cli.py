@@ -91,8 +91,11 @@ def test_bench_json_prints_every_figure():
         assert res[key] > 0
     assert res["workload"]["cases_pushing"] > 0
     assert res["planner_overhead_vs_ompl_rrt"] > 0 and "python_guide_us_per_node" in res
-    for key in ("node_eval_ms", "train_steps_per_s", "world_observations_per_s", "train_recurrent_steps_per_s"):
+    for key in ("node_eval_ms", "train_steps_per_s", "world_observations_per_s", "train_recurrent_steps_per_s",
+                "sparse_node_eval_ms", "sparse_train_steps_per_s"):
         assert res[key] > 0, key
+    if "plan_cpp_s" in res:  # (with the shipped model's export): the sparse detector's plan beside it
+        assert res["plan_cpp_sparse_s"] > 0 and res["plan_cpp_sparse_s_max"] >= res["plan_cpp_sparse_s"]
 
 
 def test_demo_plans_a_bundled_episode(tmp_path):
