@@ -44,3 +44,11 @@ def make_world():
     def make(*objects, **fields):
         return langrrt.World(room(*objects, **fields))
     return make
+
+
+def demo_folder(folder, count, seed):
+    """`count` train-split demonstrations of `seed` written into `folder` (langrrt demos' files)."""
+    from langrrt.episodes.files import write_demos
+
+    write_demos("train", count, seed, folder, progress=False, workers=1)
+    return folder

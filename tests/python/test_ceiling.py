@@ -5,7 +5,7 @@ to it reaches)."""
 import numpy as np
 import pytest
 import torch
-from conftest import obj, room
+from conftest import demo_folder, obj, room
 
 import langrrt
 from langrrt.language import parse
@@ -75,10 +75,7 @@ def test_a_ceiling_model_trains_saves_loads_and_refuses_to_export(tmp_path):
     import subprocess
     import sys
 
-    demos = tmp_path / "d"
-    r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--count", "4", "--seed", "45", "--out", str(demos),
-                        "--quiet", "--workers", "1"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    demos = demo_folder(tmp_path / "d", 4, 45)
     out = tmp_path / "m"
     r = subprocess.run([sys.executable, "-m", "langrrt", "train", "--data", str(demos), "--out", str(out), "--ceiling",
                         "--epochs-frames", "1", "--epochs-recurrent", "1", "--epochs2", "1", "--batch", "2",

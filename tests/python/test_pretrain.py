@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 import torch
-from conftest import obj, room
+from conftest import demo_folder, obj, room
 
 from langrrt import _core
 from langrrt.models.cnn import SceneCNN
@@ -49,11 +49,7 @@ def test_pretraining_lowers_the_label_loss_on_the_maps_it_trains_on():
 
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("demos")
-    r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--count", "6", "--seed", "41", "--out", str(folder),
-                        "--quiet", "--workers", "1"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return folder
+    return demo_folder(tmp_path_factory.mktemp("demos"), 6, 41)
 
 
 def _config(**kw):

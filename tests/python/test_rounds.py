@@ -7,6 +7,7 @@ import sys
 
 import pytest
 import torch
+from conftest import demo_folder
 
 from langrrt.models.rounds import ROUND_SEED, train_rounds
 from langrrt.models.train import SceneTrainConfig
@@ -14,11 +15,7 @@ from langrrt.models.train import SceneTrainConfig
 
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("demos")
-    r = subprocess.run([sys.executable, "-m", "langrrt", "demos", "--count", "6", "--seed", "43", "--out", str(folder),
-                        "--quiet", "--workers", "1"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return folder
+    return demo_folder(tmp_path_factory.mktemp("demos"), 6, 43)
 
 
 def test_each_round_trains_from_the_last_rounds_model_on_demonstrations_from_its_states(demos, tmp_path):

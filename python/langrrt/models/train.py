@@ -225,7 +225,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     stage, epoch, elapsed = 0, 0, 0.0
     resuming = resume and ckpt.exists()
     if cfg.init_model and not resuming:
-        _initialise(net, cfg.init_model)
+        _initialise(net, cfg)
         record["init_model"] = cfg.init_model
     if not resuming and (cfg.backbone or cfg.pretrain_minutes):
         record["backbone"] = _backbone(net, cfg, out, progress, ranks)
@@ -299,18 +299,16 @@ def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
             f"{' with a fovea' if other.uses_fovea else ' without a fovea'}, not this training's")
 
 
-def _initialise(net: SceneNet, folder: str) -> None:
-    """net's weights from the model in `folder`, which must be of the same kind."""
+def _initialise(net: SceneNet, cfg: SceneTrainConfig) -> None:
+    """net's weights from the model in `cfg.init_model`, which must be of the training's kind
+    (the command line says why not before it starts: init_mismatch)."""
     from .loading import load_model
 
-    other = load_model(folder)
-    if (other.arch, other.word_scene, other.cnn_name, other.uses_fovea) != (net.arch, net.word_scene, net.cnn_name,
-                                                                           net.uses_fovea):
-        raise ValueError(f"init model {folder}: not of this training's kind")
-    missing = [k for k in net.state_dict() if k not in other.state_dict()]
-    net.load_state_dict(other.state_dict(), strict=False)  # a word it lacks keeps its fresh weights
-    if missing and not all(k.startswith("words.") for k in missing):
-        raise ValueError(f"init model {folder}: lacks {missing[0]}")
+    other = load_model(cfg.init_model)
+    why = init_mismatch(other, cfg)
+    if why:
+        raise ValueError(f"init model {cfg.init_model}: {why}")
+    net.load_state_dict(other.state_dict())
 
 
 def _backbone(net: SceneNet, cfg: SceneTrainConfig, out: Path, progress: bool, ranks: Ranks) -> dict:
