@@ -109,7 +109,12 @@ if(LANGRRT_WITH_TORCH)
   target_compile_options(langrrt_torchscript PRIVATE -Wall -O2)
   add_executable(langrrt-plan cpp/tools/langrrt_plan.cpp)
   find_package(PNG REQUIRED)
-  target_link_libraries(langrrt-plan PRIVATE langrrt_torchscript PNG::PNG)
+  # jemalloc (Debian's libjemalloc-dev) as the planner's malloc: glibc's heap fragments under a
+  # tree's mix of long-lived hidden states and short-lived tensors (a 4,000-node plan held 570 MB
+  # where its live data peaked at 140 MB; with jemalloc 252 MB, and faster). --no-as-needed: the
+  # executable names it, so its malloc is the one libtorch gets too.
+  find_library(JEMALLOC_LIBRARY NAMES jemalloc REQUIRED)
+  target_link_libraries(langrrt-plan PRIVATE langrrt_torchscript PNG::PNG "-Wl,--no-as-needed" ${JEMALLOC_LIBRARY})
   # An RPATH into the wheel's lib/: no separate libtorch, no LD_LIBRARY_PATH.
   set_target_properties(langrrt-plan PROPERTIES BUILD_RPATH "${TORCH_LIB_DIR}" INSTALL_RPATH "${TORCH_LIB_DIR}")
 endif()

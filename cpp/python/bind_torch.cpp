@@ -40,5 +40,7 @@ PYBIND11_MODULE(_torch, m) {
       .def(py::init<std::shared_ptr<Lexicon>, const World&, const std::string&>(), py::arg("lexicon"),
            py::arg("world"), py::arg("tree"), py::keep_alive<1, 3>())
       .def_property_readonly("arrangements", &TorchGuide::arrangements,
-                             "scene arrangements seen so far (one CNN run each)");
+                             "scene arrangements seen so far (one CNN run each)")
+      .def_property("held_rows", &TorchGuide::heldRows, &TorchGuide::setHeldRows,
+                    "arrangements computed from a parent's held whole at once (the rest keep their parts)");
 }

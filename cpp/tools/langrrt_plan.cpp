@@ -38,9 +38,11 @@ constexpr int kEpisodeVersion = 1;  ///< python/langrrt/io.py: EPISODE_VERSION
 const std::string kUsage =
     "usage: langrrt-plan --episode E --model DIR [--nodes N] [--seed S] [--json] [--out R.json] [--render PNG]\n"
     "       langrrt-plan --episodes DIR --model DIR [--nodes N] [--seed S] [--json]\n"
+    "       langrrt-plan --planner rrt|oracle (--episode E | --episodes DIR) [--nodes N] [--seed S] [--json] ...\n"
     "\n"
     "Plans an episode with an exported lexicon (langrrt export) as the planner's guide, in C++ with\n"
-    "libtorch and no Python, and judges the returned path with the oracle.\n"
+    "libtorch and no Python, and judges the returned path with the oracle. The baselines run the\n"
+    "same way, without a model: plain RRT, and RRT+Oracle (the oracle's verdict as the stop).\n"
     "\n"
     "The episode must hold its command as a tree (its \"tree\" field, an s-expression such as\n"
     "(grab (red ball))): parsing English stays in Python (langrrt parse, langrrt maps).\n"
@@ -49,6 +51,7 @@ const std::string kUsage =
     "  --episodes DIR    every episode JSON in DIR (by name), the export loaded once: one result line each\n"
     "  --model DIR       a model folder (model.pt, with its export in DIR/torchscript, as make setup and\n"
     "                    langrrt export write it), or an export folder itself (manifest.json)\n"
+    "  --planner P       model (default: the exported lexicon's, ours or bow), rrt or oracle\n"
     "  --nodes N         tree nodes to build (default " + std::to_string(langrrt::kDefaultNodes) + ")\n"
     "  --seed S          the planner's seed (default 0)\n"
     "  --json            print the result as one JSON line (the fields of langrrt plan --json)\n"
@@ -59,6 +62,7 @@ const std::string kUsage =
 
 struct Args {
   std::string episode, episodes, model, out, render;
+  std::string planner = "model";  ///< model (the lexicon's guide), rrt or oracle
   int nodes = langrrt::kDefaultNodes;
   long long seed = 0;
   bool json = false;
@@ -94,6 +98,10 @@ Args parseArgs(int argc, char** argv) {
       a.episodes = value();
     } else if (f == "--model") {
       a.model = value();
+    } else if (f == "--planner") {
+      a.planner = value();
+      if (a.planner != "model" && a.planner != "rrt" && a.planner != "oracle")
+        throw InputError("--planner: expected model, rrt or oracle, got '" + a.planner + "'");
     } else if (f == "--nodes") {
       a.nodes = static_cast<int>(parseInt(f, value(), 1, langrrt::kMostNodes));
     } else if (f == "--seed") {
@@ -111,7 +119,9 @@ Args parseArgs(int argc, char** argv) {
   if (a.episode.empty() == a.episodes.empty()) throw InputError("--episode or --episodes: give one");
   if (!a.episodes.empty() && (!a.out.empty() || !a.render.empty()))
     throw InputError("--episodes: --out and --render take one episode (--episode)");
-  if (a.model.empty()) throw InputError("--model: required (a model folder, or an export folder: langrrt export)");
+  if (a.planner == "model" && a.model.empty())
+    throw InputError("--model: required (a model folder, or an export folder: langrrt export)");
+  if (a.planner != "model" && !a.model.empty()) throw InputError("--model: --planner " + a.planner + " takes no model");
   return a;
 }
 
@@ -229,8 +239,9 @@ std::string exportFolder(const std::string& model) {
   return exp.string();
 }
 
-/// One episode planned with a loaded lexicon: its result (the fields of langrrt plan --json), and
-/// the text line, the --out file and the --render picture where asked.
+/// One episode planned with a loaded lexicon (null: a baseline, --planner rrt or oracle): its
+/// result (the fields of langrrt plan --json), and the text line, the --out file and the
+/// --render picture where asked.
 void planEpisode(const Args& a, const std::string& path, const Json& ep,
                  const std::shared_ptr<langrrt::Lexicon>& lexicon) {
   std::unique_ptr<langrrt::World> world;
@@ -242,9 +253,11 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
   } catch (const InputError& e) {
     throw InputError(path + ": " + e.what());
   }
-  std::unique_ptr<langrrt::TorchGuide> guide;
+  std::unique_ptr<langrrt::Guide> guide;
   try {
-    guide = std::make_unique<langrrt::TorchGuide>(lexicon, *world, tree);
+    if (lexicon) guide = std::make_unique<langrrt::TorchGuide>(lexicon, *world, tree);
+    else if (a.planner == "oracle") guide = std::make_unique<langrrt::OracleGuide>(*oracle);
+    else guide = std::make_unique<langrrt::NullGuide>();
   } catch (const InputError& e) {
     throw InputError(path + ": " + e.what());
   }
@@ -270,12 +283,12 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
   r["reason"] = o.success ? "" : o.reason;
   r["first_success_nodes"] = o.first_success_nodes ? Json(*o.first_success_nodes) : Json(nullptr);
   r["episode"] = path;
-  const std::string planner = lexicon->compositional() ? "ours" : "bow";
+  const std::string planner = !lexicon ? a.planner : lexicon->compositional() ? "ours" : "bow";
   r["planner"] = planner;
   r["seed"] = a.seed;
   r["command"] = ep.contains("command") ? ep["command"] : Json(nullptr);
-  r["guide"] = "torchscript";
-  r["model"] = a.model;
+  r["guide"] = lexicon ? Json("torchscript") : Json(nullptr);
+  if (lexicon) r["model"] = a.model;  // (the baselines' lines have none, as langrrt plan's)
 
   if (!a.out.empty())
     writeAtomic(a.out, [&](const std::string& tmp) {
@@ -315,11 +328,21 @@ std::vector<std::string> episodeFiles(const std::string& dir) {
 }
 
 int run(const Args& a) {
-  const std::string exported = exportFolder(a.model);  // what is wrong with the model is said first
+  const std::string exported = a.planner == "model" ? exportFolder(a.model) : "";  // the model's faults first
   const std::vector<std::string> files = a.episodes.empty() ? std::vector<std::string>{a.episode} : episodeFiles(a.episodes);
   std::vector<Json> episodes;  // every file read and checked before anything is planned
   for (const std::string& f : files) episodes.push_back(loadEpisode(f));
-  auto lexicon = std::make_shared<langrrt::Lexicon>(exported);  // loaded once for them all
+  std::shared_ptr<langrrt::Lexicon> lexicon;  // loaded once for them all
+  if (!exported.empty()) lexicon = std::make_shared<langrrt::Lexicon>(exported);
+  if (lexicon && files.size() > 1)  // every command composed (its word modules loaded) before anything is planned
+    for (size_t i = 0; i < files.size(); ++i) {
+      try {
+        const langrrt::World world = langrrt::World::fromJson(episodes[i]["map"], "map");
+        langrrt::TorchGuide check(lexicon, world, episodes[i]["tree"].get<std::string>());
+      } catch (const InputError& e) {
+        throw InputError(files[i] + ": " + e.what());
+      }
+    }
   for (size_t i = 0; i < files.size(); ++i) planEpisode(a, files[i], episodes[i], lexicon);
   return 0;
 }

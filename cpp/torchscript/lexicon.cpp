@@ -172,39 +172,20 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     expectShape(f, {1, fovea_channels}, file.string(), "its output");
   }
 
+  // Every word module loaded and checked here, in the manifest's order. (Loading only the words a
+  // command uses would halve the start-up, but the guide's last bits then depend on the order the
+  // modules were loaded in: the trees stopped matching the Python guide's bit for bit.)
   const Json lex = field<Json>(m, "lexicon", mfile);
   if (!lex.is_array() || lex.empty()) throw InputError(mfile + ": lexicon: expected a non-empty list");
-  const int a = attention, h = hidden, c = scene_channels;
+  robot_inputs_ = robot_inputs;
+  const int h = hidden;
   for (const Json& e : lex) {
-    WordModule w;
+    WordEntry w;
     w.word = field<std::string>(e, "word", mfile + ": lexicon");
     w.arity = field<int>(e, "arity", mfile + ": lexicon");
     w.file = (root / field<std::string>(e, "file", mfile + ": lexicon")).string();
-    w.module = loadModule(w.file, "word module " + w.word + "/" + std::to_string(w.arity));
-    w.module.eval();
-    int arity = -1;
-    try {
-      arity = static_cast<int>(w.module.attr("arity").toInt());
-    } catch (const c10::Error&) {
-      throw InputError(w.file + ": not a word module (no arity)");
-    }
-    if (arity != w.arity)
-      throw InputError(w.file + ": arity " + std::to_string(arity) + ", the manifest says " + std::to_string(w.arity));
-    const at::Tensor in_w = attrTensor(w.module, "inputs", "weight", w.file);
-    expectShape(in_w, {a * (1 + arity), c, 1, 1}, w.file, "inputs.weight");
-    w.inputs_bias = attrTensor(w.module, "inputs", "bias", w.file).unsqueeze(1);
-    w.hidden_weight = attrTensor(w.module, "from_hidden", "weight", w.file);
-    expectShape(w.hidden_weight, {a, h}, w.file, "from_hidden.weight");
-    w.hidden_bias = attrTensor(w.module, "from_hidden", "bias", w.file).unsqueeze(1);
-    w.out_weight = attrTensor(w.module, "out", "weight", w.file).view({1, a});
-    w.w_ih = attrTensor(w.module, "cell", "weight_ih", w.file);
-    expectShape(w.w_ih, {3 * h, c + robot_inputs}, w.file, "cell.weight_ih");
-    w.w_hh = attrTensor(w.module, "cell", "weight_hh", w.file);
-    expectShape(w.w_hh, {3 * h, h}, w.file, "cell.weight_hh");
-    w.b_ih = attrTensor(w.module, "cell", "bias_ih", w.file);
-    w.b_hh = attrTensor(w.module, "cell", "bias_hh", w.file);
     const std::string key = compositional_ ? w.word + "/" + std::to_string(w.arity) : w.word;
-    words_.emplace(key, std::move(w));
+    words_.emplace(key, loadWord(w));
   }
 
   const Json heads = field<Json>(m, "heads", mfile);
@@ -216,7 +197,11 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     } catch (const c10::Error&) {
       throw InputError(file + ": not a proposal head (no linear layer)");
     }
-    expectShape(lw, {11, h + 6 + fovea_channels}, file, "linear.weight");
+    // A peak head (head.py, readout "peak") reads four more inputs and has a second gain.
+    const bool peak = head.hasattr("reads_peak") && head.attr("reads_peak").toBool();
+    if (peak && !head.find_method("peak")) throw InputError(file + ": a peak head without its peak method");
+    head_reads_peak = head_reads_peak || peak;
+    expectShape(lw, {peak ? 12 : 11, h + 6 + fovea_channels + (peak ? 4 : 0)}, file, "linear.weight");
   };
   if (compositional_) {
     const std::string file = (root / field<std::string>(heads, "file", mfile + ": heads")).string();
@@ -239,6 +224,38 @@ const WordModule& Lexicon::word(const std::string& word, int arity) const {
     throw InputError(folder + "/manifest.json: lexicon: no module for '" + word + "' with " + std::to_string(arity) +
                      " argument(s)");
   return it->second;
+}
+
+WordModule Lexicon::loadWord(const WordEntry& e) const {
+  const int a = attention, h = hidden, c = scene_channels;
+  WordModule w;
+  w.word = e.word;
+  w.arity = e.arity;
+  w.file = e.file;
+  w.module = loadModule(w.file, "word module " + w.word + "/" + std::to_string(w.arity));
+  w.module.eval();
+  int arity = -1;
+  try {
+    arity = static_cast<int>(w.module.attr("arity").toInt());
+  } catch (const c10::Error&) {
+    throw InputError(w.file + ": not a word module (no arity)");
+  }
+  if (arity != w.arity)
+    throw InputError(w.file + ": arity " + std::to_string(arity) + ", the manifest says " + std::to_string(w.arity));
+  const at::Tensor in_w = attrTensor(w.module, "inputs", "weight", w.file);
+  expectShape(in_w, {a * (1 + arity), c, 1, 1}, w.file, "inputs.weight");
+  w.inputs_bias = attrTensor(w.module, "inputs", "bias", w.file).unsqueeze(1);
+  w.hidden_weight = attrTensor(w.module, "from_hidden", "weight", w.file);
+  expectShape(w.hidden_weight, {a, h}, w.file, "from_hidden.weight");
+  w.hidden_bias = attrTensor(w.module, "from_hidden", "bias", w.file).unsqueeze(1);
+  w.out_weight = attrTensor(w.module, "out", "weight", w.file).view({1, a});
+  w.w_ih = attrTensor(w.module, "cell", "weight_ih", w.file);
+  expectShape(w.w_ih, {3 * h, c + robot_inputs_}, w.file, "cell.weight_ih");
+  w.w_hh = attrTensor(w.module, "cell", "weight_hh", w.file);
+  expectShape(w.w_hh, {3 * h, h}, w.file, "cell.weight_hh");
+  w.b_ih = attrTensor(w.module, "cell", "bias_ih", w.file);
+  w.b_hh = attrTensor(w.module, "cell", "bias_hh", w.file);
+  return w;
 }
 
 torch::jit::Module& Lexicon::head(const std::string& word) {

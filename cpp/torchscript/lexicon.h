@@ -41,6 +41,13 @@ struct WordModule {
   at::Tensor w_ih, w_hh, b_ih, b_hh;  ///< the GRU cell
 };
 
+/// A word module as the manifest lists it.
+struct WordEntry {
+  std::string word;  ///< the lexicon word
+  int arity = 0;     ///< how many child maps it reads
+  std::string file;  ///< its file
+};
+
 class Lexicon {
  public:
   /// Loads and checks the export in `folder`; throws InputError naming the file and what is wrong
@@ -73,12 +80,15 @@ class Lexicon {
   int fovea_size = 0;             ///< the fovea's pixels a side (0: the heads read none)
   double fovea_extent = 0.0;      ///< the fovea's metres across
   int fovea_channels = 0;         ///< the fovea CNN's features, the heads' extra inputs
+  bool head_reads_peak = false;   ///< whether the heads read their map's peak (head.py's "peak" readout)
 
  private:
   bool compositional_ = true;                  ///< architecture: compositional or BoW
   torch::jit::Module cnn_;                     ///< the shared CNN
   torch::jit::Module fovea_;                   ///< the fovea's CNN (where hasFovea())
+  WordModule loadWord(const WordEntry& entry) const;
   std::map<std::string, WordModule> words_;    ///< by "word/arity" (BoW: by word)
+  int robot_inputs_ = 0;                       ///< the GRUs' robot-frame inputs beside the features
   torch::jit::Module head_;                    ///< compositional head
   std::map<std::string, torch::jit::Module> heads_;  ///< BoW heads by word
 };

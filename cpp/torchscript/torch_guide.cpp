@@ -124,15 +124,57 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
                   static_cast<size_t>(cols) * 3);
     at::Tensor img = at::from_blob(crop_.data(), {1, rows, cols, 3}, at::kByte);
     const at::Tensor part = lex_->cnn().forward({img}).toTensor()[0].slice(1, w->i0 - w->a0, w->i1 - w->a0 + 1).slice(2, w->j0 - w->b0, w->j1 - w->b0 + 1);
-    const int64_t c = features_[parent].size(0);
-    feats = paste(features_[parent].view({c, g * g}), part, w->i0, w->i1, w->j0, w->j1, g).view({c, g, g});
+    const at::Tensor from = features(parent);
+    const int64_t c = from.size(0);
+    feats = paste(from.view({c, g * g}), part, w->i0, w->i1, w->j0, w->j1, g).view({c, g, g});
+    parts_[static_cast<int>(features_.size())] = part.contiguous();  // what this row adds to its parent's
   }
   features_.push_back(feats);
   row_states_.push_back(s);
   const int row = static_cast<int>(features_.size()) - 1;
-  if (w) windows_[row] = {parent, w->i0, w->i1, w->j0, w->j1};
+  if (w) {
+    windows_[row] = {parent, w->i0, w->i1, w->j0, w->j1};
+    touch(row);  // held in full while it is among the recently used
+  }
   rows_.emplace(std::move(key), row);
   return row;
+}
+
+void TorchGuide::touch(int row) {
+  auto it = lru_pos_.find(row);
+  if (it != lru_pos_.end()) {
+    lru_.splice(lru_.begin(), lru_, it->second);
+    return;
+  }
+  lru_.push_front(row);
+  lru_pos_[row] = lru_.begin();
+  while (static_cast<int>(lru_.size()) > held_rows_) {  // the least recently used row keeps only its parts
+    const int old = lru_.back();
+    lru_.pop_back();
+    lru_pos_.erase(old);
+    features_[old] = at::Tensor();
+    for (auto f = folded_.lower_bound({old, nullptr}); f != folded_.end() && f->first.first == old;) f = folded_.erase(f);
+  }
+}
+
+void TorchGuide::setHeldRows(int rows) {
+  if (rows < 1) throw InputError("held rows: expected at least 1, got " + std::to_string(rows));
+  held_rows_ = rows;
+}
+
+at::Tensor TorchGuide::features(int row) {
+  if (features_[row].defined()) {
+    if (windows_.count(row)) touch(row);
+    return features_[row];
+  }
+  // An evicted row: its parent's features with its own window pasted, as when it was first computed.
+  const Window& w = windows_.at(row);
+  const at::Tensor from = features(w.parent);
+  const int64_t c = from.size(0), g = lex_->grid;
+  at::Tensor feats = paste(from.view({c, g * g}), parts_.at(row), w.i0, w.i1, w.j0, w.j1, g).view({c, g, g});
+  features_[row] = feats;
+  touch(row);
+  return feats;
 }
 
 TorchGuide::Folded TorchGuide::fold(const WordModule* m, const at::Tensor& p) const {
@@ -145,43 +187,63 @@ TorchGuide::Folded TorchGuide::fold(const WordModule* m, const at::Tensor& p) co
   return f;
 }
 
-const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
-  auto it = folded_.find({m, row});
-  if (it != folded_.end()) return it->second;
+TorchGuide::Folded TorchGuide::folded(const WordModule* m, int row) {
+  const auto key = std::make_pair(row, m);
+  auto it = folded_.find(key);
+  if (it != folded_.end()) {
+    if (windows_.count(row)) touch(row);
+    return it->second;
+  }
   auto project = [m](const at::Tensor& scene) {
     return const_cast<WordModule*>(m)->module.get_method("project")({scene.unsqueeze(0)}).toTensor()[0];
   };
   auto win = windows_.find(row);
-  auto parent = win == windows_.end() ? folded_.end() : folded_.find({m, win->second.parent});
+  // The first time, a windowed row takes its parent's fold where the parent has one (Python:
+  // models.network SceneNet._forward_one); a let-go row is folded again the way it was then.
+  auto path = windowed_fold_.find(key);
+  const bool from_parent = path != windowed_fold_.end()
+                               ? path->second
+                               : win != windows_.end() && (folded_.count({win->second.parent, m}) > 0 ||
+                                                           windowed_fold_.count({win->second.parent, m}) > 0);
+  if (win != windows_.end()) windowed_fold_[key] = from_parent;
   Folded f;
-  if (parent != folded_.end()) {
-    // Python: models.word.SoftWord.fold_window: the parent's, with the window's cells projected afresh.
+  if (from_parent) {
+    // Python: models.word.SoftWord.fold_window: the parent's, with the window's cells projected
+    // afresh (the window's features are this row's part: the same numbers as its slice of the whole).
     const Window& w = win->second;
     const int64_t g = lex_->grid;
-    const Folded part = fold(m, project(features_[row].slice(1, w.i0, w.i1 + 1).slice(2, w.j0, w.j1 + 1).contiguous()));
-    f.base = paste(parent->second.base, part.base, w.i0, w.i1, w.j0, w.j1, g);
+    const Folded parent = folded(m, w.parent);
+    auto kept = folded_parts_.find(key);
+    if (kept == folded_parts_.end()) kept = folded_parts_.emplace(key, fold(m, project(parts_.at(row)))).first;
+    const Folded& part = kept->second;
+    f.base = paste(parent.base, part.base, w.i0, w.i1, w.j0, w.j1, g);
     for (size_t i = 0; i < part.kids.size(); ++i)
-      f.kids.push_back(paste(parent->second.kids[i], part.kids[i], w.i0, w.i1, w.j0, w.j1, g));
+      f.kids.push_back(paste(parent.kids[i], part.kids[i], w.i0, w.i1, w.j0, w.j1, g));
   } else {
-    f = fold(m, project(features_[row]));  // Python: SoftWord.fold(SoftWord.project(features[None])[0])
+    f = fold(m, project(features(row)));  // Python: SoftWord.fold(SoftWord.project(features[None])[0])
   }
-  return folded_.emplace(std::make_pair(m, row), std::move(f)).first->second;
+  if (win != windows_.end()) touch(row);
+  folded_.emplace(key, f);
+  return f;
 }
 
 TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s, const at::Tensor& hidden) {
   const Plan& plan = plans_[clause];
-  const at::Tensor& feats = features_[row];
+  const at::Tensor feats = features(row);  // (a handle: the row stays whole while this node uses it)
   const int64_t c = feats.size(0), g2 = feats.size(1) * feats.size(2);
   const int w = static_cast<int>(plan.modules.size());
   std::vector<at::Tensor> logmaps, probs;
   for (int j = 0; j < w; ++j) {
     const WordModule* m = plan.modules[j];
-    const Folded& f = folded(m, row);
-    // Python: SoftWord.attend_one.
-    at::Tensor z = at::addr(f.base, at::mv(m->hidden_weight, hidden[j]), ones_);
+    const Folded f = folded(m, row);
+    // Python: SoftWord.attend_one, in one scratch buffer: the same kernels written in place, so
+    // no (A, G*G) temporary is allocated per word and node (the heap stays unfragmented).
+    if (!scratch_.defined()) scratch_ = at::empty_like(f.base);
+    at::Tensor& z = scratch_;
+    at::addr_out(z, f.base, at::mv(m->hidden_weight, hidden[j]), ones_);
     const auto& kids = plan.children[j];
-    for (size_t i = 0; i < kids.size(); ++i) z = at::addcmul(z, probs[kids[i]], f.kids[i], static_cast<double>(g2));
-    at::Tensor logits = at::matmul(m->out_weight, at::relu(z));
+    for (size_t i = 0; i < kids.size(); ++i) z.addcmul_(probs[kids[i]], f.kids[i], static_cast<double>(g2));
+    at::Tensor logits = at::matmul(m->out_weight, z.relu_());
     if (!kids.empty()) logits = logits + logmaps[kids[0]];
     at::Tensor lm = at::log_softmax(logits, 1);
     probs.push_back(lm.exp());
@@ -212,14 +274,23 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
   Forward out;
   out.hidden = n + rz[1] * (hidden - n);
   const at::Tensor fov = foveaFeatures(s);
-  // The head's inputs: (hidden, centroid, proprioception[, fovea]) as in head.py.
-  auto headInputs = [&](int j) {
+  // The head's inputs: (hidden, centroid, proprioception[, fovea][, peak]) as in head.py; a peak
+  // head's own `peak` gives the soft-argmax of word j's map, turned into the robot's frame here
+  // as the centroid is (Python: SceneNet._forward_one).
+  auto headInputs = [&](torch::jit::Module& head, int j) {
     std::vector<c10::IValue> in{out.hidden.slice(0, j, j + 1), rel.slice(0, j, j + 1), proprio};
+    const bool peak = lex_->head_reads_peak;
     if (fov.defined()) in.emplace_back(fov);
+    else if (peak) in.emplace_back(c10::IValue());  // (no fovea: None in its place)
+    if (peak) {
+      const at::Tensor p = head.get_method("peak")({logmaps[j], lex_->cell_offsets}).toTensor();
+      in.emplace_back(at::matmul(p + (centre_ - pose), rot));
+    }
     return in;
   };
   if (lex_->compositional()) {
-    auto y = lex_->head("").forward(headInputs(w - 1)).toTuple();
+    auto& head = lex_->head("");
+    auto y = head.forward(headInputs(head, w - 1)).toTuple();
     out.mean = y->elements()[0].toTensor();
     out.log_std = y->elements()[1].toTensor();
     out.grip = y->elements()[2].toTensor();
@@ -229,7 +300,8 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
   // BoW: each word's own head, combined as a product of experts.
   std::vector<at::Tensor> ms, ls, gs, ss;
   for (int j = 0; j < w; ++j) {
-    auto y = lex_->head(plan.words[j]).forward(headInputs(j)).toTuple();
+    auto& head = lex_->head(plan.words[j]);
+    auto y = head.forward(headInputs(head, j)).toTuple();
     ms.push_back(y->elements()[0].toTensor());
     ls.push_back(y->elements()[1].toTensor());
     gs.push_back(y->elements()[2].toTensor());

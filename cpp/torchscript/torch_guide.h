@@ -16,6 +16,7 @@
 // the same answers and the same trees.
 #pragma once
 
+#include <list>
 #include <map>
 #include <optional>
 #include <memory>
@@ -42,6 +43,10 @@ class TorchGuide : public Guide {
 
   /// Scene arrangements seen so far (CNN runs).
   int arrangements() const { return static_cast<int>(features_.size()); }
+  /// How many rows computed from a parent's are held whole at once (at least 1; default kHeldRows).
+  /// Any number gives the same answers: a let-go row is pasted together again from the same parts.
+  void setHeldRows(int rows);
+  int heldRows() const { return held_rows_; }
 
  private:
   /// A clause compiled to post-order: each word's module and its children's positions.
@@ -68,7 +73,13 @@ class TorchGuide : public Guide {
   };
   /// The row of `s`'s arrangement; a new one computed from `parent`'s (a row, or -1) where it can be.
   int sceneRow(const WorldState& s, int parent);
-  const Folded& folded(const WordModule* m, int row);
+  /// A row's features (C, G, G), pasted together again from its parents' if it was let go.
+  at::Tensor features(int row);
+  /// A word's folded projection of a row (cached while the row is held whole).
+  Folded folded(const WordModule* m, int row);
+  /// Marks a windowed row as just used; lets the least recently used ones beyond kHeldRows go
+  /// back to their parts (the window's features and projections), which is all they keep.
+  void touch(int row);
   Folded fold(const WordModule* m, const at::Tensor& projected) const;
   Forward forward(int clause, int row, const WorldState& s, const at::Tensor& hidden);
   /// The fovea CNN's features of `s` (1, C), or an undefined tensor where the lexicon has no fovea.
@@ -80,7 +91,7 @@ class TorchGuide : public Guide {
   at::Tensor centre_;                            ///< (2,) the view's centre in the world, float32
   std::vector<Plan> plans_;                      ///< per clause
   std::unordered_map<std::string, int> rows_;    ///< arrangement (sceneKey) -> row in features_
-  std::vector<at::Tensor> features_;             ///< per arrangement (C, G, G)
+  std::vector<at::Tensor> features_;             ///< per arrangement (C, G, G); undefined for a let-go row
   std::vector<WorldState> row_states_;           ///< per arrangement, a state showing it (to render it again)
   std::map<int, Window> windows_;                ///< rows computed from their parent's, and where they differ
   bool incremental_ = false;                     ///< a "crop" CNN on a view and grid its reach fits
@@ -88,10 +99,21 @@ class TorchGuide : public Guide {
   at::Tensor window_cells_;                      ///< (rows of window_cache_, C'): each window's cell features
   std::vector<int32_t> cell_rows_;               ///< one view's cells' rows in window_cache_
   std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
-  std::map<std::pair<const WordModule*, int>, Folded> folded_;  ///< per (word, arrangement)
+  std::map<std::pair<int, const WordModule*>, Folded> folded_;  ///< per (arrangement, word), while held whole
+  /// Rows computed from a parent's, held whole at most this many at once: a let-go row keeps its
+  /// window's features and projections (a few KB) instead of the whole grid's (about 0.8 MB for a
+  /// six-word clause), and is pasted together again, the same numbers, when a node needs it.
+  static constexpr int kHeldRows = 64;
+  int held_rows_ = kHeldRows;                    ///< the bound in force (setHeldRows)
+  std::map<int, at::Tensor> parts_;              ///< per windowed row, its window's features (C, h, w)
+  std::map<std::pair<int, const WordModule*>, Folded> folded_parts_;  ///< per windowed row and word, the window's fold
+  std::map<std::pair<int, const WordModule*>, bool> windowed_fold_;  ///< per windowed row and word: folded from its parent's
+  std::list<int> lru_;                           ///< windowed rows held whole, the most recently used first
+  std::unordered_map<int, std::list<int>::iterator> lru_pos_;  ///< where each held row is in lru_
   std::vector<uint8_t> image_;                   ///< the scene view buffer
   at::Tensor fovea_image_;                       ///< (1, S, S, 3) uint8: the fovea, rendered in place per node
   at::Tensor ones_;                              ///< (G*G,) ones, for the hidden state's outer product
+  at::Tensor scratch_;                           ///< (A, G*G): each word's attention pre-activation, reused
 };
 
 }  // namespace langrrt

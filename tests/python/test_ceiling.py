@@ -71,6 +71,27 @@ def test_a_map_all_on_the_patient_and_a_head_that_drives_straight_there_reaches(
         assert trace["start"] > 1.5 and trace["closest"] < 0.7 and trace["end"] == trace["closest"]
 
 
+def test_a_guarded_move_lets_a_full_step_head_touch_a_fixed_object():
+    # A house is fixed: a full step into it is invalid, and an unguarded greedy rollout ends
+    # there, a step short of contact; guarded, the rejected step is retried shorter.
+    from langrrt.models.rollout import greedy_rollout
+
+    net = CeilingNet().eval()
+    with torch.no_grad():
+        net.head.linear.weight.zero_()
+        net.head.linear.bias.zero_()
+        net.head.linear.bias[10] = 1.0
+        net.head.linear.bias[6] = 5.0
+    episode = {"map": _scene(), "tree": str(parse("touch the house").tree)}
+    world = langrrt.World(episode["map"])
+    plain = greedy_rollout(net, episode, world, oracle_stop=True)
+    guarded = greedy_rollout(net, episode, world, oracle_stop=True, guarded=True)
+    assert not plain["reached"] and len(plain["moves"]) < 30 and "needs contact" in plain["reason"]
+    assert guarded["reached"] and guarded["success"]
+    steps = [np.hypot(m[0], m[1]) for m in guarded["moves"]]
+    assert min(steps) < 0.5 * max(steps)  # the last steps were shortened, not the plain ones repeated
+
+
 def test_a_ceiling_model_trains_saves_loads_and_refuses_to_export(tmp_path):
     import subprocess
     import sys

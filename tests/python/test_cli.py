@@ -96,6 +96,17 @@ def test_bench_json_prints_every_figure():
         assert res[key] > 0, key
     if "plan_cpp_s" in res:  # (with the shipped model's export): the sparse detector's plan beside it
         assert res["plan_cpp_sparse_s"] > 0 and res["plan_cpp_sparse_s_max"] >= res["plan_cpp_sparse_s"]
+        assert res["plan_oracle_s_max"] >= res["plan_oracle_s"] > 0
+    if "scaling" in res:  # (with langrrt-plan built): the model beside both baselines at every size
+        sc = res["scaling"]
+        for planner in ("model", "oracle", "rrt"):
+            x = sc[planner]
+            assert len(x["ms_per_node"]) == len(x["peak_mb"]) == len(sc["nodes"]), planner
+            assert min(x["ms_per_node"]) > 0 and min(x["peak_mb"]) > 10 and x["startup_s"] > 0, planner
+        assert sc["model"]["ms_per_node"][0] > sc["rrt"]["ms_per_node"][0]  # the network costs something
+        from langrrt.evaluation.bench import format_bench
+
+        assert "start-up to the first node" in format_bench(res)
 
 
 def test_demo_plans_a_bundled_episode(tmp_path):

@@ -92,10 +92,11 @@ def test_a_push_recomputes_only_the_window_it_reaches_and_gives_the_features_and
     assert torch.allclose(out.mean, ref.mean, atol=1e-5) and torch.allclose(out.logmaps, ref.logmaps, atol=1e-4)
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow"])
-def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch):
+@pytest.mark.parametrize("arch,readout", [("compositional", "centroid"), ("bow", "centroid"), ("compositional", "peak"),
+                                          ("bow", "peak")])
+def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch, readout):
     torch.manual_seed(1)
-    net = SceneNet(arch)
+    net = SceneNet(arch, readout=readout)
     world = langrrt.World(room(obj(0, "ball", 2.6, 2.0), obj(1, "block", 1.5, 3.0, color="blue")))
     states = [world.initial_state(), world.extend(world.initial_state(), (0.1, 0.05, 0.3))]
     plans = [Plan.of(parse(t).tree) for t in ("push the red ball towards the blue block", "grab the ball",
@@ -126,13 +127,13 @@ def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch):
             assert torch.allclose(x, y, atol=1e-4, rtol=1e-3)
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow"])
-def test_a_tree_node_alone_gives_what_the_batch_gives_and_zero_hidden_states_may_be_shared(arch):
+@pytest.mark.parametrize("arch,readout", [("compositional", "centroid"), ("bow", "centroid"), ("compositional", "peak")])
+def test_a_tree_node_alone_gives_what_the_batch_gives_and_zero_hidden_states_may_be_shared(arch, readout):
     # One node at a time (the planner's case: folded projections, stacked GRUs) against a batch
     # of two; and hidden None (frames training: maps once per command and arrangement) against
     # explicit zeros.
     torch.manual_seed(2)
-    net = SceneNet(arch).eval()
+    net = SceneNet(arch, readout=readout).eval()
     world = langrrt.World(room(obj(0, "ball", 2.6, 2.0), obj(1, "block", 1.5, 3.0, color="blue")))
     s0 = world.initial_state()
     s1 = world.extend(s0, (0.1, 0.05, 0.3))

@@ -55,6 +55,19 @@ def exports(tmp_path_factory):
         torch.save({"arch": arch, "view": "scene", "fovea": True, "model": SceneNet(arch, fovea=True).state_dict()},
                    folder / "model.pt")
         MODELS[name] = folder
+    # Peak heads (the map's soft-argmax into the head, at a learned temperature): with a fovea
+    # (compositional), and without one (BoW: None in the fovea's place).
+    for name, arch, fovea in (("peak", "compositional", True), ("peak-bow", "bow", False)):
+        folder = tmp_path_factory.mktemp(name)
+        torch.manual_seed(6)
+        net = SceneNet(arch, fovea=fovea, readout="peak")
+        with torch.no_grad():
+            for p in net.parameters():
+                if p.dim() == 0:  # the temperatures: not their starting value
+                    p.fill_(0.9)
+        torch.save({"arch": arch, "view": "scene", "fovea": fovea, "readout": "peak", "model": net.state_dict()},
+                   folder / "model.pt")
+        MODELS[name] = folder
     for arch, model in MODELS.items():
         folder = tmp_path_factory.mktemp("exp") / arch
         export_model(model, folder)
@@ -79,7 +92,8 @@ def _plans(arch, exports, ep, nodes=120, params=None):
     return py, cpp
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "fovea", "fovea-bow"])
+@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "fovea", "fovea-bow", "peak",
+                                  "peak-bow"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)
@@ -100,6 +114,36 @@ def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch,
     for p, q in zip(py["path"], cpp["path"]):
         assert p == pytest.approx(q, abs=1e-9)
     assert clauses == ({0, 1} if split == "seq-2" else {0})
+
+
+def test_arrangements_let_go_and_pasted_together_again_grow_the_same_tree(exports):
+    # The guide holds a bounded number of arrangements whole; the others keep only the window
+    # their view changed in. Holding one changes nothing: the same tree to the last bit, and the
+    # Python guide's (which holds them all).
+    ep = generate_episode("test", 13, 0)  # a grasp: the held object moves, arrangements by the dozen
+    world = _core.World(ep["map"])
+    lexicon = _torch.Lexicon(str(exports["compositional"]))
+    net = load_cached(str(MODELS["compositional"]))
+    trees = []
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # (both guides on one thread, as planning runs them)
+    try:
+        for held in (None, 1):
+            guide = _torch.TorchGuide(lexicon, world, ep["tree"])
+            if held is not None:
+                guide.held_rows = held
+            trees.append(_core.plan(world, ep["tree"], guide, 300, 1, record_nodes=True))
+            assert guide.arrangements > 10
+        with torch.no_grad():
+            py = _core.plan(world, ep["tree"], SceneModelGuide(net, ep["tree"], world), 300, 1, record_nodes=True)
+    finally:
+        torch.set_num_threads(threads)
+    assert trees[0]["node_outputs"] == trees[1]["node_outputs"] and trees[0]["path"] == trees[1]["path"]
+    assert [a[7:] for a in py["node_outputs"]] == [b[7:] for b in trees[1]["node_outputs"]]  # parents, completions
+    for a, b in zip(py["node_outputs"], trees[1]["node_outputs"]):
+        assert a[1] == pytest.approx(b[1], abs=1e-5)  # the stop
+    with pytest.raises(_core.InputError, match="held rows: expected at least 1"):
+        _torch.TorchGuide(lexicon, world, ep["tree"]).held_rows = 0
 
 
 def test_planning_takes_the_fast_path_with_a_fresh_export_and_says_so(exports, tmp_path):
@@ -153,6 +197,25 @@ def test_langrrt_plan_prints_what_langrrt_plan_json_prints(exports, episode_file
     assert "parsing English stays in Python" in help_text
 
 
+@pytest.mark.parametrize("planner", ["rrt", "oracle"])
+def test_langrrt_plan_runs_the_baselines_without_a_model_as_langrrt_plan_does(planner, episode_file):
+    r = _run_plan("--episode", episode_file, "--planner", planner, "--nodes", 300, "--seed", 3, "--json")
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    py = subprocess.run([sys.executable, "-m", "langrrt", "plan", "--episode", str(episode_file), "--planner", planner,
+                         "--nodes", "300", "--seed", "3", "--json"], capture_output=True, text=True)
+    assert py.returncode == 0, py.stderr
+    want = json.loads(py.stdout)
+    assert set(got) == set(want)
+    for key in set(want) - {"seconds"}:
+        assert got[key] == want[key], key
+    assert got["planner"] == planner and got["guide"] is None and got["nodes"] == 300
+    bad = _run_plan("--episode", episode_file, "--planner", planner, "--model", "export/default")
+    assert bad.returncode == 2 and "takes no model" in bad.stderr
+    bad = _run_plan("--episode", episode_file, "--planner", "ours")
+    assert bad.returncode == 2 and bad.stderr.startswith("error: --planner: expected model, rrt or oracle")
+
+
 def test_langrrt_plan_plans_a_folder_of_episodes_with_one_load_as_it_plans_each(exports, tmp_path):
     folder = tmp_path / "eps"
     folder.mkdir()
@@ -171,6 +234,10 @@ def test_langrrt_plan_plans_a_folder_of_episodes_with_one_load_as_it_plans_each(
     (folder / "e9.json").write_text("{")  # a bad file: said before anything is planned
     r = _run_plan("--episodes", folder, "--model", exports["compositional"], "--nodes", 40)
     assert r.returncode == 2 and r.stdout == "" and "e9.json" in r.stderr
+    # A command the lexicon cannot compose (its words are loaded as it is composed): also said first.
+    (folder / "e9.json").write_text(json.dumps(dict(generate_episode("test", 9, 5), tree="(approach (frobnicate))")))
+    r = _run_plan("--episodes", folder, "--model", exports["compositional"], "--nodes", 40)
+    assert r.returncode == 2 and r.stdout == "" and "e9.json" in r.stderr and "frobnicate" in r.stderr, r.stderr
     for flags, message in ((["--episodes", tmp_path / "none"], "no such directory"),
                            (["--episodes", folder, "--episode", folder / "e0.json"], "give one"),
                            (["--episodes", folder, "--out", tmp_path / "r.json"], "take one episode")):
@@ -193,8 +260,12 @@ def _manifest_edit(change):
     return edit
 
 
-def _first_word(m):
+def _first_word(m):  # (block/0: the test episode's command uses it)
     return m["lexicon"][0]
+
+
+def _of_arity(m, arity):
+    return next(e for e in m["lexicon"] if e["arity"] == arity)
 
 
 CASES = {
@@ -202,7 +273,7 @@ CASES = {
     "malformed manifest": (lambda f: (f / "manifest.json").write_text("{not json"), "manifest.json: not JSON"),
     "another format version": (_manifest_edit(lambda m: m.update(format_version=99)), "format_version 99"),
     "missing word module": (lambda f: (f / _first_file(f)).unlink(), "missing word module"),
-    "arity disagrees": (_manifest_edit(lambda m: _first_word(m).update(arity=_first_word(m)["arity"] + 1)), "arity"),
+    "arity disagrees": (_manifest_edit(lambda m: _first_word(m).update(file=_of_arity(m, 1)["file"])), "arity"),
     "shapes disagree": (_manifest_edit(lambda m: m.update(hidden=32)), "has shape"),
     "not a module": (lambda f: (f / "head.pt").write_text("junk"), "head.pt: not a TorchScript module"),
     "no CNN geometry": (_manifest_edit(lambda m: m.pop("cnn_geometry")), "cnn_geometry"),
@@ -225,8 +296,11 @@ def test_a_bad_export_is_named_in_one_line_with_status_2_and_raises_from_python(
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], r.stderr
     assert str(folder) in lines[0]
+    ep = json.loads(episode_file.read_text())
     with pytest.raises(_core.InputError, match=message.split(":")[-1].strip()):
-        _torch.Lexicon(str(folder))
+        # (a word module is checked when a command first uses it: this one's does)
+        _torch.TorchGuide(_torch.Lexicon(str(folder)), _core.World(ep["map"]), ep["tree"])
+
 
 
 @pytest.mark.parametrize("content, message", [

@@ -12,6 +12,7 @@ from .common import episode_files, model_folder, positive, seed_number, UsageErr
 def add_parser(sub) -> None:
     from ..models.cnn import CNNS
     from ..models.frames import CNN_PRECISIONS
+    from ..models.head import HEADS
     from ..models.network import ARCHITECTURES, WORD_SCENE
     from ..models.train import SceneTrainConfig
 
@@ -47,6 +48,9 @@ def add_parser(sub) -> None:
     t.add_argument("--fovea", action="store_true",
                    help="give the proposal heads a fovea: the egocentric view 1.6 m across at 40 px/m around the "
                         "fingers, through a small CNN of its own (what a grasp needs; the map's cells are 0.4 m)")
+    t.add_argument("--head", choices=list(HEADS), default=cfg.readout,
+                   help="what the proposal head reads of the root's map: centroid (its mean place; the shipped "
+                        "models'), or peak (also its soft-argmax at a learned temperature, driven at directly)")
     t.add_argument("--backbone", metavar="FILE", default=cfg.backbone,
                    help="start the scene CNN from a pretrained backbone (benchmarks/feature_probe.py --save-cnn, or "
                         "another run's OUT/backbone.pt)")
@@ -115,7 +119,7 @@ def run(args) -> int:
                            grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
                            cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
                            pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
-                           init_model=args.init, ceiling=args.ceiling,
+                           init_model=args.init, ceiling=args.ceiling, readout=args.head,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     if model_folder(args.init or None, "--init"):
         from ..models.loading import load_model

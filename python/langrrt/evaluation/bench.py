@@ -116,7 +116,8 @@ def run_bench(seconds: float = 1.0, quick: bool = False) -> dict:
     cpp = bench_torchscript(quick)
     ranks = bench_ranks(seconds, quick)
     parsing = bench_parse(quick)
-    return {**planner, **scene, **cpp, **ranks, **parsing,
+    scaling = bench_scaling(quick)
+    return {**planner, **scene, **cpp, **ranks, **parsing, **({"scaling": scaling} if scaling else {}),
         "machine": _machine(),
         "workload": {"map_objects": len(m["objects"]), "cases": len(states), "cases_pushing": pushed,
                      "move": "0.1 m forward, turn uniform in [-0.2, 0.2] rad", "observation": "64x64 over 4 m",
@@ -333,7 +334,7 @@ def bench_torchscript(quick: bool = False) -> dict:
     eps = [generate_episode("test", 13, i) for i in range(2 if quick else 12)]
     nodes = 100 if quick else 500
     threads = torch.get_num_threads()
-    times: dict[str, list[float]] = {"torchscript": [], "python": [], "sparse": []}
+    times: dict[str, list[float]] = {"torchscript": [], "python": [], "sparse": [], "oracle": []}
     tmp = tempfile.TemporaryDirectory()
     try:
         torch.set_num_threads(1)
@@ -348,6 +349,9 @@ def bench_torchscript(quick: bool = False) -> dict:
             t0 = time.perf_counter()
             r = plan(ep, "ours", nodes=nodes, seed=0, world=world, guide_path="torchscript", model=sparse)
             times["sparse"].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            plan(ep, "oracle", nodes=nodes, seed=0, world=world)  # the same build's baseline, in the same run
+            times["oracle"].append(time.perf_counter() - t0)
     finally:
         torch.set_num_threads(threads)
         tmp.cleanup()
@@ -358,7 +362,78 @@ def bench_torchscript(quick: bool = False) -> dict:
             "plan_cpp_s_max": round(float(np.max(times["torchscript"])), 4),
             "plan_cpp_sparse_s": round(float(np.median(times["sparse"])), 4),
             "plan_cpp_sparse_s_max": round(float(np.max(times["sparse"])), 4),
+            "plan_oracle_s": round(med["oracle"], 4), "plan_oracle_s_max": round(float(np.max(times["oracle"])), 4),
             "plan_workload": {"episodes": len(eps), "split": "test", "seed": 13, "nodes": nodes, "threads": 1}}
+
+
+#: Tree sizes at which `bench_scaling` times a node and weighs the process (quick: the test's).
+SCALING_NODES, SCALING_NODES_QUICK = (500, 2000, 8000), (50, 200)
+#: What `bench_scaling` runs langrrt-plan as: the shipped model's guide, and the two baselines.
+SCALING_PLANNERS = ("model", "oracle", "rrt")
+
+
+def plan_executable() -> str | None:
+    """The langrrt-plan binary beside this Python (the venv's), or on PATH; None if not built."""
+    import shutil
+    import sys
+
+    exe = Path(sys.executable).with_name("langrrt-plan")
+    return str(exe) if exe.exists() else shutil.which("langrrt-plan")
+
+
+def _plan_process(exe: str, args: list[str]) -> tuple[dict, float, float]:
+    """langrrt-plan run once: (its JSON line, wall seconds, peak resident memory in MB)."""
+    import json
+    import subprocess
+
+    t0 = time.perf_counter()
+    p = subprocess.Popen([exe, *args, "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert p.stdout is not None and p.stderr is not None
+    out, err = p.stdout.read(), p.stderr.read()  # (its stderr is a line at most)
+    _, status, usage = os.wait4(p.pid, 0)  # reaped here, not by Popen: the child's own peak memory
+    wall = time.perf_counter() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
+    p.stdout.close()
+    p.stderr.close()
+    if p.returncode != 0:
+        raise RuntimeError(f"langrrt-plan {' '.join(args)}: {err.decode().strip()}")
+    return json.loads(out), wall, usage.ru_maxrss / 1024.0
+
+
+def bench_scaling(quick: bool = False) -> dict:
+    """langrrt-plan (C++, one thread) on one test episode at growing tree sizes, the shipped
+    model's guide beside plain RRT and RRT+Oracle in the same run: milliseconds per node (the
+    planner's own clock over the nodes), the process's peak memory, and the start-up to the first
+    node (a one-node plan's wall time: loading, the episode, the guide's first scene features).
+    Empty if langrrt-plan or the export is missing."""
+    import json
+
+    from ..episodes.scenario import generate_episode
+    from ..models.export import fresh_export
+    from ..planning.plan import default_model
+
+    exe = plan_executable()
+    try:
+        model = default_model("ours")
+    except _core.InputError:
+        return {}
+    if exe is None or fresh_export(model) is None:
+        return {}
+    sizes = SCALING_NODES_QUICK if quick else SCALING_NODES
+    with tempfile.TemporaryDirectory() as tmp:
+        ep = Path(tmp) / "episode.json"
+        ep.write_text(json.dumps(generate_episode("test", 13, 0)))
+        out: dict = {"nodes": list(sizes), "episode": {"split": "test", "seed": 13, "index": 0}}
+        for planner in SCALING_PLANNERS:
+            how = ["--model", model] if planner == "model" else ["--planner", planner]
+            per_node, memory = [], []
+            for n in sizes:
+                r, _, mb = _plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
+                per_node.append(round(1e3 * r["seconds"] / max(r["nodes"], 1), 4))
+                memory.append(round(mb, 1))
+            starts = sorted(_plan_process(exe, ["--episode", str(ep), "--nodes", "1", *how])[1] for _ in range(3))
+            out[planner] = {"ms_per_node": per_node, "peak_mb": memory, "startup_s": round(starts[1], 4)}
+    return out
 
 
 def _sparse_model(model: str, folder: str) -> str:
@@ -441,7 +516,19 @@ def format_bench(r: dict) -> str:
         lines.append(f"500-node plan      {r['plan_cpp_s']:>12.3f} s median, C++ TorchScript guide (mean {r['plan_cpp_s_mean']:.3f}, "
                      f"most {r['plan_cpp_s_max']:.3f}); Python guide {r['plan_python_s']:.3f} s   x{r['plan_cpp_speedup']}"
                      f"   ({w['episodes']} {w['split']} episodes, seed {w['seed']}, {w['nodes']} nodes, one thread)")
+        lines.append(f"  RRT+Oracle       {r['plan_oracle_s']:>12.3f} s median (most {r['plan_oracle_s_max']:.3f}) on the same "
+                     f"episodes   x{r['plan_cpp_s'] / max(r['plan_oracle_s'], 1e-9):.1f} is the model's cost")
         lines.append(f"  sparse detector  {r['plan_cpp_sparse_s']:>12.3f} s median, C++ guide (most "
                      f"{r['plan_cpp_sparse_s_max']:.3f})   x{r['plan_cpp_sparse_s'] / max(r['plan_cpp_s'], 1e-9):.2f} the "
                      f"patch CNN's plan (the shipped model's other weights, a fresh sparse CNN)")
+    if "scaling" in r:
+        sc = r["scaling"]
+        sizes = ", ".join(f"{n:,}" for n in sc["nodes"])
+        lines.append(f"langrrt-plan at {sizes} nodes (test seed {sc['episode']['seed']} episode {sc['episode']['index']}, "
+                     "one thread): ms per node | peak MB | start-up to the first node")
+        for planner, label in (("model", "shipped model"), ("oracle", "RRT+Oracle"), ("rrt", "plain RRT")):
+            x = sc[planner]
+            growth = x["ms_per_node"][-1] / max(x["ms_per_node"][0], 1e-9)
+            lines.append(f"  {label:<16} {' '.join(f'{v:.3f}' for v in x['ms_per_node'])} ms (x{growth:.2f} from the first) | "
+                         f"{' '.join(f'{v:.0f}' for v in x['peak_mb'])} MB | {x['startup_s']:.3f} s")
     return "\n".join(lines)

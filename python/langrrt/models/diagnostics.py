@@ -232,7 +232,7 @@ def at_start(net: torch.nn.Module, episodes: list[dict], reach_steps: int = 100)
             refs, maps = word_referents(world, clause, specs), [a[0].numpy() for a in out.attention]
             objects.add(refs, maps, cells, np.asarray(s0.object_poses), radii_of(specs), visible(specs))
             first = first or (refs[-1].get("clause_root", set()), maps[-1])
-        r = greedy_rollout(net, ep, world, max_steps=reach_steps, oracle_stop=True, cache=cache)
+        r = greedy_rollout(net, ep, world, max_steps=reach_steps, oracle_stop=True, cache=cache, guarded=True)
         verb = parse_sexpr(ep["tree"]).clauses[0].word
         reach.setdefault(verb, []).append(bool(r["reached"]))
         stops.extend(r["stop_at_reach"])

@@ -45,7 +45,8 @@ def from_checkpoint(ck: dict) -> SceneNet:
     kind = SceneNet
     if ck.get("ceiling"):
         from .ceiling import CeilingNet as kind
-    net = kind(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", DEFAULT_CNN), bool(ck.get("fovea", False)))
+    net = kind(ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", DEFAULT_CNN), bool(ck.get("fovea", False)),
+               ck.get("readout", "centroid"))
     net.load_state_dict(ck["model"])
     return net.eval()
 

@@ -135,13 +135,15 @@ class SceneNet(nn.Module):
     ceiling = False  #: whether the words' maps are the referent masks (models.ceiling: diagnostic only)
     one_frame_path = True  #: whether one frame takes _forward_one (a tree node's cost), not the batched path
 
-    def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = DEFAULT_CNN, fovea: bool = False):
+    def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = DEFAULT_CNN, fovea: bool = False,
+                 readout: str = "centroid"):
         super().__init__()
         if word_scene not in WORD_SCENE:
             raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
         if cnn not in CNNS:
             raise ValueError(f"cnn: expected one of {', '.join(CNNS)}, not {cnn!r}")
         self.arch, self.word_scene, self.cnn_name = arch, word_scene, cnn
+        self.readout = readout  #: what the heads read of their map (head.HEADS)
         self.cnn = CNNS[cnn]()
         #: the fovea's own small CNN (None: no fovea); its features reach the proposal heads alone
         self.fovea = FoveaCNN() if fovea else None
@@ -149,11 +151,11 @@ class SceneNet(nn.Module):
         if arch == "compositional":
             sees = word_scene == "all"
             self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): SoftWord(a, sees) for w, a in WORD_ARITIES})
-            self.head = CentroidHead(nf)
+            self.head = CentroidHead(nf, readout)
         elif arch == "bow":
             words = sorted({w for w, _ in WORD_ARITIES})
             self.words = nn.ModuleDict({w: SoftWord(0) for w in words})
-            self.heads = nn.ModuleDict({w: CentroidHead(nf) for w in words})
+            self.heads = nn.ModuleDict({w: CentroidHead(nf, readout) for w in words})
         else:
             raise ValueError(f"arch: unknown architecture {arch!r} (expected {', '.join(ARCHITECTURES)})")
         self._plans: dict = {}
@@ -216,7 +218,8 @@ class SceneNet(nn.Module):
         x0, y0, th = pose[0].tolist()
         cs, sn = math.cos(th), math.sin(th)
         # The maps' centroids in the robot's frame: (world - robot position) rotated by -heading.
-        rel = (a @ CELL_OFFSETS + (scene_centres[scene] - pose[0, :2])) @ torch.tensor([[cs, -sn], [sn, cs]])
+        rot = torch.tensor([[cs, -sn], [sn, cs]])
+        rel = (a @ CELL_OFFSETS + (scene_centres[scene] - pose[0, :2])) @ rot
         x = torch.cat([a @ feats.view(c, g * g).T, rel / COORD_SCALE, proprio.expand(w, 2)], 1)
         if projections is None:
             new_h = torch.cat([_gru(info.modules[j].cell, x[j:j + 1], None if hidden is None else hidden[j:j + 1])
@@ -227,11 +230,16 @@ class SceneNet(nn.Module):
                 stacked = projections[("gru", plan)] = _stack_cells([m.cell for m in info.modules])
             new_h = _stacked_gru(stacked, x, hidden)
         index = torch.arange(w)
+
+        def peak(head: nn.Module, j: int) -> Tensor | None:  # the peak of word j's map, in the robot's frame
+            if not head.reads_peak:
+                return None
+            return (head.peak(logmaps[j], CELL_OFFSETS) + (scene_centres[scene] - pose[0, :2])) @ rot
         if self.arch == "compositional":
-            mean, log_std, grip, stop = self.head(new_h[-1:], rel[-1:], proprio, fovea)
+            mean, log_std, grip, stop = self.head(new_h[-1:], rel[-1:], proprio, fovea, peak(self.head, w - 1))
             return FrameOutputs(mean, log_std, grip, stop, new_h, [0], [w], maps, index)
-        parts = [self.heads[key.split("/")[0]](new_h[j:j + 1], rel[j:j + 1], proprio, fovea)
-                 for j, key in enumerate(plan.keys)]
+        heads = [self.heads[key.split("/")[0]] for key in plan.keys]
+        parts = [head(new_h[j:j + 1], rel[j:j + 1], proprio, fovea, peak(head, j)) for j, head in enumerate(heads)]
         words_mean, words_log_std, words_grip, words_stop = (torch.cat(t) for t in zip(*parts))
         mean, log_std, grip, stop = product_of_experts(words_mean, words_log_std, words_grip, words_stop)
         return FrameOutputs(mean, log_std, grip, stop, new_h, [0], [w], maps, index)
@@ -277,12 +285,19 @@ class SceneNet(nn.Module):
         h_prev = h_all if h_all is not None else torch.zeros(len(frame_t), HIDDEN)
         keys = [key for p in plans for key in (p.keys[-1:] if roots_only else p.keys)]
         new_h = self._frame_grus(keys, x, h_prev, hidden is not None)
+        centres_of_node = scene_centres.index_select(0, torch.tensor(ctx.node_scene)).index_select(0, node_map)
+        pose_of_node = pose.index_select(0, frame_t)
         if self.arch == "compositional":
             roots = torch.tensor([o + w - 1 for o, w in zip(node_offsets, words)])
-            mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio, fovea)
+            peak = None
+            if self.head.reads_peak:  # the roots' map peaks, in the robot's frame
+                at = node_map[roots]
+                peak = robot_frame(self.head.peak(logmaps[at], CELL_OFFSETS) + centres_of_node[roots], pose_of_node[roots])
+            mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio, fovea, peak)
             return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
         fov = None if fovea is None else fovea.index_select(0, frame_t)
-        words_mean, words_log_std, words_grip, words_stop = self._bow_heads(keys, new_h, rel, prop, fov)
+        where = (logmaps.index_select(0, node_map), centres_of_node, pose_of_node) if self.readout == "peak" else None
+        words_mean, words_log_std, words_grip, words_stop = self._bow_heads(keys, new_h, rel, prop, fov, where)
         mean, log_std, grip, stop = product_of_experts(words_mean, words_log_std, words_grip, words_stop, frame_t, n)
         return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
 
@@ -347,16 +362,22 @@ class SceneNet(nn.Module):
         return torch.cat(parts).index_select(0, torch.argsort(torch.tensor(order)))
 
     def _bow_heads(self, keys: List[str], new_h: Tensor, rel: Tensor, prop: Tensor,
-                   fov: Tensor | None) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+                   fov: Tensor | None, where: tuple | None = None) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         """BoW: each node's word's own head (one call per word on all its nodes), back in node
-        order: [mean, log_std, grip_logits, stop_logit]."""
+        order: [mean, log_std, grip_logits, stop_logit]. `where` (peak heads): each node's
+        log-map, its view's centre and its robot pose, of which each head takes its map's peak."""
         by_word: dict[str, list[int]] = {}
         for k, key in enumerate(keys):
             by_word.setdefault(key.split("/")[0], []).append(k)
         chunks, order = [], []
         for word, ks in by_word.items():
             idx = torch.tensor(ks)
-            chunks.append(self.heads[word](new_h[idx], rel[idx], prop[idx], None if fov is None else fov[idx]))
+            head = self.heads[word]
+            peak = None
+            if where is not None:
+                lm, centre, pose = (t[idx] for t in where)
+                peak = robot_frame(head.peak(lm, CELL_OFFSETS) + centre, pose)
+            chunks.append(head(new_h[idx], rel[idx], prop[idx], None if fov is None else fov[idx], peak))
             order.extend(ks)
         inv = torch.argsort(torch.tensor(order))
         mean, log_std, grip, stop = (torch.cat([c[j] for c in chunks])[inv] for j in range(4))

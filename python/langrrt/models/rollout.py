@@ -16,17 +16,22 @@ from .basics import MOVE_SCALE, Plan
 from .cache import SceneCache
 
 MAX_STEPS = 100  #: step limit of a greedy rollout
+GUARD_HALVINGS = 5  #: a guarded move that the world rejects is retried this many times, halved each time
 _GRIPPER = ("keep", "open", "close")
 
 
 @torch.no_grad()
 def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_STEPS, threshold: float = 0.5,
-                   oracle_stop: bool = False, cache: SceneCache | None = None):
+                   oracle_stop: bool = False, cache: SceneCache | None = None, guarded: bool = False):
     """Drive greedily from the episode's start. With `oracle_stop` (the diagnostics'
     closed-loop reach) the oracle, not the network, decides when a clause is done, and the result
     also holds `reached` (the command completed within the steps) and `stop_at_reach` (the
     network's stop probability at each state that completed a clause). `cache`: the map's scene
-    features if the caller has them already."""
+    features if the caller has them already. `guarded`: a move the world rejects is retried at half
+    its length (up to GUARD_HALVINGS times) before the rollout ends, as a robot's guarded move stops
+    at contact; the diagnostics' reach uses it so that a fixed-length step into a fixed object
+    1 cm short of it does not count as not driving there. RNN-Only is unguarded: the network's own
+    move, as in the paper."""
     plans = [Plan.of(c) for c in parse_sexpr(episode["tree"]).clauses]
     state = world.initial_state()
     states, moves = [state], []
@@ -69,6 +74,11 @@ def greedy_rollout(net, episode: dict, world: _core.World, max_steps: int = MAX_
             break
         move = _greedy_move(out, c)
         nxt = world.extend(state, move)
+        for _ in range(GUARD_HALVINGS if guarded else 0):
+            if nxt is not None:
+                break
+            move = (move[0] / 2, move[1] / 2, move[2] / 2, move[3])
+            nxt = world.extend(state, move)
         if nxt is None:  # greedy: no other way round
             break
         state = nxt

@@ -66,6 +66,7 @@ class SceneTrainConfig:
     backbone_lr_scale: float = 1.0  #: the scene CNN's learning rate in phase 1, relative to lr (0: frozen)
     init_model: str = ""  #: start from this model folder's weights (its architecture, CNN and fovea must be these)
     ceiling: bool = False  #: the diagnostic ceiling: every word's map the exact referent mask (models.ceiling)
+    readout: str = "centroid"  #: what the proposal heads read of the root's map (models.head.HEADS)
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -215,9 +216,9 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     if cfg.ceiling:
         from .ceiling import CeilingNet
 
-        net: SceneNet = CeilingNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea)
+        net: SceneNet = CeilingNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea, cfg.readout)
     else:
-        net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea)
+        net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea, cfg.readout)
     ranks.broadcast_parameters(net)
     record = {"command": command, "data": str(data), "extra_data": ",".join(map(str, extras)), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision),
@@ -280,7 +281,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     if ranks.main:
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
                                  "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "ceiling": cfg.ceiling,
-                                 "model": net.state_dict()})
+                                 "readout": cfg.readout, "model": net.state_dict()})
         write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
         if val or val_episodes:
             learning_curves(record, out / "curves.png")
@@ -294,7 +295,7 @@ def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
     if other.ceiling != cfg.ceiling:
         return "a ceiling model and a network that learns its maps do not share weights this way"
     if (other.arch, other.word_scene, other.cnn_name, other.uses_fovea) == (cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea):
-        return None
+        return None  # (another head's readout is fine: the head starts afresh, the rest from the model)
     return (f"a {other.arch} / --word-scene {other.word_scene} / --cnn {other.cnn_name} model"
             f"{' with a fovea' if other.uses_fovea else ' without a fovea'}, not this training's")
 
@@ -308,7 +309,13 @@ def _initialise(net: SceneNet, cfg: SceneTrainConfig) -> None:
     why = init_mismatch(other, cfg)
     if why:
         raise ValueError(f"init model {cfg.init_model}: {why}")
-    net.load_state_dict(other.state_dict())
+    if other.readout == cfg.readout:
+        net.load_state_dict(other.state_dict())
+        return
+    # Another head readout: everything but the heads from the model, the heads as they start.
+    state = {k: v for k, v in other.state_dict().items() if not k.startswith(("head.", "heads."))}
+    missing, unexpected = net.load_state_dict(state, strict=False)
+    assert not unexpected and all(k.startswith(("head.", "heads.")) for k in missing), (missing, unexpected)
 
 
 def _backbone(net: SceneNet, cfg: SceneTrainConfig, out: Path, progress: bool, ranks: Ranks) -> dict:
