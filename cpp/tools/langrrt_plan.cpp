@@ -4,6 +4,7 @@
 #include <png.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -239,6 +240,16 @@ std::string exportFolder(const std::string& model) {
   return exp.string();
 }
 
+/// This process's peak resident memory so far in MB (Linux: VmHWM, the high-water mark of its own
+/// address space, which exec starts afresh), or -1 where it cannot be read.
+double peakMemoryMb() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::round(std::stod(line.substr(6)) / 1024.0 * 10.0) / 10.0;
+  return -1.0;
+}
+
 /// One episode planned with a loaded lexicon (null: a baseline, --planner rrt or oracle): its
 /// result (the fields of langrrt plan --json), and the text line, the --out file and the
 /// --render picture where asked.
@@ -289,6 +300,7 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
   r["command"] = ep.contains("command") ? ep["command"] : Json(nullptr);
   r["guide"] = lexicon ? Json("torchscript") : Json(nullptr);
   if (lexicon) r["model"] = a.model;  // (the baselines' lines have none, as langrrt plan's)
+  r["peak_memory_mb"] = peakMemoryMb();  // (langrrt-plan's own: the process, loading included)
 
   if (!a.out.empty())
     writeAtomic(a.out, [&](const std::string& tmp) {

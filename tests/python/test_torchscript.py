@@ -206,7 +206,7 @@ def test_langrrt_plan_runs_the_baselines_without_a_model_as_langrrt_plan_does(pl
                          "--nodes", "300", "--seed", "3", "--json"], capture_output=True, text=True)
     assert py.returncode == 0, py.stderr
     want = json.loads(py.stdout)
-    assert set(got) == set(want)
+    assert set(got) == set(want) | {"peak_memory_mb"} and got["peak_memory_mb"] > 10
     for key in set(want) - {"seconds"}:
         assert got[key] == want[key], key
     assert got["planner"] == planner and got["guide"] is None and got["nodes"] == 300
@@ -230,7 +230,8 @@ def test_langrrt_plan_plans_a_folder_of_episodes_with_one_load_as_it_plans_each(
         one = _run_plan("--episode", folder / f"e{i}.json", "--model", exports["compositional"], "--nodes", 40,
                         "--seed", 1, "--json")
         want = json.loads(one.stdout)
-        assert {k: v for k, v in got.items() if k != "seconds"} == {k: v for k, v in want.items() if k != "seconds"}
+        timing = {"seconds", "peak_memory_mb"}  # (the folder's process holds more than a single plan's)
+        assert {k: v for k, v in got.items() if k not in timing} == {k: v for k, v in want.items() if k not in timing}
     (folder / "e9.json").write_text("{")  # a bad file: said before anything is planned
     r = _run_plan("--episodes", folder, "--model", exports["compositional"], "--nodes", 40)
     assert r.returncode == 2 and r.stdout == "" and "e9.json" in r.stderr

@@ -382,22 +382,18 @@ def plan_executable() -> str | None:
 
 
 def _plan_process(exe: str, args: list[str]) -> tuple[dict, float, float]:
-    """langrrt-plan run once: (its JSON line, wall seconds, peak resident memory in MB)."""
+    """langrrt-plan run once: (its JSON line, wall seconds, its peak resident memory in MB, as it
+    reports it: a child's rusage would count the memory of this process it was forked from)."""
     import json
     import subprocess
 
     t0 = time.perf_counter()
-    p = subprocess.Popen([exe, *args, "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    assert p.stdout is not None and p.stderr is not None
-    out, err = p.stdout.read(), p.stderr.read()  # (its stderr is a line at most)
-    _, status, usage = os.wait4(p.pid, 0)  # reaped here, not by Popen: the child's own peak memory
+    r = subprocess.run([exe, *args, "--json"], capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    p.returncode = os.waitstatus_to_exitcode(status)
-    p.stdout.close()
-    p.stderr.close()
-    if p.returncode != 0:
-        raise RuntimeError(f"langrrt-plan {' '.join(args)}: {err.decode().strip()}")
-    return json.loads(out), wall, usage.ru_maxrss / 1024.0
+    if r.returncode != 0:
+        raise RuntimeError(f"langrrt-plan {' '.join(args)}: {r.stderr.strip()}")
+    out = json.loads(r.stdout)
+    return out, wall, float(out["peak_memory_mb"])
 
 
 def bench_scaling(quick: bool = False) -> dict:
