@@ -71,6 +71,25 @@ def test_a_map_all_on_the_patient_and_a_head_that_drives_straight_there_reaches(
         assert trace["start"] > 1.5 and trace["closest"] < 0.7 and trace["end"] == trace["closest"]
 
 
+def test_map_tracking_scores_the_root_map_at_every_state_of_the_drive():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "map_tracking", Path(__file__).resolve().parents[2] / "benchmarks" / "map_tracking.py")
+    tracking = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tracking)
+    net = CeilingNet().eval()
+    with torch.no_grad():  # a full step straight at the map's centroid: the ball, all the way
+        net.head.linear.weight.zero_()
+        net.head.linear.bias.zero_()
+        net.head.linear.bias[10] = 1.0
+        net.head.linear.bias[6] = 5.0
+    reached, on, rollout = tracking.map_on_patient(net, {"map": _scene(), "tree": str(parse("approach the ball").tree)})
+    assert reached and len(on) == len(rollout["states"]) > 5 and all(on)
+    assert tracking.map_on_patient(net, {"map": _scene(), "tree": str(parse("grab the ball").tree)}) is None
+
+
 def test_a_guarded_move_lets_a_full_step_head_touch_a_fixed_object():
     # A house is fixed: a full step into it is invalid, and an unguarded greedy rollout ends
     # there, a step short of contact; guarded, the rejected step is retried shorter.
