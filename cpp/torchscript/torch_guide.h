@@ -10,7 +10,9 @@
 // the arithmetic is features/scene_window.h, shared with it): for a "crop" CNN, the CNN on the
 // window of cells the change reaches, pasted into the parent's, and each word's projection
 // likewise; for a "windows" CNN, each distinct window of the episode's views once (a per-episode
-// cache), the cells then mixed. The
+// cache), the cells then mixed. Of the rows computed from a parent's window, at most
+// kHeldRows are held whole at once; the others keep their window's features and folds and are
+// pasted together again when a node needs them (the same copies, so the same numbers). The
 // guide state holds the clause, the words' hidden states and the node's own proposal, from
 // which a child's q is a few float operations. All of it in the order and precision of the Python guide, so both give
 // the same answers and the same trees.
