@@ -344,7 +344,8 @@ def test_langrrt_plan_takes_a_model_folder_as_langrrt_plan_does_and_refuses_a_st
     assert via_model.returncode == 0 and via_export.returncode == 0, via_model.stderr + via_export.stderr
     a, b = json.loads(via_model.stdout), json.loads(via_export.stdout)
     assert a.pop("model") == str(model) and b.pop("model") == str(model / "torchscript")
-    a.pop("seconds"), b.pop("seconds")
+    for timing in ("seconds", "peak_memory_mb"):
+        a.pop(timing), b.pop(timing)
     assert a == b
     (model / "model.pt").write_bytes((model / "model.pt").read_bytes() + b"\0")  # new weights: the export is stale
     r = _run_plan("--episode", episode_file, "--model", model, "--nodes", 40)
