@@ -187,13 +187,10 @@ TorchGuide::Folded TorchGuide::fold(const WordModule* m, const at::Tensor& p) co
   return f;
 }
 
-TorchGuide::Folded TorchGuide::folded(const WordModule* m, int row) {
+const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
   const auto key = std::make_pair(row, m);
   auto it = folded_.find(key);
-  if (it != folded_.end()) {
-    if (windows_.count(row)) touch(row);
-    return it->second;
-  }
+  if (it != folded_.end()) return it->second;  // (the node's row was marked used by features(row))
   auto project = [m](const at::Tensor& scene) {
     return const_cast<WordModule*>(m)->module.get_method("project")({scene.unsqueeze(0)}).toTensor()[0];
   };
@@ -212,7 +209,7 @@ TorchGuide::Folded TorchGuide::folded(const WordModule* m, int row) {
     // afresh (the window's features are this row's part: the same numbers as its slice of the whole).
     const Window& w = win->second;
     const int64_t g = lex_->grid;
-    const Folded parent = folded(m, w.parent);
+    const Folded& parent = folded(m, w.parent);  // (nothing is let go before it is pasted from)
     auto kept = folded_parts_.find(key);
     if (kept == folded_parts_.end()) kept = folded_parts_.emplace(key, fold(m, project(parts_.at(row)))).first;
     const Folded& part = kept->second;
@@ -223,8 +220,7 @@ TorchGuide::Folded TorchGuide::folded(const WordModule* m, int row) {
     f = fold(m, project(features(row)));  // Python: SoftWord.fold(SoftWord.project(features[None])[0])
   }
   if (win != windows_.end()) touch(row);
-  folded_.emplace(key, f);
-  return f;
+  return folded_.emplace(key, std::move(f)).first->second;
 }
 
 TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s, const at::Tensor& hidden) {
@@ -235,7 +231,7 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
   std::vector<at::Tensor> logmaps, probs;
   for (int j = 0; j < w; ++j) {
     const WordModule* m = plan.modules[j];
-    const Folded f = folded(m, row);
+    const Folded& f = folded(m, row);  // (read before the next word's fold can let a row go)
     // Python: SoftWord.attend_one, in one scratch buffer: the same kernels written in place, so
     // no (A, G*G) temporary is allocated per word and node (the heap stays unfragmented).
     if (!scratch_.defined()) scratch_ = at::empty_like(f.base);

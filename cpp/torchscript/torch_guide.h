@@ -77,8 +77,9 @@ class TorchGuide : public Guide {
   int sceneRow(const WorldState& s, int parent);
   /// A row's features (C, G, G), pasted together again from its parents' if it was let go.
   at::Tensor features(int row);
-  /// A word's folded projection of a row (cached while the row is held whole).
-  Folded folded(const WordModule* m, int row);
+  /// A word's folded projection of a row (cached while the row is held whole); the reference
+  /// holds until the next call that may let a row go (folded, features, sceneRow).
+  const Folded& folded(const WordModule* m, int row);
   /// Marks a windowed row as just used; lets the least recently used ones beyond kHeldRows go
   /// back to their parts (the window's features and projections), which is all they keep.
   void touch(int row);

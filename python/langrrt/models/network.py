@@ -285,18 +285,19 @@ class SceneNet(nn.Module):
         h_prev = h_all if h_all is not None else torch.zeros(len(frame_t), HIDDEN)
         keys = [key for p in plans for key in (p.keys[-1:] if roots_only else p.keys)]
         new_h = self._frame_grus(keys, x, h_prev, hidden is not None)
-        centres_of_node = scene_centres.index_select(0, torch.tensor(ctx.node_scene)).index_select(0, node_map)
-        pose_of_node = pose.index_select(0, frame_t)
+        def centres_and_poses() -> tuple[Tensor, Tensor]:  # each frame node's view centre and robot pose (peak heads)
+            return (scene_centres.index_select(0, torch.tensor(ctx.node_scene)).index_select(0, node_map),
+                    pose.index_select(0, frame_t))
         if self.arch == "compositional":
             roots = torch.tensor([o + w - 1 for o, w in zip(node_offsets, words)])
             peak = None
             if self.head.reads_peak:  # the roots' map peaks, in the robot's frame
-                at = node_map[roots]
-                peak = robot_frame(self.head.peak(logmaps[at], CELL_OFFSETS) + centres_of_node[roots], pose_of_node[roots])
+                centres, poses = centres_and_poses()
+                peak = robot_frame(self.head.peak(logmaps[node_map[roots]], CELL_OFFSETS) + centres[roots], poses[roots])
             mean, log_std, grip, stop = self.head(new_h[roots], rel[roots], proprio, fovea, peak)
             return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
         fov = None if fovea is None else fovea.index_select(0, frame_t)
-        where = (logmaps.index_select(0, node_map), centres_of_node, pose_of_node) if self.readout == "peak" else None
+        where = (logmaps.index_select(0, node_map), *centres_and_poses()) if self.readout == "peak" else None
         words_mean, words_log_std, words_grip, words_stop = self._bow_heads(keys, new_h, rel, prop, fov, where)
         mean, log_std, grip, stop = product_of_experts(words_mean, words_log_std, words_grip, words_stop, frame_t, n)
         return FrameOutputs(mean, log_std, grip, stop, new_h, node_offsets, words, logmaps, node_map)
