@@ -266,6 +266,29 @@ def test_the_frames_targets_gathered_whole_are_the_frame_by_frame_ones(demo_fold
     assert all(torch.equal(x, y) for x, y in zip(_targets(demos), _targets(demos, frames)))
 
 
+def test_the_auxiliary_target_is_where_a_segment_ends_but_for_leave_its_patient(demo_folders):
+    from langrrt.models.data import PATIENT_TARGET_VERBS, load_scene_demos
+
+    seen = set()
+    for d in load_scene_demos(demo_folders["train"]):
+        cells = d.cells.numpy()
+        near = 0.71 * np.linalg.norm(cells[1] - cells[0])  # the nearest cell is within half a diagonal
+        for t in range(d.steps + 1):
+            c = int(d.clause[t])
+            if c >= len(d.verbs) or np.isnan(float(d.patient[t, 0])):
+                continue
+            peak = cells[int(d.aux[t].argmax())]
+            patient_gap = np.linalg.norm(peak - d.patient[t, :2].numpy())
+            if d.verbs[c] in PATIENT_TARGET_VERBS:
+                assert patient_gap < near, (d.tree, t)
+            ends = [i for i in range(d.steps + 1) if int(d.clause[i]) == c and d.stop[i] > 0]
+            end = d.robot[ends[0] if ends else d.steps, :2].numpy()
+            if d.verbs[c] not in PATIENT_TARGET_VERBS:
+                assert np.linalg.norm(peak - end) < near, (d.tree, t)
+            seen.add(d.verbs[c] in PATIENT_TARGET_VERBS)
+    assert seen == {True, False}  # the fixture's demonstrations hold a leave and another verb
+
+
 def test_bfloat16_training_features_are_close_to_float32_and_the_precision_is_checked(demo_folders):
     from langrrt.models.data import load_scene_demos
     from langrrt.models.frames import cnn_bf16, demo_features

@@ -18,6 +18,9 @@ from .basics import GRIPPER, MOVE_SCALE, Plan
 from .view import GRID, SCENE_PPM, SCENE_SIZE, cell_world, proprio_of
 
 AUX_SIGMA = 0.3  #: metres: the spread of the auxiliary target around where the clause's segment ends
+#: Verbs whose auxiliary target is their patient, not where their segment ends: where a leave ends
+#: is anywhere far enough from the patient, so a map drawn there says nothing the stop can use.
+PATIENT_TARGET_VERBS = frozenset({"leave"})
 
 
 
@@ -43,8 +46,9 @@ def clause_progress(world, tree: str, states) -> tuple[list[int], list[float]]:
 
 
 def patients(ep: dict, world, states, clause) -> np.ndarray:
-    """(T+1, 3) x, y and radius of the patient of each state's clause, NaN without referents:
-    for the diagnostics only (evaluation reads referents, training never does)."""
+    """(T+1, 3) x, y and radius of the patient of each state's clause, NaN without referents: for
+    the diagnostics, and the auxiliary target of the verbs in PATIENT_TARGET_VERBS (nothing else
+    of training reads referents)."""
     out = np.full((len(states), 3), np.nan, dtype=np.float32)
     refs = ep.get("referents", {}).get("clauses", [])
     for i, s in enumerate(states):
@@ -82,8 +86,8 @@ class SceneDemo:
     scene_states: list  #: one state per distinct arrangement
     cells: torch.Tensor  #: (G*G, 2) world position of the grid's cells
     centre: torch.Tensor  #: (2,) the scene view's centre in the world
-    aux: torch.Tensor  #: (T+1, G*G) target distribution: where the state's clause segment ends
-    patient: torch.Tensor  #: (T+1, 3) patient x, y, radius (evaluation only)
+    aux: torch.Tensor  #: (T+1, G*G) target distribution: where the state's clause segment ends (leave: its patient)
+    patient: torch.Tensor  #: (T+1, 3) patient x, y, radius (diagnostics; leave's auxiliary target)
 
     @property
     def steps(self) -> int:
@@ -109,12 +113,15 @@ def load_scene_demo(path: str | Path) -> SceneDemo:
     for i, (c, st) in enumerate(zip(clause, stop)):
         if st > 0 and c not in ends:
             ends[c] = i
+    patient = patients(ep, world, states, clause)
+    verbs = [c.word for c in tree.clauses]
     aux = np.zeros((len(states), GRID * GRID), dtype=np.float32)
     for i, c in enumerate(clause):
         e = robot[ends.get(c, len(states) - 1), :2]
+        if c < len(verbs) and verbs[c] in PATIENT_TARGET_VERBS and not np.isnan(patient[i, 0]):
+            e = patient[i, :2]
         w = np.exp(-0.5 * ((cells - e) ** 2).sum(1) / AUX_SIGMA ** 2)
         aux[i] = w / w.sum()
-    patient = patients(ep, world, states, clause)
     moves = np.array([m[:3] for m in d["moves"]], dtype=np.float64).reshape(-1, 3) / MOVE_SCALE
     return SceneDemo(
         tree=ep["tree"], plans=tuple(Plan.of(c) for c in tree.clauses), verbs=tuple(c.word for c in tree.clauses),

@@ -6,8 +6,9 @@ Phase 1 maximises the likelihood of the demonstrated moves and gripper commands,
 1b. *recurrent*: whole demonstrations step by step, each word's hidden state carried along the
     path as the planner carries it along a branch (the paper's model).
 An auxiliary loss, switchable (`aux_weight`, 0 turns it off), asks the root's map to cover the
-place where the clause's segment of the demonstration ends: a Gaussian of 0.3 m there. It comes
-from the path alone, like everything else training reads.
+place where the clause's segment of the demonstration ends: a Gaussian of 0.3 m there, from the
+path alone. Leave is the exception (data.PATIENT_TARGET_VERBS): its segment ends anywhere far
+enough from what is left, so its target is the patient, the demonstration's referent.
 Phase 2 freezes everything but the proposal heads and fits the stop probability, recurrently.
 
 Each batch renders every distinct arrangement of its frames once (C++) and runs the CNN once per
