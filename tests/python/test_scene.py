@@ -308,3 +308,45 @@ def test_bfloat16_training_features_are_close_to_float32_and_the_precision_is_ch
     assert n32 == n16 and abs(l16.item() - l32.item()) < 0.02 * abs(l32.item())
     l16.backward()
     assert net.cnn.patch.weight.grad is not None and net.cnn.patch.weight.grad.dtype == torch.float32
+
+
+def _train(*args):
+    return subprocess.run([sys.executable, "-m", "langrrt", "train", "--epochs-frames", "1", "--epochs-recurrent", "1",
+                           "--epochs2", "1", "--batch", "4", "--threads", "1", "--quiet", *map(str, args)],
+                          capture_output=True, text=True)
+
+
+def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexicon_stays(demo_folders, tmp_path):
+    from collections import Counter
+
+    from langrrt.language.tree import parse_sexpr
+    from langrrt.models.loading import load_model
+    from langrrt.models.train import word_parameters
+
+    trees = [parse_sexpr(json.loads(f.read_text())["episode"]["tree"]) for f in sorted(demo_folders["train"].iterdir())]
+    nouns = Counter(w for t in trees for w in t.words if w in ("block", "cup", "ball", "triangle", "quadrilateral",
+                                                              "house", "cart"))
+    word, uses = nouns.most_common(1)[0]
+    assert 0 < uses < len(trees)
+    base, new = tmp_path / "base", tmp_path / "new"
+    r = _train("--data", demo_folders["train"], "--out", base, "--exclude-word", word)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((base / "training.json").read_text())["demonstrations"] == len(trees) - uses
+    r = _train("--data", demo_folders["train"], "--out", new, "--new-word", word, "--from", base, "--limit", "2")
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((new / "training.json").read_text())
+    assert rec["demonstrations"] == min(2, uses) and [e["stage"] for e in rec["epochs"]] == ["frames", "recurrent"]
+    before, after = load_model(str(base)), load_model(str(new))
+    own = {id(p) for p in word_parameters(after, word)}
+    changed = {name for (name, p), q in zip(after.named_parameters(), before.parameters()) if not torch.equal(p, q)}
+    assert changed and all(id(dict(after.named_parameters())[n]) in own for n in changed)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--new-word", "wug"], "--new-word: 'wug' is not a word of the lexicon"),
+    (["--new-word", "cup"], "--new-word: give the model whose lexicon the word joins (--from MODEL)"),
+    (["--exclude-word", "cup,wug"], "--exclude-word: 'wug' is not a word of the lexicon"),
+])
+def test_few_shot_flags_are_checked_before_training(demo_folders, tmp_path, args, message):
+    r = _train("--data", demo_folders["train"], "--out", tmp_path / "m", *args)
+    assert r.returncode == 2 and message in r.stderr and not (tmp_path / "m").exists()

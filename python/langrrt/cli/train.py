@@ -62,8 +62,15 @@ def add_parser(sub) -> None:
     t.add_argument("--ceiling", action="store_true",
                    help="a diagnostic model, never shipped: every word's map is the exact referent mask of its phrase "
                         "(from the oracle), so its figures say how far the head and stop go with perfect maps")
-    t.add_argument("--init", metavar="MODEL", default=cfg.init_model,
+    t.add_argument("--init", "--from", dest="init", metavar="MODEL", default=cfg.init_model,
                    help="start from this model folder's weights (the same architecture, CNN and fovea)")
+    t.add_argument("--new-word", metavar="WORD", default=cfg.new_word,
+                   help="few-shot: train only WORD's modules of --from MODEL (its architecture, CNN, fovea and head "
+                        "are the model's), on the demonstrations of --data whose command uses WORD (--limit: the "
+                        "first N of them); everything else stays as it is, the stop stage is skipped")
+    t.add_argument("--exclude-word", metavar="WORDS", default="",
+                   help="leave out every demonstration whose command uses one of these words (separated by commas): "
+                        "a lexicon that has not seen them, for --new-word")
     t.add_argument("--rounds", type=seed_number, default=0,
                    help="then this many rounds of demonstrations from the current model's states (langrrt demos "
                         "--from-model), each trained on from the current weights with a budget scaled to its data "
@@ -113,6 +120,27 @@ def run(args) -> int:
             raise UsageError(str(e)) from None
     if args.pretrain_minutes < 0 or args.backbone_lr_scale < 0:
         raise UsageError("--pretrain-minutes and --backbone-lr-scale must not be negative")
+    from ..models.basics import WORD_ARITIES
+
+    lexicon = sorted({w for w, _ in WORD_ARITIES})
+    excluded = tuple(w for w in args.exclude_word.split(",") if w)
+    for w in excluded + ((args.new_word,) if args.new_word else ()):
+        if w not in lexicon:
+            flag = "--new-word" if w == args.new_word else "--exclude-word"
+            raise UsageError(f"{flag}: {w!r} is not a word of the lexicon ({', '.join(lexicon)})")
+    if args.new_word:
+        if not args.init:
+            raise UsageError("--new-word: give the model whose lexicon the word joins (--from MODEL)")
+        if args.rounds:
+            raise UsageError("--new-word trains one word's modules: drop --rounds")
+        if args.new_word in excluded:
+            raise UsageError(f"--new-word {args.new_word} and --exclude-word {args.new_word}: no demonstration is left")
+        from ..models.loading import load_model
+
+        model_folder(args.init, "--from")
+        base = load_model(args.init)  # the architecture, CNN, fovea and head are the model's
+        args.arch, args.word_scene, args.cnn, args.fovea, args.head = (
+            base.arch, base.word_scene, base.cnn_name, base.uses_fovea, base.readout)
     val_episodes = episode_files(args.val_episodes, "--val-episodes", args.val_episode_limit) if args.val_episodes else None
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch, lr=args.lr, aux_weight=args.aux_weight,
@@ -120,6 +148,7 @@ def run(args) -> int:
                            cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
                            pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
                            init_model=args.init, ceiling=args.ceiling, readout=args.head,
+                           new_word=args.new_word, exclude_words=excluded,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     if model_folder(args.init or None, "--init"):
         from ..models.loading import load_model

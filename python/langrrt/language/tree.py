@@ -38,6 +38,11 @@ class Node:
             yield from c.nodes()
 
     @property
+    def words(self) -> frozenset[str]:
+        """Every word the tree uses (`seq` among them where it is one)."""
+        return frozenset(n.word for n in self.nodes())
+
+    @property
     def clauses(self) -> tuple["Node", ...]:
         """The sentences of the command, in order."""
         return self.children if self.word == "seq" else (self,)

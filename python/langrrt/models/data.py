@@ -58,13 +58,18 @@ def patients(ep: dict, world, states, clause) -> np.ndarray:
     return out
 
 
-def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False, loader=None) -> list:
-    """Every demonstration file of `folder` (the first `limit`), read by `loader` (load_scene_demo)."""
+def load_demos(folder: str | Path, limit: int | None = None, progress: bool = False, loader=None,
+               accept=None) -> list:
+    """Every demonstration file of `folder` (the first `limit`), read by `loader` (load_scene_demo);
+    with `accept`, only those whose command's tree (a Node) it accepts, the first `limit` of them."""
     from tqdm import tqdm
 
-    files = sorted(Path(folder).glob("*.json"))[:limit]
+    files = sorted(Path(folder).glob("*.json"))
     if not files:
         raise FileNotFoundError(f"{folder}: no demonstration files (*.json)")
+    if accept is not None:
+        files = [f for f in files if accept(parse_sexpr(json.loads(f.read_text())["episode"]["tree"]))]
+    files = files[:limit]
     loader = loader or load_scene_demo
     return [loader(f) for f in tqdm(files, desc="demos", disable=not progress, leave=False)]
 
@@ -134,8 +139,9 @@ def load_scene_demo(path: str | Path) -> SceneDemo:
         aux=torch.from_numpy(aux), patient=torch.from_numpy(patient))
 
 
-def load_scene_demos(folder: str | Path, limit: int | None = None, progress: bool = False) -> list[SceneDemo]:
-    return load_demos(folder, limit, progress, loader=load_scene_demo)
+def load_scene_demos(folder: str | Path, limit: int | None = None, progress: bool = False,
+                     accept=None) -> list[SceneDemo]:
+    return load_demos(folder, limit, progress, loader=load_scene_demo, accept=accept)
 
 
 def render_scenes(items) -> torch.Tensor:

@@ -32,10 +32,12 @@ from torch import nn
 from tqdm import tqdm
 
 from ..io import write_atomic
+from ..language.tree import parse_sexpr
 from .basics import move_log_likelihood
 from .data import SceneDemo, load_scene_demos
 from .distributed import Ranks, from_environment
 from .frames import clause_plan, cnn_bf16, demo_features, recurrent_steps
+from .basics import WORD_ARITIES, module_key
 from .network import DEFAULT_CNN, SceneNet
 
 
@@ -68,6 +70,8 @@ class SceneTrainConfig:
     init_model: str = ""  #: start from this model folder's weights (its architecture, CNN and fovea must be these)
     ceiling: bool = False  #: the diagnostic ceiling: every word's map the exact referent mask (models.ceiling)
     readout: str = "centroid"  #: what the proposal heads read of the root's map (models.head.HEADS)
+    exclude_words: tuple = ()  #: leave out every demonstration whose command uses one of these words
+    new_word: str = ""  #: few-shot: train only this word's modules from init_model, on its demonstrations
 
 
 def _targets(demos: list[SceneDemo], frames: list[tuple[int, int]] | None = None):
@@ -144,7 +148,38 @@ def _save(path: Path, obj) -> None:
     write_atomic(path, buf.getvalue())
 
 
-def _optimiser(net: SceneNet, stop_only: bool, lr: float, cnn_lr_scale: float = 1.0):
+def _accepts(cfg: SceneTrainConfig):
+    """Which commands' demonstrations the training reads (None: all): with a new word, those that
+    use it; with excluded words, those that use none of them. `limit` counts the accepted ones."""
+    banned, new = set(cfg.exclude_words), cfg.new_word
+    if not banned and not new:
+        return None
+    return lambda tree: (not new or new in tree.words) and not banned & tree.words
+
+
+def _accepting(cfg: SceneTrainConfig) -> str:
+    parts = [f"uses the word {cfg.new_word!r}"] if cfg.new_word else []
+    parts += [f"avoids {', '.join(map(repr, cfg.exclude_words))}"] if cfg.exclude_words else []
+    return " and ".join(parts)
+
+
+def word_parameters(net: SceneNet, word: str) -> list[nn.Parameter]:
+    """The parameters of `word`'s modules (each arity's; BoW: its one module): all that a few-shot
+    training of the word changes."""
+    keys = sorted({module_key(w, a).replace("/", "_") if net.arch == "compositional" else w
+                   for w, a in WORD_ARITIES if w == word})
+    if not keys:
+        raise ValueError(f"new word: {word!r} is not a word of the lexicon")
+    return [p for k in keys for p in net.words[k].parameters()]
+
+
+def _optimiser(net: SceneNet, stop_only: bool, lr: float, cnn_lr_scale: float = 1.0, new_word: str = ""):
+    if new_word:  # few-shot: the word's modules learn, nothing else does (not even their stop)
+        params = word_parameters(net, new_word)
+        ids = {id(p) for p in params}
+        for p in net.parameters():
+            p.requires_grad_(id(p) in ids)
+        return torch.optim.Adam(params, lr=lr)
     for p in net.parameters():
         p.requires_grad_(not stop_only)
     if not stop_only:
@@ -206,10 +241,18 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ckpt = out / "checkpoint.pt"
-    demos = demos if demos is not None else load_scene_demos(data, cfg.limit, progress)
+    if cfg.new_word and not cfg.init_model:
+        raise ValueError("new word: give the model whose lexicon it joins (init_model)")
+    accept = _accepts(cfg)
+    if demos is None:
+        demos = load_scene_demos(data, cfg.limit, progress, accept)
+        if accept is not None and not demos:
+            raise FileNotFoundError(f"{data}: no demonstration {_accepting(cfg)}")
+    elif accept is not None:
+        demos = [d for d in demos if accept(parse_sexpr(d.tree))][:cfg.limit]
     extras = [] if not extra_data else [extra_data] if isinstance(extra_data, (str, Path)) else list(extra_data)
     for folder in extras:  # e.g. demonstrations from the planner's states (langrrt demos --from-model)
-        demos = demos + load_scene_demos(folder, None, progress)
+        demos = demos + load_scene_demos(folder, None, progress, accept)
     if val is None and val_data:
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
@@ -231,19 +274,20 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         record["init_model"] = cfg.init_model
     if not resuming and (cfg.backbone or cfg.pretrain_minutes):
         record["backbone"] = _backbone(net, cfg, out, progress, ranks)
-    opt = _optimiser(net, False, cfg.lr, cfg.backbone_lr_scale)
+    opt = _optimiser(net, False, cfg.lr, cfg.backbone_lr_scale, cfg.new_word)
     if resuming:
         ck = torch.load(ckpt, map_location="cpu", weights_only=True)
         net.load_state_dict(ck["model"])
         stage, epoch, elapsed = ck["stage"], ck["epoch"], ck["elapsed"]
         opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr,
-                         cfg.backbone_lr_scale)
+                         cfg.backbone_lr_scale, cfg.new_word)
         opt.load_state_dict(ck["optim"])
         torch.set_rng_state(ck["torch_rng"])
         record = json.loads(ck["record"])
         record.setdefault("resumed", []).append({"command": command, "config": asdict(cfg), "at": [STAGES[stage], epoch],
                                                  "world_size": ranks.world})
-    plan_epochs = [cfg.epochs_frames, cfg.epochs_recurrent, cfg.epochs_stop]
+    # (a new word's modules have no stop of their own: the stop stage, which trains the heads, is skipped)
+    plan_epochs = [cfg.epochs_frames, cfg.epochs_recurrent, 0 if cfg.new_word else cfg.epochs_stop]
     while stage < len(STAGES):
         name = STAGES[stage]
         while epoch < plan_epochs[stage]:
@@ -278,7 +322,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         stage, epoch = stage + 1, 0
         if stage < len(STAGES):
             opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr,
-                             cfg.backbone_lr_scale)
+                             cfg.backbone_lr_scale, cfg.new_word)
     if ranks.main:
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
                                  "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "ceiling": cfg.ceiling,
