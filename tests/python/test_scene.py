@@ -4,6 +4,7 @@ planning with a scene model."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -316,17 +317,28 @@ def _train(*args):
                           capture_output=True, text=True)
 
 
-def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexicon_stays(demo_folders, tmp_path):
+def _trees(folder):
+    from langrrt.language.tree import parse_sexpr
+
+    return [parse_sexpr(json.loads(f.read_text())["episode"]["tree"]) for f in sorted(folder.iterdir())]
+
+
+def _common_noun(folder) -> str:
+    """The noun the most demonstrations of `folder` use."""
     from collections import Counter
 
-    from langrrt.language.tree import parse_sexpr
+    from langrrt.language.lexicon import NOUNS
+
+    return Counter(w for t in _trees(folder) for w in t.words if w in NOUNS).most_common(1)[0][0]
+
+
+def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexicon_stays(demo_folders, tmp_path):
     from langrrt.models.loading import load_model
     from langrrt.models.train import word_parameters
 
-    trees = [parse_sexpr(json.loads(f.read_text())["episode"]["tree"]) for f in sorted(demo_folders["train"].iterdir())]
-    nouns = Counter(w for t in trees for w in t.words if w in ("block", "cup", "ball", "triangle", "quadrilateral",
-                                                              "house", "cart"))
-    word, uses = nouns.most_common(1)[0]
+    trees = _trees(demo_folders["train"])
+    word = _common_noun(demo_folders["train"])
+    uses = sum(word in t.words for t in trees)
     assert 0 < uses < len(trees)
     base, new = tmp_path / "base", tmp_path / "new"
     r = _train("--data", demo_folders["train"], "--out", base, "--exclude-word", word)
@@ -350,3 +362,25 @@ def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexic
 def test_few_shot_flags_are_checked_before_training(demo_folders, tmp_path, args, message):
     r = _train("--data", demo_folders["train"], "--out", tmp_path / "m", *args)
     assert r.returncode == 2 and message in r.stderr and not (tmp_path / "m").exists()
+
+
+def test_the_few_shot_benchmark_trains_each_shot_and_scores_the_word_on_commands_that_use_it(demo_folders, tmp_path):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    import few_shot
+
+    out, word = tmp_path / "fs", _common_noun(demo_folders["train"])
+    for arch in few_shot.ARCHS:  # tiny bases in place of the recipe's (the script trains them only if absent)
+        r = _train("--data", demo_folders["train"], "--arch", arch, "--out", out / f"base-{arch}", "--exclude-word", word)
+        assert r.returncode == 0, r.stderr
+    assert few_shot.main(["--word", word, "--data", str(demo_folders["train"]), "--out", str(out), "--shots", "2",
+                          "--shot-minutes", "0.05", "--count", "1", "--scan", "40", "--nodes", "15", "--seed", "3",
+                          "--workers", "1", "--json-out", str(tmp_path / "fs.json")]) == 0
+    got = json.loads((tmp_path / "fs.json").read_text())
+    assert set(got["models"]) == {"compositional 0", "bow 0", "compositional 2", "bow 2"}
+    for column in ("two", "five_six"):
+        col = got["results"][column]
+        assert col["n"] == 1 and 0 <= col["oracle"] <= 1
+        for name in got["models"]:
+            assert 0 <= col[name]["success_rate"] <= 1 and col[name]["maps"] >= 1
+            assert 0 <= col[name]["object_accuracy"] <= 1 and 0 < col[name]["object_chance"] <= 1
+    assert json.loads((out / "compositional-2" / "training.json").read_text())["demonstrations"] == 2
