@@ -63,6 +63,12 @@ class WindowCache {
   /// The rows of the view's grid*grid cells (row-major) in `cells`; returns how many rows the view
   /// added. The new rows' windows are `window(r)` for r in [rows() - added, rows()).
   int add(const uint8_t* view, std::vector<int32_t>& cells);
+  /// As add, given an earlier view `before` and its cells' rows `before_cells`: only the cells
+  /// whose windows hold a pixel that differs between the two are gathered and looked up again,
+  /// the rest keep their rows. The same rows, in the same order, as add(view) (the cells it skips
+  /// hold windows already kept). Returns -1, with `cells` untouched, where the views are equal.
+  int add(const uint8_t* view, std::vector<int32_t>& cells, const uint8_t* before,
+          const std::vector<int32_t>& before_cells);
   /// Windows kept.
   int rows() const { return static_cast<int>(border_.size()); }
   /// Row r's window: 3 x side x side bytes, channels first (the CNN's layout).
@@ -81,6 +87,9 @@ class WindowCache {
   std::vector<int64_t> border_;                     ///< every row's border class
   std::unordered_multimap<uint64_t, int> index_;    ///< hash -> rows with it
   std::vector<uint8_t> scratch_;                    ///< one window being gathered
+
+  /// Cell (i, j)'s window gathered from `view` and found among the rows, or appended as a new row.
+  int rowOf(const uint8_t* view, int i, int j);
 };
 
 }  // namespace langrrt

@@ -97,8 +97,19 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
   }
   at::Tensor feats;
   if (window_cache_) {
-    // Python: models.cache.SceneCache._windowed.
-    const int added = window_cache_->add(image_.data(), cell_rows_);
+    // Python: models.cache.SceneCache._windowed (which adds the whole view: the same rows). From
+    // a parent, only the cells whose windows the change reaches are looked up again.
+    int added;
+    if (parent >= 0) {
+      renderScene(world_, row_states_[parent], spec_, parent_image_.data());
+      added = window_cache_->add(image_.data(), cell_rows_, parent_image_.data(), row_cells_[parent]);
+      if (added < 0) {
+        rows_.emplace(std::move(key), parent);  // the same view: the same features
+        return parent;
+      }
+    } else {
+      added = window_cache_->add(image_.data(), cell_rows_);
+    }
     if (added > 0) {
       const int64_t side = window_cache_->side(), first = window_cache_->rows() - added;
       at::Tensor win = at::from_blob(const_cast<uint8_t*>(window_cache_->window(static_cast<int>(first))),
@@ -131,6 +142,7 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
   }
   features_.push_back(feats);
   row_states_.push_back(s);
+  if (window_cache_) row_cells_.push_back(cell_rows_);
   const int row = static_cast<int>(features_.size()) - 1;
   if (w) {
     windows_[row] = {parent, w->i0, w->i1, w->j0, w->j1};

@@ -101,6 +101,7 @@ class TorchGuide : public Guide {
   std::optional<WindowCache> window_cache_;      ///< a "windows" CNN: the episode's distinct windows
   at::Tensor window_cells_;                      ///< (rows of window_cache_, C'): each window's cell features
   std::vector<int32_t> cell_rows_;               ///< one view's cells' rows in window_cache_
+  std::vector<std::vector<int32_t>> row_cells_;  ///< a "windows" CNN: per arrangement, its cells' rows
   std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
   std::map<std::pair<int, const WordModule*>, Folded> folded_;  ///< per (arrangement, word), while held whole
   /// Rows computed from a parent's, held whole at most this many at once: a let-go row keeps its

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <random>
 #include <set>
 
 #include "features/scene_window.h"
@@ -93,6 +94,39 @@ TEST(WindowCache, OnePixelChangesOnlyTheWindowsThatHoldIt) {
   // A pixel on a cell's edge is in its neighbours' halos too.
   view[(16 * size + 28) * 3] = 9;  // row 16: the first row of cell row 2, within the halo of row 1
   EXPECT_EQ(cache.add(view.data(), after), 2);
+}
+
+TEST(WindowCache, FromAnEarlierViewItGivesTheRowsOfAWholeAddInTheSameOrder) {
+  const int size = 64;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> pixel(0, size - 1), value(0, 3);
+  std::vector<uint8_t> view(size * size * 3, 200);
+  WindowCache whole(kSparseWindows, size), incremental(kSparseWindows, size);
+  std::vector<int32_t> a, b, previous;
+  whole.add(view.data(), a);
+  incremental.add(view.data(), previous);
+  std::vector<uint8_t> before = view;
+  EXPECT_EQ(incremental.add(view.data(), b, before.data(), previous), -1);  // the same view
+  for (int round = 0; round < 200; ++round) {
+    // A small blob somewhere, edges and corners included (the halo reaches past the view).
+    const int y = pixel(rng), x = pixel(rng), v = value(rng);
+    for (int dy = 0; dy < 3; ++dy)
+      for (int dx = 0; dx < 3; ++dx)
+        if (y + dy < size && x + dx < size) view[((y + dy) * size + x + dx) * 3 + (round % 3)] = 50 * v;
+    const int added_whole = whole.add(view.data(), a);
+    const int added = incremental.add(view.data(), b, before.data(), previous);
+    ASSERT_EQ(std::max(added, 0), added_whole) << round;
+    if (added >= 0) {
+      ASSERT_EQ(a, b) << round;
+      previous = b;
+    } else {
+      ASSERT_EQ(a, previous) << round;
+    }
+    ASSERT_EQ(whole.rows(), incremental.rows());
+    for (int r = 0; r < whole.rows(); ++r)
+      ASSERT_EQ(std::memcmp(whole.window(r), incremental.window(r), 3 * 14 * 14), 0);
+    before = view;
+  }
 }
 
 TEST(WindowCache, RefusesAViewThatIsNotWholeCells) {
