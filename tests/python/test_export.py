@@ -60,6 +60,10 @@ def test_every_exported_module_computes_what_the_trained_one_does(exported):
             assert manifest["fovea"]["file"] == "fovea.pt"
             assert torch.allclose(load_script(out / "fovea.pt")(fovea_image), f, atol=1e-5)
             args = (*args, f)
+        if net.head.reads_peak:  # the peak head: also the root map's peak (in the robot frame); its own method too
+            args = (*args[:3], args[3] if len(args) > 3 else None, torch.randn(3, 2))
+            logmap, offsets = torch.log_softmax(torch.randn(3, 1024), 1), torch.randn(1024, 2)
+            assert torch.allclose(head.peak(logmap, offsets), net.head.peak(logmap, offsets), atol=1e-6)
         assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(head(*args), net.head(*args)))
 
 

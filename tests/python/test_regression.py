@@ -107,7 +107,7 @@ def _perturbed_model(tmp_path, name, rel=1e-3):
     return model
 
 
-@pytest.mark.parametrize("name", ["cnn.patch.weight", "words.approach_1.cell.weight_ih", "head.linear.weight"])
+@pytest.mark.parametrize("name", ["cnn.mix.weight", "words.approach_1.cell.weight_ih", "head.linear.weight"])
 def test_a_weight_perturbed_by_a_thousandth_moves_the_network_outputs(tmp_path, name):
     model = _perturbed_model(tmp_path, name)
     r = _regress("--planners", "rrt", "--model", str(model))

@@ -280,7 +280,10 @@ CASES = {
     "no CNN geometry": (_manifest_edit(lambda m: m.pop("cnn_geometry")), "cnn_geometry"),
     "an unknown CNN geometry": (_manifest_edit(lambda m: m["cnn_geometry"].update(kind="tiles")),
                                 "kind: expected whole, crop or windows, not 'tiles'"),
-    "a crop geometry without its reach": (_manifest_edit(lambda m: m["cnn_geometry"].pop("halo")), "halo"),
+    "a crop geometry without its reach": (_manifest_edit(lambda m: m.update(cnn_geometry={
+        "kind": "crop", "cell_px": 8, "reach_before": 15, "reach_after": 12})), "halo"),
+    "a windows geometry without its halo": (_manifest_edit(lambda m: m.update(cnn_geometry={
+        "kind": "windows", "cell_px": 8, "pad_value": 128})), "halo_px"),
 }
 
 

@@ -443,12 +443,12 @@ def _sparse_model(model: str, folder: str) -> str:
 
     net = load_model(model)
     torch.manual_seed(0)
-    sparse = SceneNet(net.arch, net.word_scene, "sparse", net.uses_fovea)
+    sparse = SceneNet(net.arch, net.word_scene, "sparse", net.uses_fovea, net.readout)
     state = {k: v for k, v in net.state_dict().items() if not k.startswith("cnn.")}
     sparse.load_state_dict({**sparse.state_dict(), **state})
     out = Path(folder)
     torch.save({"arch": net.arch, "view": "scene", "word_scene": net.word_scene, "cnn": "sparse",
-                "fovea": net.uses_fovea, "model": sparse.state_dict()}, out / "model.pt")
+                "fovea": net.uses_fovea, "readout": net.readout, "model": sparse.state_dict()}, out / "model.pt")
     export_model(out, out / "torchscript")
     return str(out)
 

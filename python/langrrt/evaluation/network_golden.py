@@ -138,9 +138,12 @@ def module_outputs(modules, episode: dict, seed: int) -> dict:
         for k, (key, kids) in enumerate(zip(plan.keys, plan.children)):
             maps.append(_word_outputs(out, f"clause{c}/{k}:{key}", modules[key], feats, [maps[i] for i in kids], rng))
     args = [_fixed(rng, 1, HIDDEN, scale=0.5), _fixed(rng, 1, 2, scale=2.0), torch.tensor([[0.5, 0.0]])]
-    if fovea is not None:
+    head = modules["head"]
+    if getattr(head, "reads_peak", False):  # the peak head: the fovea's place (None without one), then a peak
+        args += [fovea, _fixed(rng, 1, 2, scale=2.0)]
+    elif fovea is not None:
         args.append(fovea)
-    out["head"] = [x for t in modules["head"](*args) for x in signature(t)]
+    out["head"] = [x for t in head(*args) for x in signature(t)]
     return out
 
 
