@@ -8,7 +8,15 @@
 
 namespace langrrt {
 
-std::optional<SceneWindow> sceneWindow(const uint8_t* a, const uint8_t* b, int size, int grid, const SceneReach& r) {
+namespace {
+
+/// The pixels that differ between two size x size RGB views: rows y0..y1, columns x0..x1
+/// (inclusive), or nothing where the views are equal.
+struct PixelBox {
+  int y0, y1, x0, x1;
+};
+
+std::optional<PixelBox> changedPixels(const uint8_t* a, const uint8_t* b, int size) {
   int y0 = -1, y1 = -1, x0 = size, x1 = -1;
   const size_t row_bytes = static_cast<size_t>(size) * 3;
   for (int y = 0; y < size; ++y) {
@@ -24,6 +32,15 @@ std::optional<SceneWindow> sceneWindow(const uint8_t* a, const uint8_t* b, int s
       }
   }
   if (y0 < 0) return std::nullopt;
+  return PixelBox{y0, y1, x0, x1};
+}
+
+}  // namespace
+
+std::optional<SceneWindow> sceneWindow(const uint8_t* a, const uint8_t* b, int size, int grid, const SceneReach& r) {
+  const std::optional<PixelBox> box = changedPixels(a, b, size);
+  if (!box) return std::nullopt;
+  const int y0 = box->y0, y1 = box->y1, x0 = box->x0, x1 = box->x1;
   auto lo = [&r](int p) { return p <= r.reach_before ? 0 : (p - r.reach_before + r.cell_px - 1) / r.cell_px; };
   auto hi = [&r, grid](int p) { return std::min(grid - 1, (p + r.reach_after) / r.cell_px); };
   SceneWindow w{};
@@ -55,22 +72,9 @@ int WindowCache::add(const uint8_t* view, std::vector<int32_t>& cells, const uin
                      const std::vector<int32_t>& before_cells) {
   if (before_cells.size() != static_cast<size_t>(grid_) * grid_)
     throw InputError("window cache: the earlier view's cells are not this grid's");
-  // The pixels that differ: rows y0..y1, columns x0..x1.
-  int y0 = -1, y1 = -1, x0 = size_, x1 = -1;
-  const size_t row_bytes = static_cast<size_t>(size_) * 3;
-  for (int y = 0; y < size_; ++y) {
-    const uint8_t* ra = before + static_cast<size_t>(y) * row_bytes;
-    const uint8_t* rb = view + static_cast<size_t>(y) * row_bytes;
-    if (std::memcmp(ra, rb, row_bytes) == 0) continue;
-    if (y0 < 0) y0 = y;
-    y1 = y;
-    for (int x = 0; x < size_; ++x)
-      if (ra[3 * x] != rb[3 * x] || ra[3 * x + 1] != rb[3 * x + 1] || ra[3 * x + 2] != rb[3 * x + 2]) {
-        x0 = std::min(x0, x);
-        x1 = std::max(x1, x);
-      }
-  }
-  if (y0 < 0) return -1;
+  const std::optional<PixelBox> box = changedPixels(before, view, size_);
+  if (!box) return -1;
+  const int y0 = box->y0, y1 = box->y1, x0 = box->x0, x1 = box->x1;
   // Cell i's window spans pixels c*i - h .. c*i + c - 1 + h: a pixel p lies in the windows of
   // cells ceil((p - c + 1 - h) / c) .. floor((p + h) / c).
   const int c = geometry_.cell_px, h = geometry_.halo_px;
