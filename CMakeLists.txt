@@ -114,7 +114,9 @@ if(LANGRRT_WITH_TORCH)
   # where its live data peaked at 140 MB; with jemalloc 252 MB, and faster). --no-as-needed: the
   # executable names it, so its malloc is the one libtorch gets too.
   find_library(JEMALLOC_LIBRARY NAMES jemalloc REQUIRED)
-  target_link_libraries(langrrt-plan PRIVATE langrrt_torchscript PNG::PNG "-Wl,--no-as-needed" ${JEMALLOC_LIBRARY})
+  # OpenSSL's SHA-256 (Debian's libssl-dev): the export's digest of its weights, checked at start-up.
+  find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+  target_link_libraries(langrrt-plan PRIVATE langrrt_torchscript PNG::PNG OpenSSL::Crypto "-Wl,--no-as-needed" ${JEMALLOC_LIBRARY})
   # An RPATH into the wheel's lib/: no separate libtorch, no LD_LIBRARY_PATH.
   set_target_properties(langrrt-plan PROPERTIES BUILD_RPATH "${TORCH_LIB_DIR}" INSTALL_RPATH "${TORCH_LIB_DIR}")
 endif()

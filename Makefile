@@ -16,7 +16,7 @@ BUILD := build/py
 # Debian 12 packages: the toolchain, the C++ libraries, and WordNet's data.
 APT_PACKAGES := build-essential cmake python3-dev python3-venv \
   libbox2d-dev libfcl-dev libompl-dev libeigen3-dev nlohmann-json3-dev libgtest-dev \
-  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libpng-dev libjemalloc-dev \
+  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libpng-dev libjemalloc-dev libssl-dev \
   wordnet-base wordnet-sense-index
 
 # Python packages (ray: the optional backend, langrrt[ray], so that its tests run); torch pinned to the CPU build (an unpinned torch pulls a CUDA build of GBs).

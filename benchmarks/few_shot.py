@@ -64,9 +64,10 @@ def train_shots(a, out: Path, bases: dict) -> dict:
         for arch, base in bases.items():
             folder = models[(arch, n)] = out / f"{arch}-{n}"
             if not (folder / "model.pt").exists():
+                frames, recurrent = a.shot_epochs
                 procs.append(_langrrt("train", "--data", a.data, "--out", str(folder), "--new-word", a.word,
-                                      "--from", str(base), "--limit", str(n), "--epochs-frames", "12",
-                                      "--epochs-recurrent", "3", "--grip-weight", "5", "--threads", "1",
+                                      "--from", str(base), "--limit", str(n), "--epochs-frames", str(frames),
+                                      "--epochs-recurrent", str(recurrent), "--grip-weight", "5", "--threads", "1",
                                       "--minutes", str(a.shot_minutes), "--quiet"))
         _wait(procs)  # the two architectures at once, one thread each
     return models
@@ -159,6 +160,8 @@ def main(argv=None) -> int:
     p.add_argument("--base-minutes", type=float, default=60.0)
     p.add_argument("--shots", default="10,30,100")
     p.add_argument("--shot-minutes", type=float, default=10.0, help="budget of each few-shot training")
+    p.add_argument("--shot-epochs", default="12,3", metavar="FRAMES,RECURRENT",
+                   help="epochs of each few-shot training's frames and recurrent stages (the shipped recipe's: 12,3)")
     p.add_argument("--full", action="append", default=[], metavar="ARCH=DIR",
                    help="a model trained on every demonstration, as a reference row (e.g. compositional=export/default)")
     p.add_argument("--count", type=int, default=60, help="test episodes per column that use the word")
@@ -169,6 +172,12 @@ def main(argv=None) -> int:
     p.add_argument("--json-out")
     a = p.parse_args(argv)
     a.shots = [int(n) for n in a.shots.split(",")]
+    try:
+        a.shot_epochs = tuple(int(n) for n in a.shot_epochs.split(","))
+        if len(a.shot_epochs) != 2 or min(a.shot_epochs) < 1:
+            raise ValueError
+    except ValueError:
+        p.error(f"--shot-epochs: expected two positive numbers FRAMES,RECURRENT, got {a.shot_epochs!r}")
     out = Path(a.out)
     bases = train_bases(a, out)
     shots = train_shots(a, out, bases)

@@ -120,8 +120,7 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
       at::Tensor fresh = lex_->cnn().get_method("window_cells")({win, border}).toTensor();
       window_cells_ = window_cells_.defined() ? at::cat({window_cells_, fresh}) : fresh;
     }
-    at::Tensor index = at::from_blob(cell_rows_.data(), {1, g, g}, at::kInt).to(at::kLong);
-    feats = lex_->cnn().get_method("mix_cells")({window_cells_, index}).toTensor()[0].contiguous();
+    feats = mixed(cell_rows_);
   } else if (!w) {
     at::Tensor img = at::from_blob(image_.data(), {1, spec_.size, spec_.size, 3}, at::kByte);
     feats = lex_->cnn().forward({img}).toTensor()[0].contiguous();  // as the Python cache holds them (the CNN returns channels-last)
@@ -144,10 +143,8 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
   row_states_.push_back(s);
   if (window_cache_) row_cells_.push_back(cell_rows_);
   const int row = static_cast<int>(features_.size()) - 1;
-  if (w) {
-    windows_[row] = {parent, w->i0, w->i1, w->j0, w->j1};
-    touch(row);  // held in full while it is among the recently used
-  }
+  if (w) windows_[row] = {parent, w->i0, w->i1, w->j0, w->j1};
+  if (w || window_cache_) touch(row);  // held in full while it is among the recently used
   rows_.emplace(std::move(key), row);
   return row;
 }
@@ -174,10 +171,26 @@ void TorchGuide::setHeldRows(int rows) {
   held_rows_ = rows;
 }
 
+at::Tensor TorchGuide::mixed(const std::vector<int32_t>& cells) {
+  // Python: models.cache.SceneCache._windowed. The same gather and mix of the same window cells
+  // whenever it runs, so a let-go row mixed again has the numbers it had.
+  const int64_t g = lex_->grid;
+  at::Tensor index = at::from_blob(const_cast<int32_t*>(cells.data()), {1, g, g}, at::kInt).to(at::kLong);
+  return lex_->cnn().get_method("mix_cells")({window_cells_, index}).toTensor()[0].contiguous();
+}
+
+bool TorchGuide::lettable(int row) const { return window_cache_.has_value() || windows_.count(row) > 0; }
+
 at::Tensor TorchGuide::features(int row) {
   if (features_[row].defined()) {
-    if (windows_.count(row)) touch(row);
+    if (lettable(row)) touch(row);
     return features_[row];
+  }
+  if (window_cache_) {  // a let-go row of a "windows" CNN: its cells mixed again
+    at::Tensor feats = mixed(row_cells_[row]);
+    features_[row] = feats;
+    touch(row);
+    return feats;
   }
   // An evicted row: its parent's features with its own window pasted, as when it was first computed.
   const Window& w = windows_.at(row);
@@ -231,7 +244,7 @@ const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
   } else {
     f = fold(m, project(features(row)));  // Python: SoftWord.fold(SoftWord.project(features[None])[0])
   }
-  if (win != windows_.end()) touch(row);
+  if (lettable(row)) touch(row);
   return folded_.emplace(key, std::move(f)).first->second;
 }
 

@@ -10,9 +10,10 @@
 // the arithmetic is features/scene_window.h, shared with it): for a "crop" CNN, the CNN on the
 // window of cells the change reaches, pasted into the parent's, and each word's projection
 // likewise; for a "windows" CNN, each distinct window of the episode's views once (a per-episode
-// cache), the cells then mixed. Of the rows computed from a parent's window, at most
-// kHeldRows are held whole at once; the others keep their window's features and folds and are
-// pasted together again when a node needs them (the same copies, so the same numbers). The
+// cache), the cells then mixed. Of the rows computed from a parent's window (a "crop" CNN), or of
+// every row (a "windows" CNN), at most kHeldRows are held whole at once; the others keep their
+// window's features and folds, or their cells' rows in the window cache, and are pasted or mixed
+// together again when a node needs them (the same operations on the same numbers). The
 // guide state holds the clause, the words' hidden states and the node's own proposal, from
 // which a child's q is a few float operations. All of it in the order and precision of the Python guide, so both give
 // the same answers and the same trees.
@@ -45,8 +46,8 @@ class TorchGuide : public Guide {
 
   /// Scene arrangements seen so far (CNN runs).
   int arrangements() const { return static_cast<int>(features_.size()); }
-  /// How many rows computed from a parent's are held whole at once (at least 1; default kHeldRows).
-  /// Any number gives the same answers: a let-go row is pasted together again from the same parts.
+  /// How many rows that can be let go are held whole at once (at least 1; default kHeldRows).
+  /// Any number gives the same answers: a let-go row is made again from the same parts.
   void setHeldRows(int rows);
   int heldRows() const { return held_rows_; }
 
@@ -75,13 +76,19 @@ class TorchGuide : public Guide {
   };
   /// The row of `s`'s arrangement; a new one computed from `parent`'s (a row, or -1) where it can be.
   int sceneRow(const WorldState& s, int parent);
-  /// A row's features (C, G, G), pasted together again from its parents' if it was let go.
+  /// A row's features (C, G, G), pasted together again from its parents' (a "crop" CNN) or its
+  /// cells mixed again (a "windows" CNN) if it was let go.
   at::Tensor features(int row);
+  /// A "windows" CNN's features of a view whose cells are `cells` (rows of window_cache_).
+  at::Tensor mixed(const std::vector<int32_t>& cells);
+  /// Whether `row` may be let go: every row of a "windows" CNN, a "crop" CNN's windowed rows.
+  bool lettable(int row) const;
   /// A word's folded projection of a row (cached while the row is held whole); the reference
   /// holds until the next call that may let a row go (folded, features, sceneRow).
   const Folded& folded(const WordModule* m, int row);
-  /// Marks a windowed row as just used; lets the least recently used ones beyond kHeldRows go
-  /// back to their parts (the window's features and projections), which is all they keep.
+  /// Marks a row that can be let go as just used; lets the least recently used ones beyond
+  /// kHeldRows go back to their parts (the window's features and projections, or the cells' rows
+  /// in the window cache), which is all they keep.
   void touch(int row);
   Folded fold(const WordModule* m, const at::Tensor& projected) const;
   Forward forward(int clause, int row, const WorldState& s, const at::Tensor& hidden);
@@ -104,15 +111,16 @@ class TorchGuide : public Guide {
   std::vector<std::vector<int32_t>> row_cells_;  ///< a "windows" CNN: per arrangement, its cells' rows
   std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
   std::map<std::pair<int, const WordModule*>, Folded> folded_;  ///< per (arrangement, word), while held whole
-  /// Rows computed from a parent's, held whole at most this many at once: a let-go row keeps its
-  /// window's features and projections (a few KB) instead of the whole grid's (about 0.8 MB for a
-  /// six-word clause), and is pasted together again, the same numbers, when a node needs it.
+  /// Rows that can be let go, held whole at most this many at once: a let-go row keeps its
+  /// window's features and projections, or its 1,024 cells' rows (a few KB), instead of the whole
+  /// grid's (about 0.8 MB for a six-word clause), and is made again, the same numbers, when a node
+  /// needs it.
   static constexpr int kHeldRows = 64;
   int held_rows_ = kHeldRows;                    ///< the bound in force (setHeldRows)
   std::map<int, at::Tensor> parts_;              ///< per windowed row, its window's features (C, h, w)
   std::map<std::pair<int, const WordModule*>, Folded> folded_parts_;  ///< per windowed row and word, the window's fold
   std::map<std::pair<int, const WordModule*>, bool> windowed_fold_;  ///< per windowed row and word: folded from its parent's
-  std::list<int> lru_;                           ///< windowed rows held whole, the most recently used first
+  std::list<int> lru_;                           ///< rows that can be let go, held whole, the most recently used first
   std::unordered_map<int, std::list<int>::iterator> lru_pos_;  ///< where each held row is in lru_
   std::vector<uint8_t> image_;                   ///< the scene view buffer
   at::Tensor fovea_image_;                       ///< (1, S, S, 3) uint8: the fovea, rendered in place per node

@@ -118,8 +118,9 @@ def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch,
 
 def test_arrangements_let_go_and_pasted_together_again_grow_the_same_tree(exports):
     # The guide holds a bounded number of arrangements whole; the others keep only the window
-    # their view changed in. Holding one changes nothing: the same tree to the last bit, and the
-    # Python guide's (which holds them all).
+    # their view changed in (a "crop" CNN) or their cells' rows in the window cache (a "windows"
+    # CNN, the shipped one), and are made again when a node needs them. Holding one changes
+    # nothing: the same tree to the last bit, and the Python guide's (which holds them all).
     ep = generate_episode("test", 13, 0)  # a grasp: the held object moves, arrangements by the dozen
     world = _core.World(ep["map"])
     lexicon = _torch.Lexicon(str(exports["compositional"]))
