@@ -92,10 +92,11 @@ def test_bench_json_prints_every_figure():
     assert res["workload"]["cases_pushing"] > 0
     assert res["planner_overhead_vs_ompl_rrt"] > 0 and "python_guide_us_per_node" in res
     for key in ("node_eval_ms", "train_steps_per_s", "world_observations_per_s", "train_recurrent_steps_per_s",
-                "sparse_node_eval_ms", "sparse_train_steps_per_s"):
+                "patch_node_eval_ms", "patch_train_steps_per_s"):
         assert res[key] > 0, key
-    if "plan_cpp_s" in res:  # (with the shipped model's export): the sparse detector's plan beside it
-        assert res["plan_cpp_sparse_s"] > 0 and res["plan_cpp_sparse_s_max"] >= res["plan_cpp_sparse_s"]
+    assert "sparse CNN, fovea True, peak head" in res["scene_workload"]["model"]  # the shipped model's own figures
+    if "plan_cpp_s" in res:  # (with the shipped model's export): RRT+Oracle's plan beside it
+        assert res["plan_cpp_s_max"] >= res["plan_cpp_s"] > 0
         assert res["plan_oracle_s_max"] >= res["plan_oracle_s"] > 0
     if "scaling" in res:  # (with langrrt-plan built): the model beside both baselines at every size
         sc = res["scaling"]

@@ -200,11 +200,25 @@ def bench_planner(quick: bool = False) -> dict:
     }
 
 
+def _shipped_net():
+    """The shipped compositional model (its trained weights: what a user trains on from and plans
+    with), or where none is installed a fresh network of the shipped recipe's CNN."""
+    from ..models.loading import load_model
+    from ..models.network import SceneNet
+    from ..planning.plan import default_model
+
+    try:
+        return load_model(default_model("ours"))
+    except (_core.InputError, OSError):
+        return SceneNet(cnn="sparse", word_scene="leaves", fovea=True, readout="peak")
+
+
 def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
     """The scene-view figures (issue: grounding): the scene render, phase-1 training throughput on
     real demonstrations (two torch threads), and the network's cost per tree node in a 500-node
-    plan of a six-word clause (one thread). (The retired egocentric network was their baseline
-    until it went: its last figures are in docs/experiments.md.)"""
+    plan of a six-word clause (one thread), for the shipped model and, beside it, the same
+    network with the patch CNN the models before it had (freshly initialised: its cost is what is
+    measured)."""
     import time
 
     import torch
@@ -239,13 +253,12 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
 
     torch.set_num_threads(2)
     try:
-        snet = SceneNet()
+        snet = _shipped_net().train()
+        patch_net = SceneNet(snet.arch, snet.word_scene, "patch", snet.uses_fovea, snet.readout)
         sb = [sdemos[k:k + 16] for k in range(0, len(sdemos), 16)]
         frames = rate(lambda b: frames_loss(snet, b, 1.0), sb)
         recurrent = rate(lambda b: recurrent_loss(snet, b, 1, 1.0), [sdemos[:48]] if len(sdemos) >= 48 else [sdemos])
-        # The sparse full-resolution detector (issue: grounding), the same batches beside the patch CNN.
-        sparse_net = SceneNet(cnn="sparse")
-        sparse_frames = rate(lambda b: frames_loss(sparse_net, b, 1.0), sb)
+        patch_frames = rate(lambda b: frames_loss(patch_net, b, 1.0), sb)  # the same batches
         torch.set_num_threads(1)
         tree = "(grab (below (orange ball) (black triangle)))"
         ep = dict(generate_episode("test-56", 11, 0), tree=tree)
@@ -253,7 +266,7 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         nodes = 100 if quick else 500
         with torch.no_grad():
             scene_times = _timed_plan(ep, SceneModelGuide(snet.eval(), tree, w), nodes, w)
-            sparse_times = _timed_plan(ep, SceneModelGuide(sparse_net.eval(), tree, w), nodes, w)
+            patch_times = _timed_plan(ep, SceneModelGuide(patch_net.eval(), tree, w), nodes, w)
     finally:
         torch.set_num_threads(threads)
     median = lambda ts: round(1000 * float(np.median(ts)), 3)  # noqa: E731
@@ -263,10 +276,11 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         "train_recurrent_steps_per_s": round(recurrent, 1),
         "node_eval_ms": median(scene_times),
         "node_eval_ms_mean": round(1000 * float(np.mean(scene_times)), 3),
-        "sparse_train_steps_per_s": round(sparse_frames, 1),
-        "sparse_node_eval_ms": median(sparse_times),
-        "sparse_node_eval_ms_mean": round(1000 * float(np.mean(sparse_times)), 3),
-        "scene_workload": {"demonstrations": count, "clause": tree, "nodes": nodes},
+        "patch_train_steps_per_s": round(patch_frames, 1),
+        "patch_node_eval_ms": median(patch_times),
+        "patch_node_eval_ms_mean": round(1000 * float(np.mean(patch_times)), 3),
+        "scene_workload": {"demonstrations": count, "clause": tree, "nodes": nodes,
+                           "model": f"{snet.arch}, {snet.cnn_name} CNN, fovea {snet.uses_fovea}, {snet.readout} head"},
     }
 
 
@@ -334,11 +348,9 @@ def bench_torchscript(quick: bool = False) -> dict:
     eps = [generate_episode("test", 13, i) for i in range(2 if quick else 12)]
     nodes = 100 if quick else 500
     threads = torch.get_num_threads()
-    times: dict[str, list[float]] = {"torchscript": [], "python": [], "sparse": [], "oracle": []}
-    tmp = tempfile.TemporaryDirectory()
+    times: dict[str, list[float]] = {"torchscript": [], "python": [], "oracle": []}
     try:
         torch.set_num_threads(1)
-        sparse = _sparse_model(model, tmp.name)  # the shipped model with the sparse detector in its CNN's place
         for ep in eps:
             world = _core.World(ep["map"])
             for path in ("torchscript", "python"):  # the whole plan, guide construction and scene features included
@@ -347,21 +359,15 @@ def bench_torchscript(quick: bool = False) -> dict:
                 times[path].append(time.perf_counter() - t0)
                 assert r.guide == path
             t0 = time.perf_counter()
-            r = plan(ep, "ours", nodes=nodes, seed=0, world=world, guide_path="torchscript", model=sparse)
-            times["sparse"].append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
             plan(ep, "oracle", nodes=nodes, seed=0, world=world)  # the same build's baseline, in the same run
             times["oracle"].append(time.perf_counter() - t0)
     finally:
         torch.set_num_threads(threads)
-        tmp.cleanup()
     med = {k: float(np.median(v)) for k, v in times.items()}
     return {"plan_cpp_s": round(med["torchscript"], 4), "plan_python_s": round(med["python"], 4),
             "plan_cpp_speedup": round(med["python"] / med["torchscript"], 2),
             "plan_cpp_s_mean": round(float(np.mean(times["torchscript"])), 4),
             "plan_cpp_s_max": round(float(np.max(times["torchscript"])), 4),
-            "plan_cpp_sparse_s": round(float(np.median(times["sparse"])), 4),
-            "plan_cpp_sparse_s_max": round(float(np.max(times["sparse"])), 4),
             "plan_oracle_s": round(med["oracle"], 4), "plan_oracle_s_max": round(float(np.max(times["oracle"])), 4),
             "plan_workload": {"episodes": len(eps), "split": "test", "seed": 13, "nodes": nodes, "threads": 1}}
 
@@ -432,27 +438,6 @@ def bench_scaling(quick: bool = False) -> dict:
     return out
 
 
-def _sparse_model(model: str, folder: str) -> str:
-    """A copy of `model` whose scene CNN is the sparse detector (freshly initialised: its cost, not
-    its answers, is what the bench measures), exported for the C++ guide; returns its folder."""
-    import torch
-
-    from ..models.export import export_model
-    from ..models.loading import load_model
-    from ..models.network import SceneNet
-
-    net = load_model(model)
-    torch.manual_seed(0)
-    sparse = SceneNet(net.arch, net.word_scene, "sparse", net.uses_fovea, net.readout)
-    state = {k: v for k, v in net.state_dict().items() if not k.startswith("cnn.")}
-    sparse.load_state_dict({**sparse.state_dict(), **state})
-    out = Path(folder)
-    torch.save({"arch": net.arch, "view": "scene", "word_scene": net.word_scene, "cnn": "sparse",
-                "fovea": net.uses_fovea, "readout": net.readout, "model": sparse.state_dict()}, out / "model.pt")
-    export_model(out, out / "torchscript")
-    return str(out)
-
-
 def _timed_plan(ep: dict, guide, nodes: int, world) -> list[float]:
     """Plan with `guide`, timing each of its evaluations (one per tree node): seconds per node."""
     from ..planning.plan import plan
@@ -495,9 +480,9 @@ def format_bench(r: dict) -> str:
         f"{r['train_recurrent_steps_per_s']:,.0f})",
         f"node evaluation    {r['node_eval_ms']:>12.3f} ms per node (median; mean {r['node_eval_ms_mean']:.3f}), scene network "
         f"({r['scene_workload']['nodes']} nodes, six-word clause, one torch thread)",
-        f"  sparse detector  {r['sparse_node_eval_ms']:>12.3f} ms per node (mean {r['sparse_node_eval_ms_mean']:.3f})   "
-        f"x{r['sparse_node_eval_ms'] / max(r['node_eval_ms'], 1e-9):.2f} the patch CNN's; training "
-        f"{r['sparse_train_steps_per_s']:,.0f} steps/s   x{r['sparse_train_steps_per_s'] / max(r['train_steps_per_s'], 1e-9):.2f}",
+        f"  the patch CNN    {r['patch_node_eval_ms']:>12.3f} ms per node (mean {r['patch_node_eval_ms_mean']:.3f}); training "
+        f"{r['patch_train_steps_per_s']:,.0f} steps/s   (the models before: the shipped model is "
+        f"{r['scene_workload']['model']})",
     ]
     if "parse_ratio" in r:
         lines.append(f"langrrt parse      {r['parse_unknown_s']:>12.3f} s with three unknown words, {r['parse_lexicon_s']:.3f} s "
@@ -514,9 +499,6 @@ def format_bench(r: dict) -> str:
                      f"   ({w['episodes']} {w['split']} episodes, seed {w['seed']}, {w['nodes']} nodes, one thread)")
         lines.append(f"  RRT+Oracle       {r['plan_oracle_s']:>12.3f} s median (most {r['plan_oracle_s_max']:.3f}) on the same "
                      f"episodes   x{r['plan_cpp_s'] / max(r['plan_oracle_s'], 1e-9):.1f} is the model's cost")
-        lines.append(f"  sparse detector  {r['plan_cpp_sparse_s']:>12.3f} s median, C++ guide (most "
-                     f"{r['plan_cpp_sparse_s_max']:.3f})   x{r['plan_cpp_sparse_s'] / max(r['plan_cpp_s'], 1e-9):.2f} the "
-                     f"patch CNN's plan (the shipped model's other weights, a fresh sparse CNN)")
     if "scaling" in r:
         sc = r["scaling"]
         sizes = ", ".join(f"{n:,}" for n in sc["nodes"])
