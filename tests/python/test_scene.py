@@ -332,7 +332,8 @@ def _common_noun(folder) -> str:
     return Counter(w for t in _trees(folder) for w in t.words if w in NOUNS).most_common(1)[0][0]
 
 
-def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexicon_stays(demo_folders, tmp_path):
+@pytest.mark.parametrize("arch", ["compositional", "bow"])
+def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexicon_stays(demo_folders, tmp_path, arch):
     from langrrt.models.loading import load_model
     from langrrt.models.train import word_parameters
 
@@ -341,7 +342,7 @@ def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexic
     uses = sum(word in t.words for t in trees)
     assert 0 < uses < len(trees)
     base, new = tmp_path / "base", tmp_path / "new"
-    r = _train("--data", demo_folders["train"], "--out", base, "--exclude-word", word)
+    r = _train("--data", demo_folders["train"], "--out", base, "--exclude-word", word, "--arch", arch)
     assert r.returncode == 0, r.stderr
     assert json.loads((base / "training.json").read_text())["demonstrations"] == len(trees) - uses
     r = _train("--data", demo_folders["train"], "--out", new, "--new-word", word, "--from", base, "--limit", "2")
@@ -352,6 +353,8 @@ def test_a_new_word_learns_alone_on_its_demonstrations_and_the_rest_of_the_lexic
     own = {id(p) for p in word_parameters(after, word)}
     changed = {name for (name, p), q in zip(after.named_parameters(), before.parameters()) if not torch.equal(p, q)}
     assert changed and all(id(dict(after.named_parameters())[n]) in own for n in changed)
+    if arch == "bow":  # BoW's word has a head of its own, which learns with it
+        assert any(n.startswith(f"heads.{word}.") for n in changed)
 
 
 @pytest.mark.parametrize("args, message", [

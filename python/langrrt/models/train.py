@@ -164,13 +164,16 @@ def _accepting(cfg: SceneTrainConfig) -> str:
 
 
 def word_parameters(net: SceneNet, word: str) -> list[nn.Parameter]:
-    """The parameters of `word`'s modules (each arity's; BoW: its one module): all that a few-shot
-    training of the word changes."""
+    """The parameters of `word`'s modules (each arity's; BoW: its one module and its own proposal
+    head, BoW having one a word): all that a few-shot training of the word changes."""
     keys = sorted({module_key(w, a).replace("/", "_") if net.arch == "compositional" else w
                    for w, a in WORD_ARITIES if w == word})
     if not keys:
         raise ValueError(f"new word: {word!r} is not a word of the lexicon")
-    return [p for k in keys for p in net.words[k].parameters()]
+    params = [p for k in keys for p in net.words[k].parameters()]
+    if net.arch == "bow":
+        params += list(net.heads[word].parameters())
+    return params
 
 
 def _optimiser(net: SceneNet, stop_only: bool, lr: float, cnn_lr_scale: float = 1.0, new_word: str = ""):
