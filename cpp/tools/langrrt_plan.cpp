@@ -337,6 +337,10 @@ int main(int argc, char** argv) {
   try {
     const Args a = parseArgs(argc, argv);
     at::set_num_threads(1);  // one core: batch-1 inference gains nothing from more
+    // The modules' graphs run as scripted, not optimised on their first call: the optimisation
+    // (tens of milliseconds of start-up for a run that calls each method a few hundred times)
+    // changes no arithmetic here (no fuser runs on CPU), so the trees are the same.
+    torch::jit::setGraphExecutorOptimize(false);
     return run(a);
   } catch (const InputError& e) {
     std::string msg = e.what();

@@ -40,12 +40,12 @@ torch::jit::Module loadModule(const fs::path& path, const std::string& what) {
 
 at::Tensor attrTensor(const torch::jit::Module& m, const std::string& sub, const std::string& name,
                       const std::string& file) {
-  try {
-    torch::jit::Module s = sub.empty() ? m : m.attr(sub).toModule();
-    return s.attr(name).toTensor().detach();
-  } catch (const c10::Error&) {
+  // (hasattr, not a caught c10::Error: a missing attribute's error is not always one)
+  const bool in_sub = sub.empty() || (m.hasattr(sub) && m.attr(sub).isModule());
+  const torch::jit::Module s = !in_sub ? m : sub.empty() ? m : m.attr(sub).toModule();
+  if (!in_sub || !s.hasattr(name) || !s.attr(name).isTensor())
     throw InputError(file + ": not a word module (no " + (sub.empty() ? "" : sub + ".") + name + ")");
-  }
+  return s.attr(name).toTensor().detach();
 }
 
 void expectShape(const at::Tensor& t, std::vector<int64_t> shape, const std::string& file, const std::string& what) {
@@ -71,6 +71,24 @@ at::Tensor probeView(torch::jit::Module& m, int size, const std::string& file, c
   }
   throw InputError(file + ": fails on a " + std::to_string(size) + " px " + what + " (" + msg.substr(0, msg.find('\n')) +
                    ")");
+}
+
+/// A "windows" CNN's window_cells on one blank window, then mix_cells with every cell of a
+/// (1, grid, grid) view on it: the features' shape, or InputError naming the file.
+at::Tensor probeWindows(torch::jit::Module& m, const WindowGeometry& geo, int grid, const std::string& file) {
+  m.eval();
+  c10::InferenceMode guard;
+  std::string msg;
+  try {
+    const at::Tensor cells = m.get_method("window_cells")({at::zeros({1, 3, geo.side(), geo.side()}, at::kByte),
+                                                           at::full({1}, 4, at::kLong)}).toTensor();
+    return m.get_method("mix_cells")({cells, at::zeros({1, grid, grid}, at::kLong)}).toTensor();
+  } catch (const c10::Error& e) {
+    msg = e.what_without_backtrace();
+  } catch (const std::exception& e) {
+    msg = e.what();
+  }
+  throw InputError(file + ": fails on a blank window (" + msg.substr(0, msg.find('\n')) + ")");
 }
 
 template <typename T>
@@ -150,12 +168,21 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
       co[r * grid + c][1] = static_cast<float>(-cr * half);
     }
 
-  cnn_ = loadModule(root / "cnn.pt", "CNN module");
+  // Every module is in one file, loaded once (its classes' code compiled once, not once a word).
+  file_ = (root / field<std::string>(m, "file", mfile)).string();
+  root_ = loadModule(file_, "export module file");
+  root_.eval();
+  const std::string cnn_path = field<std::string>(m, "cnn_module", mfile);
+  cnn_ = submodule(cnn_path, "CNN module");
+  const std::string cnn_where = file_ + ": " + cnn_path;
   if (cnn_geometry.kind == CnnGeometry::Kind::Windows &&
       (!cnn_.find_method("window_cells") || !cnn_.find_method("mix_cells")))
-    throw InputError((root / "cnn.pt").string() + ": a 'windows' CNN without window_cells and mix_cells");
-  expectShape(probeView(cnn_, view_size, (root / "cnn.pt").string(), "view"), {1, scene_channels, grid, grid},
-              (root / "cnn.pt").string(), "its output");
+    throw InputError(cnn_where + ": a 'windows' CNN without window_cells and mix_cells");
+  // A "windows" CNN is checked on what the guide calls, one blank window mixed into a grid: its
+  // whole forward on a blank view costs tens of milliseconds of start-up.
+  const at::Tensor probe = cnn_geometry.kind == CnnGeometry::Kind::Windows ? probeWindows(cnn_, cnn_geometry.windows, grid, cnn_where)
+                                                                           : probeView(cnn_, view_size, cnn_where, "view");
+  expectShape(probe, {1, scene_channels, grid, grid}, cnn_where, "its output");
 
   // The fovea (absent in exports of models without one): its view and its CNN, checked on a blank view.
   if (m.contains("fovea")) {
@@ -166,15 +193,13 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     fovea_channels = field<int>(fov, "channels", where);
     if (fovea_size < 8 || fovea_size > 1024 || !(fovea_extent > 0) || fovea_channels < 1)
       throw InputError(where + ": size 8 to 1024 px, a positive extent and channels expected");
-    const fs::path file = root / field<std::string>(fov, "file", where);
-    fovea_ = loadModule(file, "fovea module");
-    const at::Tensor f = probeView(fovea_, fovea_size, file.string(), "fovea");
-    expectShape(f, {1, fovea_channels}, file.string(), "its output");
+    const std::string path = field<std::string>(fov, "module", where);
+    fovea_ = submodule(path, "fovea module");
+    const at::Tensor f = probeView(fovea_, fovea_size, file_ + ": " + path, "fovea");
+    expectShape(f, {1, fovea_channels}, file_ + ": " + path, "its output");
   }
 
-  // Every word module loaded and checked here, in the manifest's order. (Loading only the words a
-  // command uses would halve the start-up, but the guide's last bits then depend on the order the
-  // modules were loaded in: the trees stopped matching the Python guide's bit for bit.)
+  // Every word module read and checked here, in the manifest's order.
   const Json lex = field<Json>(m, "lexicon", mfile);
   if (!lex.is_array() || lex.empty()) throw InputError(mfile + ": lexicon: expected a non-empty list");
   robot_inputs_ = robot_inputs;
@@ -183,7 +208,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     WordEntry w;
     w.word = field<std::string>(e, "word", mfile + ": lexicon");
     w.arity = field<int>(e, "arity", mfile + ": lexicon");
-    w.file = (root / field<std::string>(e, "file", mfile + ": lexicon")).string();
+    w.module = field<std::string>(e, "module", mfile + ": lexicon");
     const std::string key = compositional_ ? w.word + "/" + std::to_string(w.arity) : w.word;
     words_.emplace(key, loadWord(w));
   }
@@ -191,12 +216,10 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   const Json heads = field<Json>(m, "heads", mfile);
   auto checkHead = [&](torch::jit::Module& head, const std::string& file) {
     head.eval();
-    at::Tensor lw;
-    try {
-      lw = head.attr("linear").toModule().attr("weight").toTensor();
-    } catch (const c10::Error&) {
+    if (!head.hasattr("linear") || !head.attr("linear").isModule() || !head.attr("linear").toModule().hasattr("weight") ||
+        !head.attr("linear").toModule().attr("weight").isTensor())
       throw InputError(file + ": not a proposal head (no linear layer)");
-    }
+    const at::Tensor lw = head.attr("linear").toModule().attr("weight").toTensor();
     // A peak head (head.py, readout "peak") reads four more inputs and has a second gain.
     const bool peak = head.hasattr("reads_peak") && head.attr("reads_peak").toBool();
     if (peak && !head.find_method("peak")) throw InputError(file + ": a peak head without its peak method");
@@ -204,16 +227,32 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     expectShape(lw, {peak ? 12 : 11, h + 6 + fovea_channels + (peak ? 4 : 0)}, file, "linear.weight");
   };
   if (compositional_) {
-    const std::string file = (root / field<std::string>(heads, "file", mfile + ": heads")).string();
-    head_ = loadModule(file, "proposal head");
-    checkHead(head_, file);
+    const std::string path = field<std::string>(heads, "module", mfile + ": heads");
+    head_ = submodule(path, "proposal head");
+    checkHead(head_, file_ + ": " + path);
   } else {
-    const Json files = field<Json>(heads, "files", mfile + ": heads");
-    for (auto it = files.begin(); it != files.end(); ++it) {
-      const std::string file = (root / it.value().get<std::string>()).string();
-      heads_.emplace(it.key(), loadModule(file, "proposal head of " + it.key()));
-      checkHead(heads_.at(it.key()), file);
+    const Json paths = field<Json>(heads, "modules", mfile + ": heads");
+    if (!paths.is_object()) throw InputError(mfile + ": heads: modules: expected an object");
+    for (auto it = paths.begin(); it != paths.end(); ++it) {
+      if (!it.value().is_string()) throw InputError(mfile + ": heads: modules: " + it.key() + ": expected a module path");
+      const std::string path = it.value().get<std::string>();
+      heads_.emplace(it.key(), submodule(path, "proposal head of " + it.key()));
+      checkHead(heads_.at(it.key()), file_ + ": " + path);
     }
+  }
+}
+
+torch::jit::Module Lexicon::submodule(const std::string& path, const std::string& what) const {
+  torch::jit::Module at = root_;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = path.find('.', start);
+    const std::string name = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (name.empty() || !at.hasattr(name) || !at.attr(name).isModule())
+      throw InputError(file_ + ": missing " + what + " (no module " + path + " in it)");
+    at = at.attr(name).toModule();
+    if (dot == std::string::npos) return at;
+    start = dot + 1;
   }
 }
 
@@ -231,15 +270,11 @@ WordModule Lexicon::loadWord(const WordEntry& e) const {
   WordModule w;
   w.word = e.word;
   w.arity = e.arity;
-  w.file = e.file;
-  w.module = loadModule(w.file, "word module " + w.word + "/" + std::to_string(w.arity));
+  w.file = file_ + ": " + e.module;
+  w.module = submodule(e.module, "word module " + w.word + "/" + std::to_string(w.arity));
   w.module.eval();
-  int arity = -1;
-  try {
-    arity = static_cast<int>(w.module.attr("arity").toInt());
-  } catch (const c10::Error&) {
-    throw InputError(w.file + ": not a word module (no arity)");
-  }
+  if (!w.module.hasattr("arity") || !w.module.attr("arity").isInt()) throw InputError(w.file + ": not a word module (no arity)");
+  const int arity = static_cast<int>(w.module.attr("arity").toInt());
   if (arity != w.arity)
     throw InputError(w.file + ": arity " + std::to_string(arity) + ", the manifest says " + std::to_string(w.arity));
   const at::Tensor in_w = attrTensor(w.module, "inputs", "weight", w.file);

@@ -1,5 +1,6 @@
-// The exported lexicon (DESIGN §6): the TorchScript modules written by `langrrt export`, loaded
-// through libtorch and checked against their manifest, so that a planner runs the trained network
+// The exported lexicon (DESIGN §6): the TorchScript modules written by `langrrt export` (one file,
+// each module a submodule the manifest names by its path), loaded through libtorch once and
+// checked against their manifest, so that a planner runs the trained network
 // without Python. The modules are the training modules themselves (scripted, not traced); this
 // file only reads them and the parameters the per-node fast path needs.
 #pragma once
@@ -17,7 +18,7 @@
 namespace langrrt {
 
 /// Format of `manifest.json` this build reads (python/langrrt/export.py: FORMAT_VERSION).
-constexpr int kExportFormatVersion = 2;
+constexpr int kExportFormatVersion = 3;
 
 /// How a new arrangement's scene features are computed: the scene CNN's own geometry (the
 /// manifest's "cnn_geometry", python/langrrt/models/cnn.py: GEOMETRY).
@@ -32,7 +33,7 @@ struct CnnGeometry {
 struct WordModule {
   std::string word;               ///< the lexicon word
   int arity = 0;                  ///< how many child maps it reads
-  std::string file;               ///< its file, for error messages
+  std::string file;               ///< its file and module path, for error messages
   torch::jit::Module module;      ///< `project` runs once per arrangement
   at::Tensor inputs_bias;         ///< (A(1+arity), 1): the input convolutions' biases
   at::Tensor hidden_weight;       ///< (A, H): the hidden state's term in the attention
@@ -45,7 +46,7 @@ struct WordModule {
 struct WordEntry {
   std::string word;  ///< the lexicon word
   int arity = 0;     ///< how many child maps it reads
-  std::string file;  ///< its file
+  std::string module;  ///< its path in the export's file
 };
 
 class Lexicon {
@@ -84,6 +85,10 @@ class Lexicon {
 
  private:
   bool compositional_ = true;                  ///< architecture: compositional or BoW
+  std::string file_;                           ///< the export's one TorchScript file
+  torch::jit::Module root_;                    ///< its root module, which holds all the others
+  /// The submodule at dotted `path` in root_, or InputError naming the file, `what` and the path.
+  torch::jit::Module submodule(const std::string& path, const std::string& what) const;
   torch::jit::Module cnn_;                     ///< the shared CNN
   torch::jit::Module fovea_;                   ///< the fovea's CNN (where hasFovea())
   WordModule loadWord(const WordEntry& entry) const;

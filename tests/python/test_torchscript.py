@@ -274,10 +274,13 @@ CASES = {
     "missing folder": (None, "no such directory"),
     "malformed manifest": (lambda f: (f / "manifest.json").write_text("{not json"), "manifest.json: not JSON"),
     "another format version": (_manifest_edit(lambda m: m.update(format_version=99)), "format_version 99"),
-    "missing word module": (lambda f: (f / _first_file(f)).unlink(), "missing word module"),
-    "arity disagrees": (_manifest_edit(lambda m: _first_word(m).update(file=_of_arity(m, 1)["file"])), "arity"),
+    "missing word module": (_manifest_edit(lambda m: _first_word(m).update(module="words.nothing")), "missing word module"),
+    "missing file": (lambda f: (f / "lexicon.pt").unlink(), "lexicon.pt: missing"),
+    "arity disagrees": (_manifest_edit(lambda m: _first_word(m).update(module=_of_arity(m, 1)["module"])), "arity"),
     "shapes disagree": (_manifest_edit(lambda m: m.update(hidden=32)), "has shape"),
-    "not a module": (lambda f: (f / "head.pt").write_text("junk"), "head.pt: not a TorchScript module"),
+    "not a module": (lambda f: (f / "lexicon.pt").write_text("junk"), "lexicon.pt: not a TorchScript module"),
+    "a word that is no word module": (_manifest_edit(lambda m: _first_word(m).update(module="head")), "not a word module"),
+    "a head that is no module": (_manifest_edit(lambda m: m["heads"].update(module="words")), "not a proposal head"),
     "no CNN geometry": (_manifest_edit(lambda m: m.pop("cnn_geometry")), "cnn_geometry"),
     "an unknown CNN geometry": (_manifest_edit(lambda m: m["cnn_geometry"].update(kind="tiles")),
                                 "kind: expected whole, crop or windows, not 'tiles'"),
@@ -286,10 +289,6 @@ CASES = {
     "a windows geometry without its halo": (_manifest_edit(lambda m: m.update(cnn_geometry={
         "kind": "windows", "cell_px": 8, "pad_value": 128})), "halo_px"),
 }
-
-
-def _first_file(folder):
-    return json.loads((folder / "manifest.json").read_text())["lexicon"][0]["file"]
 
 
 @pytest.mark.parametrize("case", list(CASES))

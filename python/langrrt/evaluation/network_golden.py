@@ -8,11 +8,11 @@ RRT+Oracle path (an exact golden itself), and hidden states, GRU inputs and head
 NumPy's PCG64 generator (portable, unlike torch's vectorised normal sampler, whose bits depend on
 the CPU's kernels). The outputs:
 
-- `cnn.pt` on the start view, `fovea.pt` on the start fovea;
+- the exported CNN on the start view, the fovea's CNN on the start fovea;
 - every word module of the episode's command, in the clause's post order: `project` of the start
   features, `attend` with its children's maps (hidden state zero, and a fixed hidden state), `gru`
   on a fixed input and hidden state;
-- `head.pt` on fixed inputs (and the start fovea's features);
+- the proposal head on fixed inputs (and the start fovea's features);
 - the Python guide (`SceneModelGuide`, from model.pt) along the first CHAIN states of the
   RRT+Oracle path, for each clause: per node the stop probability, the move's likelihood q, the
   confidence, the proposal's mean and spread and the gripper's probabilities.
@@ -75,23 +75,23 @@ class ExportedModules:
         self.manifest = load_export(self.folder)
         if self.manifest["architecture"] != "compositional":
             raise ValueError(f"{export}: the network goldens cover the compositional lexicon only")
-        self.files = {f"{e['word']}/{e['arity']}": e["file"] for e in self.manifest["lexicon"]}
-        self.files["cnn"] = "cnn.pt"
-        self.files["head"] = self.manifest["heads"]["file"]
+        self.paths = {f"{e['word']}/{e['arity']}": e["module"] for e in self.manifest["lexicon"]}
+        self.paths["cnn"] = self.manifest["cnn_module"]
+        self.paths["head"] = self.manifest["heads"]["module"]
         if "fovea" in self.manifest:
-            self.files["fovea"] = self.manifest["fovea"]["file"]
+            self.paths["fovea"] = self.manifest["fovea"]["module"]
         self.lexicon = [f"{e['word']}/{e['arity']}" for e in self.manifest["lexicon"]]
-        self._loaded: dict = {}
+        self._root = None
 
     def __contains__(self, key: str) -> bool:
-        return key in self.files
+        return key in self.paths
 
     def __getitem__(self, key: str):
-        from ..models.export import load_script
+        from ..models.export import load_script, submodule
 
-        if key not in self._loaded:
-            self._loaded[key] = load_script(self.folder / self.files[key])
-        return self._loaded[key]
+        if self._root is None:
+            self._root = load_script(self.folder / self.manifest["file"])
+        return submodule(self._root, self.paths[key])
 
 
 def _start_inputs(modules, episode: dict):

@@ -1,21 +1,24 @@
 """`langrrt export`: the lexicon as TorchScript, for a planner without Python (DESIGN §6).
 
-One TorchScript file per module, the same modules as in training (scripted, not traced, so every
-method keeps its control flow):
+One TorchScript file, `lexicon.pt`, holding the same modules as in training (scripted, not traced,
+so every method keeps its control flow) as submodules of one container, so that loading compiles
+each module class's code once rather than once per word (a per-module file costs libtorch about
+7 ms to load; 40 of them were most of `langrrt-plan`'s start-up):
 
-- `cnn.pt`: the shared CNN, scene view (B, 256, 256, 3) uint8 -> features (B, 32, 32, 32);
-- `words/<word>_<arity>.pt`: each word module, with `project(features)` (its convolutions' scene
-  part), `attend(projected, child_log_maps, hidden or None)` (its log-map) and `gru(x, hidden)`;
-- `head.pt` (compositional) or `heads/<word>.pt` (BoW): the proposal head,
+- `cnn`: the shared CNN, scene view (B, 256, 256, 3) uint8 -> features (B, 32, 32, 32);
+- `words.<word>_<arity>` (BoW: `words.<word>`): each word module, with `project(features)` (its
+  convolutions' scene part), `attend(projected, child_log_maps, hidden or None)` (its log-map) and
+  `gru(x, hidden)`;
+- `head` (compositional) or `heads.<word>` (BoW): the proposal head,
   `forward(hidden, centroid_in_robot_frame, proprioception[, fovea])` -> (mean, log_std, grip_logits, stop_logit);
-- `fovea.pt` (models with a fovea): the fovea's CNN, fovea (1, 64, 64, 3) uint8 -> features (1, 16),
+- `fovea` (models with a fovea): the fovea's CNN, fovea (1, 64, 64, 3) uint8 -> features (1, 16),
   the heads' fourth input.
 
-`manifest.json` says how to put them together: the format version, the architecture, the lexicon
-(word, arity, file), the observation (the scene view's size, scale and frame), the grid, the
-hidden and attention sizes, the move scale, the stop threshold, and the torch version. The export
-is written to a temporary folder beside `out` and renamed into place: a failed export leaves
-nothing half-written.
+`manifest.json` says how to put them together: the format version, the file, the architecture,
+the lexicon (word, arity, module), the observation (the scene view's size, scale and frame), the
+grid, the hidden and attention sizes, the move scale, the stop threshold, and the torch version.
+The export is written to a temporary folder beside `out` and renamed into place: a failed export
+leaves nothing half-written.
 """
 
 from __future__ import annotations
@@ -33,7 +36,36 @@ import torch
 from .. import _core
 from .basics import MOVE_SCALE
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
+
+#: The one TorchScript file of an export, and the submodule path of its CNN.
+LEXICON_FILE, CNN_MODULE = "lexicon.pt", "cnn"
+
+
+class _Exported(torch.nn.Module):
+    """The exported modules under one root (the manifest names each by its dotted path in it);
+    `forward` is the CNN's, so the file is a module of its own to TorchScript."""
+
+    def __init__(self, cnn: torch.nn.Module, words: torch.nn.ModuleDict, head: torch.nn.Module | None,
+                 heads: torch.nn.ModuleDict | None, fovea: torch.nn.Module | None):
+        super().__init__()
+        self.cnn, self.words = cnn, words
+        if head is not None:
+            self.head = head
+        if heads is not None:
+            self.heads = heads
+        if fovea is not None:
+            self.fovea = fovea
+
+    def forward(self, view: torch.Tensor) -> torch.Tensor:
+        return self.cnn(view)
+
+
+def submodule(root, path: str):
+    """The module at dotted `path` (a manifest's "module") in a loaded `lexicon.pt`."""
+    for name in path.split("."):
+        root = getattr(root, name)
+    return root
 
 
 _JIT_DEPRECATED = r"`torch\.jit\.\w+` is deprecated"
@@ -89,30 +121,23 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     try:
         net.eval()
         lexicon = []
-        (tmp / "words").mkdir()
-        save_script(net.cnn, tmp / "cnn.pt")
-        for key, module in net.words.items():
+        for key in net.words:
             word, arity = (key.rsplit("_", 1)[0], int(key.rsplit("_", 1)[1])) if net.arch == "compositional" else (key, 0)
-            name = f"words/{word}_{arity}.pt"
-            save_script(module, tmp / name)
-            entry = {"word": word, "arity": arity, "file": name}
-            lexicon.append(entry)
-        heads = {}
+            lexicon.append({"word": word, "arity": arity, "module": f"words.{key}"})
         if net.arch == "compositional":
-            save_script(net.head, tmp / "head.pt")
-            heads = {"file": "head.pt"}
+            heads = {"module": "head"}
         else:
-            (tmp / "heads").mkdir()
-            for word, head in net.heads.items():
-                save_script(head, tmp / f"heads/{word}.pt")
-            heads = {"files": {w: f"heads/{w}.pt" for w in net.heads}}
+            heads = {"modules": {w: f"heads.{w}" for w in net.heads}}
         fovea = {}
         if net.uses_fovea:
-            save_script(net.fovea, tmp / "fovea.pt")
-            fovea = {"fovea": {"file": "fovea.pt", "size": FOVEA_SIZE, "extent_m": FOVEA_EXTENT, "channels": C_FOVEA,
+            fovea = {"fovea": {"module": "fovea", "size": FOVEA_SIZE, "extent_m": FOVEA_EXTENT, "channels": C_FOVEA,
                                "frame": "World.observe: centred between the finger roots, fingers up, the robot drawn"}}
+        save_script(_Exported(net.cnn, net.words, net.head if net.arch == "compositional" else None,
+                              net.heads if net.arch != "compositional" else None, net.fovea), tmp / LEXICON_FILE)
         manifest = {
             "format_version": FORMAT_VERSION,
+            "file": LEXICON_FILE,
+            "cnn_module": CNN_MODULE,
             "architecture": net.arch,
             "cnn": net.cnn_name,
             "cnn_geometry": type(net.cnn).GEOMETRY,  # how the guides compute a new arrangement's features
@@ -187,11 +212,10 @@ def load_export(folder: str | os.PathLike) -> dict:
         raise _core.InputError(f"{path}: expected an object")
     if manifest.get("format_version") != FORMAT_VERSION:
         raise _core.InputError(f"{path}: format_version {manifest.get('format_version')!r}, expected {FORMAT_VERSION}")
-    for entry in manifest.get("lexicon", []):
-        if not (folder / entry["file"]).exists():
-            raise _core.InputError(f"{folder / entry['file']}: missing word module {entry['word']}/{entry['arity']}")
+    if not (folder / LEXICON_FILE).exists():
+        raise _core.InputError(f"{folder / LEXICON_FILE}: missing (the export's modules)")
     return manifest
 
 
-__all__ = ["FORMAT_VERSION", "export_dir", "export_model", "fresh_export", "load_export", "load_script", "model_digest",
-           "save_script"]
+__all__ = ["CNN_MODULE", "FORMAT_VERSION", "LEXICON_FILE", "export_dir", "export_model", "fresh_export", "load_export",
+           "load_script", "model_digest", "save_script", "submodule"]
