@@ -189,11 +189,14 @@ def export_dir(model: str | os.PathLike) -> Path:
 
 
 def fresh_export(model: str | os.PathLike) -> Path | None:
-    """The export folder of `model` if there is one written from these very weights, else None."""
+    """The export folder of `model` if there is one written from these very weights by this
+    version's format, else None (an older format's is written again by `langrrt export`)."""
     folder = export_dir(model)
     try:
         manifest = json.loads((folder / "manifest.json").read_text())
-        return folder if manifest.get("source_sha256") == model_digest(model) else None
+        fresh = (manifest.get("source_sha256") == model_digest(model)
+                 and manifest.get("format_version") == FORMAT_VERSION)
+        return folder if fresh else None
     except (OSError, ValueError):
         return None
 

@@ -129,8 +129,9 @@ def _torch_guide(folder: str, tree: str, world, guide_path: str):
     export = fresh_export(folder)
     if export is None or not torch_available():
         if guide_path == "torchscript":
-            why = "langrrt._torch was not built" if not torch_available() else \
-                f"no export of these weights at {export_dir(folder)} (run: langrrt export --model {folder})"
+            why = "langrrt._torch was not built" if not torch_available() else (
+                f"no export of these weights in this format at {export_dir(folder)} "
+                f"(run: langrrt export --model {folder})")
             raise _core.InputError(f"guide: torchscript: {why}")
         return None
     from .. import _torch
