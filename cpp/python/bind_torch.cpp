@@ -41,6 +41,9 @@ PYBIND11_MODULE(_torch, m) {
            py::arg("world"), py::arg("tree"), py::keep_alive<1, 3>())
       .def_property_readonly("arrangements", &TorchGuide::arrangements,
                              "scene arrangements seen so far (one CNN run each)")
+      .def_property_readonly("fovea_runs", &TorchGuide::foveaRuns, "fovea CNN runs so far")
+      .def_property_readonly("fovea_hits", &TorchGuide::foveaHits,
+                             "nodes whose fovea image had been seen before (its features reused, not run again)")
       .def_property("held_rows", &TorchGuide::heldRows, &TorchGuide::setHeldRows,
                     "arrangements computed from a parent's held whole at once (the rest keep their parts)");
 }

@@ -50,6 +50,7 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
   spec_.px_per_m = lex_->px_per_m;
   const SceneSpec::Frame f = spec_.frame(world_);
   centre_ = at::tensor({static_cast<float>(f.cx), static_cast<float>(f.cy)}, at::kFloat);
+  renderer_.emplace(world_, spec_);
   const CommandNode root = parseCommandTree(tree);
   std::vector<const CommandNode*> clauses;
   if (root.word == "seq")
@@ -83,11 +84,11 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
   auto it = rows_.find(key);
   if (it != rows_.end()) return it->second;
   // Python: models.cache.SceneCache._compute.
-  renderScene(world_, s, spec_, image_.data());
+  renderer_->render(s, image_.data());
   const int64_t g = lex_->grid;
   std::optional<SceneWindow> w;
   if (parent >= 0 && incremental_) {
-    renderScene(world_, row_states_[parent], spec_, parent_image_.data());
+    renderer_->render(row_states_[parent], parent_image_.data());
     w = sceneWindow(parent_image_.data(), image_.data(), spec_.size, static_cast<int>(g), lex_->cnn_geometry.reach);
     if (!w) {
       rows_.emplace(std::move(key), parent);  // the same view: the same features
@@ -101,7 +102,7 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
     // a parent, only the cells whose windows the change reaches are looked up again.
     int added;
     if (parent >= 0) {
-      renderScene(world_, row_states_[parent], spec_, parent_image_.data());
+      renderer_->render(row_states_[parent], parent_image_.data());
       added = window_cache_->add(image_.data(), cell_rows_, parent_image_.data(), row_cells_[parent]);
       if (added < 0) {
         rows_.emplace(std::move(key), parent);  // the same view: the same features
@@ -118,7 +119,16 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
       int64_t* b = border.data_ptr<int64_t>();
       for (int r = 0; r < added; ++r) b[r] = window_cache_->border(static_cast<int>(first) + r);
       at::Tensor fresh = lex_->cnn().get_method("window_cells")({win, border}).toTensor();
-      window_cells_ = window_cells_.defined() ? at::cat({window_cells_, fresh}) : fresh;
+      // Appended to a table of doubling capacity (a cat would copy every row at each new arrangement).
+      const int64_t used = window_cells_.defined() ? window_cells_.size(0) : 0, need = used + added;
+      if (!window_table_.defined() || window_table_.size(0) < need) {
+        at::Tensor grown = at::empty({std::max<int64_t>(need, 2 * (window_table_.defined() ? window_table_.size(0) : 256)),
+                                      fresh.size(1)}, fresh.options());
+        if (used > 0) grown.slice(0, 0, used).copy_(window_cells_);
+        window_table_ = grown;
+      }
+      window_table_.slice(0, used, need).copy_(fresh);
+      window_cells_ = window_table_.slice(0, 0, need);
     }
     feats = mixed(cell_rows_);
   } else if (!w) {
@@ -342,8 +352,34 @@ at::Tensor TorchGuide::foveaFeatures(const WorldState& s) {
   if (!lex_->hasFovea()) return {};
   if (!fovea_image_.defined()) fovea_image_ = at::empty({1, lex_->fovea_size, lex_->fovea_size, 3}, at::kByte);
   // Python: view.fovea_images (World.observe), then the fovea CNN.
-  renderObservation(world_, s, ObservationSpec{lex_->fovea_size, lex_->fovea_extent}, fovea_image_.data_ptr<uint8_t>());
-  return lex_->fovea().forward({fovea_image_}).toTensor();
+  uint8_t* image = fovea_image_.data_ptr<uint8_t>();
+  renderObservation(world_, s, ObservationSpec{lex_->fovea_size, lex_->fovea_extent}, image);
+  // The same image, the same features (the CNN is a function of its bytes): looked up by a hash of
+  // them, every candidate compared byte for byte.
+  const size_t bytes = static_cast<size_t>(fovea_image_.numel());
+  uint64_t h = 1469598103934665603ull;  // FNV-1a over 8-byte words
+  for (size_t i = 0; i + 8 <= bytes; i += 8) {
+    uint64_t w;
+    std::memcpy(&w, image + i, 8);
+    h = (h ^ w) * 1099511628211ull;
+  }
+  std::vector<FoveaSeen>& same = fovea_seen_[h];
+  for (const FoveaSeen& f : same)
+    if (std::memcmp(f.image.data(), image, bytes) == 0) {
+      ++fovea_hits_;
+      return f.features;
+    }
+  ++fovea_runs_;
+  at::Tensor features = lex_->fovea().forward({fovea_image_}).toTensor();
+  same.push_back({std::vector<uint8_t>(image, image + bytes), features});
+  fovea_order_.push_back(h);
+  if (fovea_order_.size() > kFoveaKept) {  // the oldest image goes (its features are made again if seen again)
+    auto old = fovea_seen_.find(fovea_order_.front());
+    fovea_order_.pop_front();
+    old->second.erase(old->second.begin());
+    if (old->second.empty()) fovea_seen_.erase(old);
+  }
+  return features;
 }
 
 void TorchGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {

@@ -46,6 +46,9 @@ class TorchGuide : public Guide {
 
   /// Scene arrangements seen so far (CNN runs).
   int arrangements() const { return static_cast<int>(features_.size()); }
+  /// Fovea CNN runs, and nodes whose fovea image had been seen before (its features reused).
+  int foveaRuns() const { return fovea_runs_; }
+  int foveaHits() const { return fovea_hits_; }
   /// How many rows that can be let go are held whole at once (at least 1; default kHeldRows).
   /// Any number gives the same answers: a let-go row is made again from the same parts.
   void setHeldRows(int rows);
@@ -106,7 +109,8 @@ class TorchGuide : public Guide {
   std::map<int, Window> windows_;                ///< rows computed from their parent's, and where they differ
   bool incremental_ = false;                     ///< a "crop" CNN on a view and grid its reach fits
   std::optional<WindowCache> window_cache_;      ///< a "windows" CNN: the episode's distinct windows
-  at::Tensor window_cells_;                      ///< (rows of window_cache_, C'): each window's cell features
+  at::Tensor window_cells_;                      ///< (rows of window_cache_, C'): each window's cell features (a view of window_table_)
+  at::Tensor window_table_;                      ///< their storage, of doubling capacity
   std::vector<int32_t> cell_rows_;               ///< one view's cells' rows in window_cache_
   std::vector<std::vector<int32_t>> row_cells_;  ///< a "windows" CNN: per arrangement, its cells' rows
   std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
@@ -123,7 +127,19 @@ class TorchGuide : public Guide {
   std::list<int> lru_;                           ///< rows that can be let go, held whole, the most recently used first
   std::unordered_map<int, std::list<int>::iterator> lru_pos_;  ///< where each held row is in lru_
   std::vector<uint8_t> image_;                   ///< the scene view buffer
+  std::optional<SceneRenderer> renderer_;        ///< the scene views, over their fixed part painted once
   at::Tensor fovea_image_;                       ///< (1, S, S, 3) uint8: the fovea, rendered in place per node
+  /// A fovea seen before, and its features: the same bytes give the same features, and a node
+  /// far from every object sees only the floor and its own fingers (a few images for a tree).
+  struct FoveaSeen {
+    std::vector<uint8_t> image;                  ///< its bytes
+    at::Tensor features;                         ///< (1, C)
+  };
+  std::unordered_map<uint64_t, std::vector<FoveaSeen>> fovea_seen_;  ///< by a hash of the bytes
+  std::list<uint64_t> fovea_order_;              ///< the hashes in the order first seen (one per image)
+  /// Fovea images kept at most (about 12 KB each): a hit is exact, so the bound costs only misses.
+  static constexpr size_t kFoveaKept = 256;
+  int fovea_hits_ = 0, fovea_runs_ = 0;         ///< lookups that found their image, and CNN runs
   at::Tensor ones_;                              ///< (G*G,) ones, for the hidden state's outer product
   at::Tensor scratch_;                           ///< (A, G*G): each word's attention pre-activation, reused
 };

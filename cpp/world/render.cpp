@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 #include "world/errors.h"
@@ -45,6 +46,12 @@ class ScenePainter {
   }
 
   void paint() {
+    paintFixed();
+    paintMovable();
+  }
+
+  /// What no state moves: the floor, walls, obstacles, the door (per door state) and its button.
+  void paintFixed() {
     c_.clear(kOutside);
     const AABB& b = m_.bounds;
     c_.fillConvex({{b.xmin, b.ymin}, {b.xmax, b.ymin}, {b.xmax, b.ymax}, {b.xmin, b.ymax}}, kFloor);
@@ -60,6 +67,10 @@ class ScenePainter {
       shape(orientedBox(m_.door->button, kButtonSize, kButtonSize, 0.0),
             s_.door_open ? kButtonPressed : kButtonIdle);
     }
+  }
+
+  /// What states move, over the fixed part: lids, objects, what is held, the robot.
+  void paintMovable() {
     // Lids lying on the floor, then objects, then what is held, then the robot on top.
     for (size_t i = 0; i < m_.objects.size(); ++i)
       if (s_.objects[i].lid == Lid::Off && !isHeld(i, true)) lid(i, s_.objects[i].lid_pose);
@@ -182,13 +193,40 @@ SceneSpec::Frame SceneSpec::frame(const World& world) const {
   return {0.5 * (b.xmin + b.xmax), 0.5 * (b.ymin + b.ymax)};
 }
 
-void renderScene(const World& world, const WorldState& s, const SceneSpec& spec, uint8_t* out) {
+namespace {
+
+/// A canvas on `out` in the scene view's frame: north up, the map's centre at the image's centre
+/// (col = half + k (x - cx), row = half - k (y - cy)).
+Canvas sceneCanvas(const World& world, const SceneSpec& spec, uint8_t* out) {
   const SceneSpec::Frame f = spec.frame(world);
   Canvas canvas(out, spec.size, spec.size);
   const double k = spec.px_per_m, half = 0.5 * spec.size;
-  // North up, the map's centre at the image's centre: col = half + k (x - cx), row = half - k (y - cy).
   canvas.setTransform(k, 0, half - k * f.cx, 0, -k, half + k * f.cy);
+  return canvas;
+}
+
+}  // namespace
+
+void renderScene(const World& world, const WorldState& s, const SceneSpec& spec, uint8_t* out) {
+  Canvas canvas = sceneCanvas(world, spec, out);
   ScenePainter(canvas, world, s, false, false).paint();
+}
+
+SceneRenderer::SceneRenderer(const World& world, const SceneSpec& spec) : world_(world), spec_(spec) {
+  spec_.frame(world_);  // (a map that does not fit is named here, as renderScene names it)
+}
+
+void SceneRenderer::render(const WorldState& s, uint8_t* out) {
+  std::vector<uint8_t>& fixed = fixed_[s.door_open ? 1 : 0];
+  const size_t bytes = static_cast<size_t>(spec_.size) * spec_.size * 3;
+  if (fixed.empty()) {
+    fixed.resize(bytes);
+    Canvas canvas = sceneCanvas(world_, spec_, fixed.data());
+    ScenePainter(canvas, world_, s, false, false).paintFixed();
+  }
+  std::memcpy(out, fixed.data(), bytes);
+  Canvas canvas = sceneCanvas(world_, spec_, out);
+  ScenePainter(canvas, world_, s, false, false).paintMovable();
 }
 
 std::string sceneKey(const WorldState& s) {

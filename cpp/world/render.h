@@ -2,6 +2,7 @@
 // Both paint the same scene with the same colours, so a render explains an observation.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -40,6 +41,22 @@ std::string sceneKey(const WorldState& s);
 
 /// Renders the scene view of `s` into `out` (size*size*3 bytes, row-major RGB).
 void renderScene(const World& world, const WorldState& s, const SceneSpec& spec, uint8_t* out);
+
+/// renderScene for many states of one world: the view's fixed part (the floor, walls, obstacles,
+/// the door and its button, for each door state) painted once and copied, the objects painted
+/// over it; the same bytes as renderScene, at a fraction of its cost (most of a view is floor).
+class SceneRenderer {
+ public:
+  /// `world` must outlive the renderer; throws InputError if the map does not fit the view.
+  SceneRenderer(const World& world, const SceneSpec& spec);
+  /// The scene view of `s` into `out` (size*size*3 bytes), as renderScene(world, s, spec, out).
+  void render(const WorldState& s, uint8_t* out);
+
+ private:
+  const World& world_;                          ///< the world whose states it renders (not owned)
+  SceneSpec spec_;                              ///< the view's size and scale
+  std::array<std::vector<uint8_t>, 2> fixed_;   ///< the fixed part, by door state (door open: 1), once needed
+};
 
 /// Proprioception: [opening / kMaxOpening, 1 if holding something else 0].
 std::array<float, 2> proprioception(const WorldState& s);

@@ -135,6 +135,10 @@ def test_arrangements_let_go_and_pasted_together_again_grow_the_same_tree(export
                 guide.held_rows = held
             trees.append(_core.plan(world, ep["tree"], guide, 300, 1, record_nodes=True))
             assert guide.arrangements > 10
+            # A fovea image seen before reuses its features (the Python guide runs the CNN on every
+            # node: the trees below are equal all the same); every node's fovea is one or the other.
+            assert guide.fovea_runs > 0 and guide.fovea_hits > 0
+            assert guide.fovea_runs + guide.fovea_hits == len(trees[-1]["node_outputs"])
         with torch.no_grad():
             py = _core.plan(world, ep["tree"], SceneModelGuide(net, ep["tree"], world), 300, 1, record_nodes=True)
     finally:
