@@ -102,6 +102,7 @@ if(LANGRRT_WITH_TORCH)
   find_package(Torch REQUIRED CONFIG)
   get_filename_component(TORCH_LIB_DIR "${TORCH_LIBRARY}" DIRECTORY)
   add_library(langrrt_torchscript STATIC
+    cpp/torchscript/direct_modules.cpp
     cpp/torchscript/lexicon.cpp
     cpp/torchscript/torch_guide.cpp
   )

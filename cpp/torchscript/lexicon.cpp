@@ -194,9 +194,10 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     if (fovea_size < 8 || fovea_size > 1024 || !(fovea_extent > 0) || fovea_channels < 1)
       throw InputError(where + ": size 8 to 1024 px, a positive extent and channels expected");
     const std::string path = field<std::string>(fov, "module", where);
-    fovea_ = submodule(path, "fovea module");
-    const at::Tensor f = probeView(fovea_, fovea_size, file_ + ": " + path, "fovea");
+    torch::jit::Module module = submodule(path, "fovea module");
+    const at::Tensor f = probeView(module, fovea_size, file_ + ": " + path, "fovea");
     expectShape(f, {1, fovea_channels}, file_ + ": " + path, "its output");
+    fovea_ = FoveaLayers::of(module, fovea_size, file_ + ": " + path);
   }
 
   // Every word module read and checked here, in the manifest's order.
@@ -214,7 +215,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   }
 
   const Json heads = field<Json>(m, "heads", mfile);
-  auto checkHead = [&](torch::jit::Module& head, const std::string& file) {
+  auto checkHead = [&](torch::jit::Module head, const std::string& file) {
     head.eval();
     if (!head.hasattr("linear") || !head.attr("linear").isModule() || !head.attr("linear").toModule().hasattr("weight") ||
         !head.attr("linear").toModule().attr("weight").isTensor())
@@ -225,19 +226,18 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     if (peak && !head.find_method("peak")) throw InputError(file + ": a peak head without its peak method");
     head_reads_peak = head_reads_peak || peak;
     expectShape(lw, {peak ? 12 : 11, h + 6 + fovea_channels + (peak ? 4 : 0)}, file, "linear.weight");
+    return HeadLayers::of(head, file);
   };
   if (compositional_) {
     const std::string path = field<std::string>(heads, "module", mfile + ": heads");
-    head_ = submodule(path, "proposal head");
-    checkHead(head_, file_ + ": " + path);
+    head_ = checkHead(submodule(path, "proposal head"), file_ + ": " + path);
   } else {
     const Json paths = field<Json>(heads, "modules", mfile + ": heads");
     if (!paths.is_object()) throw InputError(mfile + ": heads: modules: expected an object");
     for (auto it = paths.begin(); it != paths.end(); ++it) {
       if (!it.value().is_string()) throw InputError(mfile + ": heads: modules: " + it.key() + ": expected a module path");
       const std::string path = it.value().get<std::string>();
-      heads_.emplace(it.key(), submodule(path, "proposal head of " + it.key()));
-      checkHead(heads_.at(it.key()), file_ + ": " + path);
+      heads_.emplace(it.key(), checkHead(submodule(path, "proposal head of " + it.key()), file_ + ": " + path));
     }
   }
 }
@@ -293,7 +293,7 @@ WordModule Lexicon::loadWord(const WordEntry& e) const {
   return w;
 }
 
-torch::jit::Module& Lexicon::head(const std::string& word) {
+const HeadLayers& Lexicon::head(const std::string& word) const {
   if (compositional_) return head_;
   auto it = heads_.find(word);
   if (it == heads_.end()) throw InputError(folder + "/manifest.json: heads: no head for '" + word + "'");

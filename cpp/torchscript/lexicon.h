@@ -14,6 +14,7 @@
 #include <torch/script.h>
 
 #include "features/scene_window.h"
+#include "torchscript/direct_modules.h"
 
 namespace langrrt {
 
@@ -59,12 +60,13 @@ class Lexicon {
   bool compositional() const { return compositional_; }
   /// The module a word of the given arity runs (BoW: the word's one module); throws InputError.
   const WordModule& word(const std::string& word, int arity) const;
-  /// The proposal head: the shared one (compositional) or the word's (BoW).
-  torch::jit::Module& head(const std::string& word);
+  /// The proposal head's layers, run in ATen: the shared head's (compositional) or the word's (BoW).
+  const HeadLayers& head(const std::string& word) const;
   torch::jit::Module& cnn() { return cnn_; }
   /// Whether the heads read a fovea (the egocentric view around the fingers) through `fovea()`.
   bool hasFovea() const { return fovea_size > 0; }
-  torch::jit::Module& fovea() { return fovea_; }
+  /// The fovea CNN's layers, run in ATen (where hasFovea()).
+  const FoveaLayers& fovea() const { return fovea_; }
 
   std::string folder;             ///< where it was loaded from
   std::string cnn_name;           ///< the scene CNN (models.cnn.CNNS)
@@ -90,12 +92,12 @@ class Lexicon {
   /// The submodule at dotted `path` in root_, or InputError naming the file, `what` and the path.
   torch::jit::Module submodule(const std::string& path, const std::string& what) const;
   torch::jit::Module cnn_;                     ///< the shared CNN
-  torch::jit::Module fovea_;                   ///< the fovea's CNN (where hasFovea())
+  FoveaLayers fovea_;                          ///< the fovea's CNN (where hasFovea())
   WordModule loadWord(const WordEntry& entry) const;
   std::map<std::string, WordModule> words_;    ///< by "word/arity" (BoW: by word)
   int robot_inputs_ = 0;                       ///< the GRUs' robot-frame inputs beside the features
-  torch::jit::Module head_;                    ///< compositional head
-  std::map<std::string, torch::jit::Module> heads_;  ///< BoW heads by word
+  HeadLayers head_;                            ///< compositional head
+  std::map<std::string, HeadLayers> heads_;    ///< BoW heads by word
 };
 
 }  // namespace langrrt

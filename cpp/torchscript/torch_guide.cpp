@@ -305,38 +305,30 @@ TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s
   Forward out;
   out.hidden = n + rz[1] * (hidden - n);
   const at::Tensor fov = foveaFeatures(s);
-  // The head's inputs: (hidden, centroid, proprioception[, fovea][, peak]) as in head.py; a peak
-  // head's own `peak` gives the soft-argmax of word j's map, turned into the robot's frame here
-  // as the centroid is (Python: SceneNet._forward_one).
-  auto headInputs = [&](torch::jit::Module& head, int j) {
-    std::vector<c10::IValue> in{out.hidden.slice(0, j, j + 1), rel.slice(0, j, j + 1), proprio};
-    const bool peak = lex_->head_reads_peak;
-    if (fov.defined()) in.emplace_back(fov);
-    else if (peak) in.emplace_back(c10::IValue());  // (no fovea: None in its place)
-    if (peak) {
-      const at::Tensor p = head.get_method("peak")({logmaps[j], lex_->cell_offsets}).toTensor();
-      in.emplace_back(at::matmul(p + (centre_ - pose), rot));
-    }
-    return in;
+  // The head on (hidden, centroid, proprioception[, fovea][, peak]) as in head.py; a peak head's
+  // own `peak` gives the soft-argmax of word j's map, turned into the robot's frame here as the
+  // centroid is (Python: SceneNet._forward_one).
+  auto runHead = [&](const HeadLayers& head, int j) {
+    at::Tensor peak;
+    if (head.reads_peak) peak = at::matmul(head.peak(logmaps[j], lex_->cell_offsets) + (centre_ - pose), rot);
+    return head.forward(out.hidden.slice(0, j, j + 1), rel.slice(0, j, j + 1), proprio, fov, peak);
   };
   if (lex_->compositional()) {
-    auto& head = lex_->head("");
-    auto y = head.forward(headInputs(head, w - 1)).toTuple();
-    out.mean = y->elements()[0].toTensor();
-    out.log_std = y->elements()[1].toTensor();
-    out.grip = y->elements()[2].toTensor();
-    out.stop = y->elements()[3].toTensor();
+    auto y = runHead(lex_->head(""), w - 1);
+    out.mean = y[0];
+    out.log_std = y[1];
+    out.grip = y[2];
+    out.stop = y[3];
     return out;
   }
   // BoW: each word's own head, combined as a product of experts.
   std::vector<at::Tensor> ms, ls, gs, ss;
   for (int j = 0; j < w; ++j) {
-    auto& head = lex_->head(plan.words[j]);
-    auto y = head.forward(headInputs(head, j)).toTuple();
-    ms.push_back(y->elements()[0].toTensor());
-    ls.push_back(y->elements()[1].toTensor());
-    gs.push_back(y->elements()[2].toTensor());
-    ss.push_back(y->elements()[3].toTensor());
+    auto y = runHead(lex_->head(plan.words[j]), j);
+    ms.push_back(y[0]);
+    ls.push_back(y[1]);
+    gs.push_back(y[2]);
+    ss.push_back(y[3]);
   }
   const at::Tensor mean = at::cat(ms), log_std = at::cat(ls);
   const at::Tensor prec = at::exp(log_std * -2.0);
@@ -370,7 +362,7 @@ at::Tensor TorchGuide::foveaFeatures(const WorldState& s) {
       return f.features;
     }
   ++fovea_runs_;
-  at::Tensor features = lex_->fovea().forward({fovea_image_}).toTensor();
+  at::Tensor features = lex_->fovea().forward(fovea_image_);
   same.push_back({std::vector<uint8_t>(image, image + bytes), features});
   fovea_order_.push_back(h);
   if (fovea_order_.size() > kFoveaKept) {  // the oldest image goes (its features are made again if seen again)

@@ -266,6 +266,23 @@ def _manifest_edit(change):
     return edit
 
 
+def _edit_code(folder, source, old, new):
+    """The export's scripted code of `source` with `old` replaced (the same length): a module that
+    loads, but computes something else than the C++ guide's ATen replica of it."""
+    import zipfile
+
+    path = folder / "lexicon.pt"
+    edited = folder / "edited.pt"
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(edited, "w", zipfile.ZIP_STORED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename.endswith(source):
+                assert old in data and len(old) == len(new), item.filename
+                data = data.replace(old, new)
+            zout.writestr(item, data)
+    edited.replace(path)
+
+
 def _first_word(m):  # (block/0: the test episode's command uses it)
     return m["lexicon"][0]
 
@@ -284,6 +301,11 @@ CASES = {
     "shapes disagree": (_manifest_edit(lambda m: m.update(hidden=32)), "has shape"),
     "not a module": (lambda f: (f / "lexicon.pt").write_text("junk"), "lexicon.pt: not a TorchScript module"),
     "a word that is no word module": (_manifest_edit(lambda m: _first_word(m).update(module="head")), "not a word module"),
+    "a head unlike this build's": (lambda f: _edit_code(f, "models/head.py", b"torch.select(torch.slice(y), 1, 9)",
+                                                      b"torch.select(torch.slice(y), 1, 8)"),
+                                   "not the proposal head this build runs"),
+    "a fovea CNN unlike this build's": (lambda f: _edit_code(f, "models/cnn.py", b"x6 = torch.relu(",
+                                                             b"x6 = torch.tanh("), "not the fovea CNN this build runs"),
     "a head that is no module": (_manifest_edit(lambda m: m["heads"].update(module="words")), "not a proposal head"),
     "no CNN geometry": (_manifest_edit(lambda m: m.pop("cnn_geometry")), "cnn_geometry"),
     "an unknown CNN geometry": (_manifest_edit(lambda m: m["cnn_geometry"].update(kind="tiles")),
