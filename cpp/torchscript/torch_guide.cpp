@@ -154,7 +154,7 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
   if (window_cache_) row_cells_.push_back(cell_rows_);
   const int row = static_cast<int>(features_.size()) - 1;
   if (w) windows_[row] = {parent, w->i0, w->i1, w->j0, w->j1};
-  if (w || window_cache_) touch(row);  // held in full while it is among the recently used
+  if (lettable(row)) touch(row);  // held in full while it is among the recently used
   rows_.emplace(std::move(key), row);
   return row;
 }

@@ -374,6 +374,8 @@ def bench_torchscript(quick: bool = False) -> dict:
 
 #: Tree sizes at which `bench_scaling` times a node and weighs the process (quick: the test's).
 SCALING_NODES, SCALING_NODES_QUICK = (500, 2000, 8000), (50, 200)
+#: One-node runs whose median is the start-up figure (quick: the test's).
+STARTUP_RUNS, STARTUP_RUNS_QUICK = 7, 3
 #: What `bench_scaling` runs langrrt-plan as: the shipped model's guide, and the two baselines.
 SCALING_PLANNERS = ("model", "oracle", "rrt")
 
@@ -433,8 +435,11 @@ def bench_scaling(quick: bool = False) -> dict:
                 r, _, mb = _plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
                 per_node.append(round(1e3 * r["seconds"] / max(r["nodes"], 1), 4))
                 memory.append(round(mb, 1))
-            starts = sorted(_plan_process(exe, ["--episode", str(ep), "--nodes", "1", *how])[1] for _ in range(3))
-            out[planner] = {"ms_per_node": per_node, "peak_mb": memory, "startup_s": round(starts[1], 4)}
+            # The median of STARTUP_RUNS one-node runs: a process start on a shared host varies by a
+            # tenth of a second from run to run.
+            runs = STARTUP_RUNS_QUICK if quick else STARTUP_RUNS
+            starts = sorted(_plan_process(exe, ["--episode", str(ep), "--nodes", "1", *how])[1] for _ in range(runs))
+            out[planner] = {"ms_per_node": per_node, "peak_mb": memory, "startup_s": round(starts[runs // 2], 4)}
     return out
 
 
