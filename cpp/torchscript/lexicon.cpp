@@ -41,10 +41,10 @@ torch::jit::Module loadModule(const fs::path& path, const std::string& what) {
 at::Tensor attrTensor(const torch::jit::Module& m, const std::string& sub, const std::string& name,
                       const std::string& file) {
   // (hasattr, not a caught c10::Error: a missing attribute's error is not always one)
-  const bool in_sub = sub.empty() || (m.hasattr(sub) && m.attr(sub).isModule());
-  const torch::jit::Module s = !in_sub ? m : sub.empty() ? m : m.attr(sub).toModule();
-  if (!in_sub || !s.hasattr(name) || !s.attr(name).isTensor())
-    throw InputError(file + ": not a word module (no " + (sub.empty() ? "" : sub + ".") + name + ")");
+  const std::string what = file + ": not a word module (no " + (sub.empty() ? "" : sub + ".") + name + ")";
+  if (!sub.empty() && !(m.hasattr(sub) && m.attr(sub).isModule())) throw InputError(what);
+  const torch::jit::Module s = sub.empty() ? m : m.attr(sub).toModule();
+  if (!s.hasattr(name) || !s.attr(name).isTensor()) throw InputError(what);
   return s.attr(name).toTensor().detach();
 }
 
@@ -224,7 +224,6 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     // A peak head (head.py, readout "peak") reads four more inputs and has a second gain.
     const bool peak = head.hasattr("reads_peak") && head.attr("reads_peak").toBool();
     if (peak && !head.find_method("peak")) throw InputError(file + ": a peak head without its peak method");
-    head_reads_peak = head_reads_peak || peak;
     expectShape(lw, {peak ? 12 : 11, h + 6 + fovea_channels + (peak ? 4 : 0)}, file, "linear.weight");
     return HeadLayers::of(head, file);
   };

@@ -83,7 +83,6 @@ class Lexicon {
   int fovea_size = 0;             ///< the fovea's pixels a side (0: the heads read none)
   double fovea_extent = 0.0;      ///< the fovea's metres across
   int fovea_channels = 0;         ///< the fovea CNN's features, the heads' extra inputs
-  bool head_reads_peak = false;   ///< whether the heads read their map's peak (head.py's "peak" readout)
 
  private:
   bool compositional_ = true;                  ///< architecture: compositional or BoW
