@@ -8,7 +8,7 @@ grew the same trees (the returned path and stop probability to the last bit).
 Each side is BINARY:MODEL (a model or export folder that binary reads). A shared host's speed
 drifts by tens of percent within minutes, so figures from two separate `langrrt bench` runs do not
 compare; a ratio taken pair by pair does. Episodes: `--episodes DIR` (every *.json), or the
-bench's (`--count` test episodes of seed 13, written to a temporary folder). Prints one line per
+bench's plan episodes (`--count` of them, written to a temporary folder). Prints one line per
 figure; `--json-out` writes them.
 """
 
@@ -17,10 +17,8 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 
@@ -34,17 +32,18 @@ def _side(text: str) -> tuple[str, str]:
 
 
 def _plan(side: tuple[str, str], episode: Path, nodes: int, seed: int) -> tuple[dict, float]:
-    """One plan: its JSON result and the process's wall seconds."""
+    """One plan (langrrt bench's runner): its JSON result and the process's wall seconds; a plan
+    that fails is named in one line, status 2."""
+    from langrrt.evaluation.bench import plan_process
+
     binary, model = side
-    t0 = time.perf_counter()
-    r = subprocess.run([binary, "--episode", str(episode), "--model", model, "--nodes", str(nodes),
-                        "--seed", str(seed), "--json"], capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if r.returncode != 0:
-        why = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit status {r.returncode}"
-        print(f"error: {binary} --model {model}: {why}", file=sys.stderr)
-        raise SystemExit(2)
-    return json.loads(r.stdout), wall
+    try:
+        result, wall, _ = plan_process(binary, ["--episode", str(episode), "--model", model, "--nodes", str(nodes),
+                                                 "--seed", str(seed)])
+    except RuntimeError as e:
+        print(f"error: {str(e).strip().splitlines()[-1]}", file=sys.stderr)
+        raise SystemExit(2) from None
+    return result, wall
 
 
 def pair(a, b, episodes: list[Path], nodes: int, seed: int, rounds: int, startup_runs: int) -> dict:
@@ -76,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--a", type=_side, required=True, help="BINARY:MODEL, the build measured")
     p.add_argument("--b", type=_side, required=True, help="BINARY:MODEL, its baseline")
     p.add_argument("--episodes", type=Path, help="a folder of episode JSON (default: the bench's)")
-    p.add_argument("--count", type=int, default=12, help="the bench's test episodes (seed 13) when no --episodes")
+    p.add_argument("--count", type=int, default=12, help="the bench's plan episodes when no --episodes")
     p.add_argument("--nodes", type=int, default=500)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--rounds", type=int, default=2, help="plans of each episode by each side")
@@ -91,12 +90,11 @@ def main(argv: list[str] | None = None) -> int:
             if not episodes:
                 p.error(f"--episodes: {a.episodes}: no episode files (*.json)")
         else:
-            from langrrt.episodes.scenario import generate_episode
+            from langrrt.evaluation.bench import PLAN_SEED, plan_episodes
 
-            episodes = []
-            for i in range(a.count):
-                episodes.append(Path(tmp) / f"test-s13-{i:05d}.json")
-                episodes[-1].write_text(json.dumps(generate_episode("test", 13, i)))
+            episodes = [Path(tmp) / f"test-s{PLAN_SEED}-{i:05d}.json" for i in range(a.count)]
+            for path, ep in zip(episodes, plan_episodes(a.count)):
+                path.write_text(json.dumps(ep))
         r = pair(a.a, a.b, episodes, a.nodes, a.seed, a.rounds, a.startup_runs)
     for key, value in r.items():
         print(f"{key}: {value}")

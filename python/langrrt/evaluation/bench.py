@@ -329,13 +329,23 @@ def bench_ranks(seconds: float = 1.0, quick: bool = False) -> dict:
             "ranks_workload": {"demonstrations": count, "batch": 16, "threads_per_rank": 1, "backend": "gloo"}}
 
 
+#: The plan figures' episodes: the test split's episodes of this seed, the first PLAN_EPISODES of them.
+PLAN_SEED, PLAN_EPISODES, PLAN_EPISODES_QUICK = 13, 12, 2
+
+
+def plan_episodes(count: int) -> list[dict]:
+    """The first `count` episodes the plan figures are measured on (test split, PLAN_SEED)."""
+    from ..episodes.scenario import generate_episode
+
+    return [generate_episode("test", PLAN_SEED, i) for i in range(count)]
+
+
 def bench_torchscript(quick: bool = False) -> dict:
     """A 500-node plan with the default model through the C++ TorchScript guide (langrrt._torch,
     what langrrt-plan runs) against the Python guide, on the same episodes and one core: seconds
     per plan (median, mean, most) and the ratio of the medians. Empty if the export or _torch is missing."""
     import torch
 
-    from ..episodes.scenario import generate_episode
     from ..models.export import fresh_export
     from ..planning.plan import default_model, plan, torch_available
 
@@ -345,7 +355,7 @@ def bench_torchscript(quick: bool = False) -> dict:
         return {}
     if not torch_available() or fresh_export(model) is None:
         return {}
-    eps = [generate_episode("test", 13, i) for i in range(2 if quick else 12)]
+    eps = plan_episodes(PLAN_EPISODES_QUICK if quick else PLAN_EPISODES)
     nodes = 100 if quick else 500
     threads = torch.get_num_threads()
     times: dict[str, list[float]] = {"torchscript": [], "python": [], "oracle": []}
@@ -369,7 +379,7 @@ def bench_torchscript(quick: bool = False) -> dict:
             "plan_cpp_s_mean": round(float(np.mean(times["torchscript"])), 4),
             "plan_cpp_s_max": round(float(np.max(times["torchscript"])), 4),
             "plan_oracle_s": round(med["oracle"], 4), "plan_oracle_s_max": round(float(np.max(times["oracle"])), 4),
-            "plan_workload": {"episodes": len(eps), "split": "test", "seed": 13, "nodes": nodes, "threads": 1}}
+            "plan_workload": {"episodes": len(eps), "split": "test", "seed": PLAN_SEED, "nodes": nodes, "threads": 1}}
 
 
 #: Tree sizes at which `bench_scaling` times a node and weighs the process (quick: the test's).
@@ -389,7 +399,7 @@ def plan_executable() -> str | None:
     return str(exe) if exe.exists() else shutil.which("langrrt-plan")
 
 
-def _plan_process(exe: str, args: list[str]) -> tuple[dict, float, float]:
+def plan_process(exe: str, args: list[str]) -> tuple[dict, float, float]:
     """langrrt-plan run once: (its JSON line, wall seconds, its peak resident memory in MB, as it
     reports it: a child's rusage would count the memory of this process it was forked from)."""
     import json
@@ -412,7 +422,6 @@ def bench_scaling(quick: bool = False) -> dict:
     Empty if langrrt-plan or the export is missing."""
     import json
 
-    from ..episodes.scenario import generate_episode
     from ..models.export import fresh_export
     from ..planning.plan import default_model
 
@@ -426,19 +435,19 @@ def bench_scaling(quick: bool = False) -> dict:
     sizes = SCALING_NODES_QUICK if quick else SCALING_NODES
     with tempfile.TemporaryDirectory() as tmp:
         ep = Path(tmp) / "episode.json"
-        ep.write_text(json.dumps(generate_episode("test", 13, 0)))
-        out: dict = {"nodes": list(sizes), "episode": {"split": "test", "seed": 13, "index": 0}}
+        ep.write_text(json.dumps(plan_episodes(1)[0]))
+        out: dict = {"nodes": list(sizes), "episode": {"split": "test", "seed": PLAN_SEED, "index": 0}}
         for planner in SCALING_PLANNERS:
             how = ["--model", model] if planner == "model" else ["--planner", planner]
             per_node, memory = [], []
             for n in sizes:
-                r, _, mb = _plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
+                r, _, mb = plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
                 per_node.append(round(1e3 * r["seconds"] / max(r["nodes"], 1), 4))
                 memory.append(round(mb, 1))
             # The median of STARTUP_RUNS one-node runs: a process start on a shared host varies by a
             # tenth of a second from run to run.
             runs = STARTUP_RUNS_QUICK if quick else STARTUP_RUNS
-            starts = sorted(_plan_process(exe, ["--episode", str(ep), "--nodes", "1", *how])[1] for _ in range(runs))
+            starts = sorted(plan_process(exe, ["--episode", str(ep), "--nodes", "1", *how])[1] for _ in range(runs))
             out[planner] = {"ms_per_node": per_node, "peak_mb": memory, "startup_s": round(starts[runs // 2], 4)}
     return out
 
