@@ -33,6 +33,11 @@ RECIPE = ["--cnn", "sparse", "--word-scene", "leaves", "--fovea", "--head", "pea
           "--epochs-recurrent", "3", "--epochs2", "3", "--grip-weight", "5", "--threads", "1", "--quiet"]
 
 
+def _recipe(flag: str) -> str:
+    """The value RECIPE gives `flag`."""
+    return RECIPE[RECIPE.index(flag) + 1]
+
+
 def _langrrt(*args: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "langrrt", *args])
 
@@ -67,7 +72,7 @@ def train_shots(a, out: Path, bases: dict) -> dict:
                 frames, recurrent = a.shot_epochs
                 procs.append(_langrrt("train", "--data", a.data, "--out", str(folder), "--new-word", a.word,
                                       "--from", str(base), "--limit", str(n), "--epochs-frames", str(frames),
-                                      "--epochs-recurrent", str(recurrent), "--grip-weight", "5", "--threads", "1",
+                                      "--epochs-recurrent", str(recurrent), "--grip-weight", _recipe("--grip-weight"), "--threads", "1",
                                       "--minutes", str(a.shot_minutes), "--quiet"))
         _wait(procs)  # the two architectures at once, one thread each
     return models
@@ -160,8 +165,9 @@ def main(argv=None) -> int:
     p.add_argument("--base-minutes", type=float, default=60.0)
     p.add_argument("--shots", default="10,30,100")
     p.add_argument("--shot-minutes", type=float, default=10.0, help="budget of each few-shot training")
-    p.add_argument("--shot-epochs", default="12,3", metavar="FRAMES,RECURRENT",
-                   help="epochs of each few-shot training's frames and recurrent stages (the shipped recipe's: 12,3)")
+    p.add_argument("--shot-epochs", default=f"{_recipe('--epochs-frames')},{_recipe('--epochs-recurrent')}",
+                   metavar="FRAMES,RECURRENT",
+                   help="epochs of each few-shot training's frames and recurrent stages (default: the shipped recipe's)")
     p.add_argument("--full", action="append", default=[], metavar="ARCH=DIR",
                    help="a model trained on every demonstration, as a reference row (e.g. compositional=export/default)")
     p.add_argument("--count", type=int, default=60, help="test episodes per column that use the word")
