@@ -104,10 +104,13 @@ if(LANGRRT_WITH_TORCH)
   add_library(langrrt_torchscript STATIC
     cpp/torchscript/direct_modules.cpp
     cpp/torchscript/lexicon.cpp
+    cpp/torchscript/node_kernels.cpp
     cpp/torchscript/torch_guide.cpp
   )
   target_link_libraries(langrrt_torchscript PUBLIC langrrt_planner langrrt_features ${TORCH_LIBRARIES})
   target_compile_options(langrrt_torchscript PRIVATE -Wall -O2)
+  # The per-node loops: -O3 vectorises them (at the baseline flags: SSE2, no FMA, one result on every x86-64 CPU).
+  set_source_files_properties(cpp/torchscript/node_kernels.cpp PROPERTIES COMPILE_OPTIONS "-O3")
   add_executable(langrrt-plan cpp/tools/langrrt_plan.cpp)
   find_package(PNG REQUIRED)
   # jemalloc (Debian's libjemalloc-dev) as the planner's malloc: glibc's heap fragments under a

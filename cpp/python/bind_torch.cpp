@@ -7,9 +7,17 @@
 #include "torchscript/lexicon.h"
 #include "torchscript/torch_guide.h"
 #include "world/errors.h"
+#include "world/robot.h"
 
 namespace py = pybind11;
 using namespace langrrt;
+
+namespace {
+/// A guide state of the C++ guide, opaque to Python.
+struct NodeState {
+  GuideState state;
+};
+}  // namespace
 
 PYBIND11_MODULE(_torch, m) {
   m.doc() = "The exported lexicon (TorchScript) and the C++ guide that runs it.";
@@ -25,6 +33,8 @@ PYBIND11_MODULE(_torch, m) {
       PyErr_SetString(PyExc_RuntimeError, ("libtorch: " + msg.substr(0, msg.find('\n'))).c_str());
     }
   });
+
+  py::class_<NodeState>(m, "NodeState", "A node's state in the C++ guide (what `answer` takes as a parent)");
 
   py::class_<Lexicon, std::shared_ptr<Lexicon>>(m, "Lexicon", "An export folder's modules, loaded and checked.")
       .def(py::init([](const std::string& folder) {
@@ -45,5 +55,40 @@ PYBIND11_MODULE(_torch, m) {
       .def_property_readonly("fovea_hits", &TorchGuide::foveaHits,
                              "nodes whose fovea image had been seen before (its features reused, not run again)")
       .def_property("held_rows", &TorchGuide::heldRows, &TorchGuide::setHeldRows,
-                    "arrangements computed from a parent's held whole at once (the rest keep their parts)");
+                    "arrangements computed from a parent's held whole at once (the rest keep their parts)")
+      .def(
+          "answer",
+          [](TorchGuide& g, const py::list& queries) {
+            // The planner's call, from Python: each query (parent's NodeState or None, move
+            // (forward, lateral, turn, gripper), clause, State), each answer (NodeState, stop,
+            // likelihood, confidence, (mean, stddev, gripper)).
+            std::vector<GuideState> parents(queries.size());
+            std::vector<WorldState> states(queries.size());
+            std::vector<GuideQuery> batch(queries.size());
+            for (size_t i = 0; i < queries.size(); ++i) {
+              const py::tuple q = queries[i].cast<py::tuple>();
+              if (q.size() != 4) throw InputError("answer: each query must be (parent, move, clause, state)");
+              if (!q[0].is_none()) parents[i] = q[0].cast<const NodeState&>().state;
+              const py::tuple mv = q[1].cast<py::tuple>();
+              const std::string grip = mv[3].cast<std::string>();
+              batch[i].move = {mv[0].cast<double>(), mv[1].cast<double>(), mv[2].cast<double>(),
+                               grip == "open" ? Gripper::Open : grip == "close" ? Gripper::Close : Gripper::Keep};
+              batch[i].clause = q[2].cast<int>();
+              states[i] = q[3].cast<WorldState>();
+              batch[i].parent = parents[i] ? &parents[i] : nullptr;
+              batch[i].state = &states[i];
+            }
+            std::vector<GuideOutput> out;
+            {
+              py::gil_scoped_release release;
+              g.evaluate(batch, out);
+            }
+            py::list answers;
+            for (const GuideOutput& o : out)
+              answers.append(py::make_tuple(NodeState{o.state}, o.stop, o.likelihood, o.confidence,
+                                            py::make_tuple(o.proposal.mean, o.proposal.stddev, o.proposal.gripper)));
+            return answers;
+          },
+          py::arg("queries"),
+          "Answers queries as the planner asks them (for checking it against another guide on the same tree)");
 }

@@ -1,6 +1,8 @@
 #include "torchscript/direct_modules.h"
 
 #include <cmath>
+#include <cstring>
+#include <sstream>
 #include <vector>
 
 #include "world/errors.h"
@@ -24,17 +26,29 @@ at::Tensor layer(const torch::jit::Module& m, const std::string& sub, const std:
   return attribute(s, name, &c10::IValue::isTensor, file, what + " (" + sub + ")").toTensor().detach();
 }
 
+std::string shapeOf(const at::Tensor& t) {
+  std::ostringstream os;
+  os << t.sizes();
+  return os.str();
+}
+
 /// Fixed, unremarkable probe values (1, n): no two alike, of both signs.
 at::Tensor probe(int64_t n, double scale) { return at::linspace(-scale, 1.3 * scale, n, at::kFloat).view({1, n}); }
 
-/// CentroidHead._bearing: a place in the robot frame (B, 2) -> its unit direction, its distance
-/// and its bearing, each (B, 1).
-std::array<at::Tensor, 4> bearing(const at::Tensor& point, double step, double coord_scale) {
-  const at::Tensor fwd = point.select(1, 0), left = point.select(1, 1);
-  const at::Tensor dist = at::sqrt(fwd * fwd + left * left + step * step);
-  const at::Tensor angle = at::atan2(left, fwd);
-  return {(fwd / dist).unsqueeze(1), (left / dist).unsqueeze(1), dist.unsqueeze(1) / coord_scale,
-          angle.unsqueeze(1) / M_PI};
+/// CentroidHead._bearing: a place in the robot frame -> its unit direction, its distance and its
+/// bearing (4 floats).
+void bearing(const float* point, double step, double coord_scale, float* out) {
+  const float fwd = point[0], left = point[1];
+  const float dist = std::sqrt(fwd * fwd + left * left + static_cast<float>(step * step));
+  out[0] = fwd / dist;
+  out[1] = left / dist;
+  out[2] = dist / static_cast<float>(coord_scale);
+  out[3] = std::atan2(left, fwd) / static_cast<float>(M_PI);
+}
+
+/// Whether every element of a and b agrees to `tol` (absolute, or relative where larger).
+bool near(const at::Tensor& a, const at::Tensor& b, double tol) {
+  return a.sizes() == b.sizes() && at::allclose(a, b, tol, tol);
 }
 
 }  // namespace
@@ -42,29 +56,45 @@ std::array<at::Tensor, 4> bearing(const at::Tensor& point, double step, double c
 HeadLayers HeadLayers::of(torch::jit::Module& head, const std::string& file) {
   const std::string what = "a proposal head";
   HeadLayers l;
-  l.weight = layer(head, "linear", "weight", file, what);
-  l.bias = layer(head, "linear", "bias", file, what);
+  const at::Tensor weight = layer(head, "linear", "weight", file, what).contiguous();
+  const at::Tensor bias = layer(head, "linear", "bias", file, what).contiguous();
+  if (weight.dim() != 2 || bias.dim() != 1 || bias.size(0) != weight.size(0) || weight.size(0) > kMaxOutputs ||
+      weight.size(1) > kMaxInputs)
+    throw InputError(file + ": not " + what + " (linear.weight has shape " + shapeOf(weight) + ")");
   l.step = attribute(head, "step", &c10::IValue::isDouble, file, what).toDouble();
   l.coord_scale = attribute(head, "coord_scale", &c10::IValue::isDouble, file, what).toDouble();
   l.fovea = static_cast<int>(attribute(head, "fovea", &c10::IValue::isInt, file, what).toInt());
   l.reads_peak = attribute(head, "reads_peak", &c10::IValue::isBool, file, what).toBool();
-  l.log_temperature = attribute(head, "log_temperature", &c10::IValue::isTensor, file, what).toTensor().detach();
-  // The same bits as its scripted forward and peak, on a probe, or this build does not run it.
+  const at::Tensor log_t = attribute(head, "log_temperature", &c10::IValue::isTensor, file, what).toTensor().detach();
+  l.temperature = log_t.exp().item<float>();
+  l.hidden = static_cast<int>(weight.size(1)) - 6 - l.fovea - (l.reads_peak ? 4 : 0);
+  if (l.hidden < 1 || weight.size(0) < (l.reads_peak ? 12 : 11))
+    throw InputError(file + ": not " + what + " (linear.weight too narrow)");
+  l.linear = kernels::Affine(weight.data_ptr<float>(), bias.data_ptr<float>(), static_cast<int>(weight.size(0)),
+                             static_cast<int>(weight.size(1)));
+  // Its scripted forward's answers on a probe, or this build does not run it.
   c10::InferenceMode guard;
-  const int64_t hidden = l.weight.size(1) - 6 - l.fovea - (l.reads_peak ? 4 : 0);
-  if (hidden < 1) throw InputError(file + ": not " + what + " (linear.weight too narrow)");
-  const at::Tensor h = probe(hidden, 0.7), centroid = probe(2, 1.5), proprio = probe(2, 0.4);
+  const at::Tensor h = probe(l.hidden, 0.7), centroid = probe(2, 1.5), proprio = probe(2, 0.4);
   const at::Tensor fovea = l.fovea > 0 ? probe(l.fovea, 0.9) : at::Tensor(), peak = l.reads_peak ? probe(2, 2.1) : at::Tensor();
   std::vector<c10::IValue> in{h, centroid, proprio, fovea.defined() ? c10::IValue(fovea) : c10::IValue()};
   if (peak.defined()) in.emplace_back(peak);
   bool same = true;
   try {
     const auto scripted = head.forward(in).toTuple();
-    const auto mine = l.forward(h, centroid, proprio, fovea, peak);
-    for (size_t i = 0; i < mine.size(); ++i) same = same && at::equal(mine[i], scripted->elements()[i].toTensor());
+    float out[10];
+    l.forward(h.data_ptr<float>(), centroid.data_ptr<float>(), proprio.data_ptr<float>(),
+              fovea.defined() ? fovea.data_ptr<float>() : nullptr, peak.defined() ? peak.data_ptr<float>() : nullptr, out);
+    const at::Tensor mine = at::from_blob(out, {10}, at::kFloat);
+    const auto& e = scripted->elements();
+    const at::Tensor theirs = at::cat({e[0].toTensor().view({3}), e[1].toTensor().view({3}), e[2].toTensor().view({3}),
+                                       e[3].toTensor().view({1})});
+    same = near(mine, theirs, 1e-4);
     if (l.reads_peak) {
       const at::Tensor logmap = at::log_softmax(probe(16, 3.0), 1), offsets = probe(32, 4.0).view({16, 2});
-      same = same && at::equal(l.peak(logmap, offsets), head.get_method("peak")({logmap, offsets}).toTensor());
+      const at::Tensor xs = offsets.select(1, 0).contiguous(), ys = offsets.select(1, 1).contiguous();
+      float tmp[16], pk[2];
+      l.peak(logmap.data_ptr<float>(), xs.data_ptr<float>(), ys.data_ptr<float>(), 16, tmp, pk);
+      same = same && near(at::from_blob(pk, {1, 2}, at::kFloat), head.get_method("peak")({logmap, offsets}).toTensor(), 1e-4);
     }
   } catch (const std::exception& e) {
     const std::string msg = e.what();
@@ -74,43 +104,56 @@ HeadLayers HeadLayers::of(torch::jit::Module& head, const std::string& file) {
   return l;
 }
 
-std::array<at::Tensor, 4> HeadLayers::forward(const at::Tensor& h, const at::Tensor& centroid, const at::Tensor& proprio,
-                                              const at::Tensor& fovea, const at::Tensor& peak) const {
-  const auto at = bearing(centroid, step, coord_scale);
-  std::vector<at::Tensor> parts{h, at[0], at[1], at[2], at[3], proprio};
-  if (this->fovea > 0) parts.push_back(fovea);
-  std::array<at::Tensor, 4> to_peak;
-  if (reads_peak) {
-    to_peak = bearing(peak, step, coord_scale);
-    parts.insert(parts.end(), to_peak.begin(), to_peak.end());
+void HeadLayers::forward(const float* h, const float* centroid, const float* proprio, const float* fovea_in,
+                         const float* peak_in, float out[10]) const {
+  // (h, bearing of the centroid, proprioception[, fovea][, bearing of the peak]) -> the linear layer.
+  float x[kMaxInputs], y[kMaxOutputs];
+  std::copy(h, h + hidden, x);
+  float* at = x + hidden;
+  bearing(centroid, step, coord_scale, at);
+  x[hidden + 4] = proprio[0];
+  x[hidden + 5] = proprio[1];
+  if (fovea > 0) std::copy(fovea_in, fovea_in + fovea, x + hidden + 6);
+  float* to_peak = x + hidden + 6 + fovea;
+  if (reads_peak) bearing(peak_in, step, coord_scale, to_peak);
+  linear.apply(x, y);
+  for (int k = 0; k < 2; ++k) {
+    out[k] = y[10] * at[k] + y[k];
+    if (reads_peak) out[k] = out[k] + y[11] * to_peak[k];
   }
-  const at::Tensor y = at::linear(at::cat(parts, 1), weight, bias);
-  at::Tensor move = y.slice(1, 10, 11) * at::cat({at[0], at[1]}, 1) + y.slice(1, 0, 2);
-  if (reads_peak) move = move + y.slice(1, 11, 12) * at::cat({to_peak[0], to_peak[1]}, 1);
-  return {at::cat({move, y.slice(1, 2, 3)}, 1), y.slice(1, 3, 6).clamp(-5.0, 2.0), y.slice(1, 6, 9), y.select(1, 9)};
-}
-
-at::Tensor HeadLayers::peak(const at::Tensor& logmap, const at::Tensor& offsets) const {
-  return at::matmul(at::softmax(logmap * log_temperature.exp(), 1), offsets);
+  out[2] = y[2];
+  for (int k = 3; k < 6; ++k) out[k] = std::min(std::max(y[k], -5.0f), 2.0f);
+  for (int k = 6; k < 10; ++k) out[k] = y[k];
 }
 
 FoveaLayers FoveaLayers::of(torch::jit::Module& fovea, int size, const std::string& file) {
   const std::string what = "the fovea CNN";
   FoveaLayers l;
-  l.patch_w = layer(fovea, "patch", "weight", file, what);
-  l.patch_b = layer(fovea, "patch", "bias", file, what);
-  l.down_w = layer(fovea, "down", "weight", file, what);
-  l.down_b = layer(fovea, "down", "bias", file, what);
-  l.down2_w = layer(fovea, "down2", "weight", file, what);
-  l.down2_b = layer(fovea, "down2", "bias", file, what);
-  l.out_w = layer(fovea, "out", "weight", file, what);
-  l.out_b = layer(fovea, "out", "bias", file, what);
+  auto affine = [&](const char* sub, std::vector<int64_t> shape) {
+    const at::Tensor w = layer(fovea, sub, "weight", file, what).contiguous(), b = layer(fovea, sub, "bias", file, what).contiguous();
+    for (size_t i = 0; i < shape.size(); ++i)
+      if (shape[i] > 0 && (w.dim() != static_cast<int64_t>(shape.size()) || w.size(i) != shape[i]))
+        throw InputError(file + ": not " + what + " (" + sub + ".weight has shape " + shapeOf(w) + ")");
+    return kernels::Affine(w.data_ptr<float>(), b.data_ptr<float>(), static_cast<int>(w.size(0)),
+                           static_cast<int>(w.numel() / w.size(0)));
+  };
+  l.size = size;
+  l.patches = (size - 4) / 4 + 1;
+  l.mid = (l.patches - 1) / 2 + 1;
+  l.low = (l.mid - 1) / 2 + 1;
+  l.patch = affine("patch", {-1, 3, 4, 4});
+  l.down = affine("down", {-1, l.patch.out, 3, 3});
+  l.down2 = affine("down2", {-1, l.down.out, 3, 3});
+  l.out = affine("out", {-1, static_cast<int64_t>(l.down2.out) * l.low * l.low});
   c10::InferenceMode guard;
   // A probe with some of everything in it: its bytes vary across the view and the channels.
   const at::Tensor image = at::arange(size * size * 3, at::kLong).mul_(37).remainder_(256).to(at::kByte).view({1, size, size, 3});
   bool same = false;
   try {
-    same = at::equal(l.forward(image), fovea.forward({image}).toTensor());
+    FoveaRunner runner(l);
+    at::Tensor mine = at::empty({1, l.out.out}, at::kFloat);
+    runner.run(image.data_ptr<uint8_t>(), mine.data_ptr<float>());
+    same = near(mine, fovea.forward({image}).toTensor(), 1e-4);
   } catch (const std::exception& e) {
     const std::string msg = e.what();
     throw InputError(file + ": fails on a " + std::to_string(size) + " px fovea (" + msg.substr(0, msg.find('\n')) + ")");
@@ -119,13 +162,160 @@ FoveaLayers FoveaLayers::of(torch::jit::Module& fovea, int size, const std::stri
   return l;
 }
 
-at::Tensor FoveaLayers::forward(const at::Tensor& image) const {
-  // models.cnn._centred (the image is contiguous: no copy first), then FoveaCNN.forward.
-  at::Tensor x = (image.to(at::kFloat).permute({0, 3, 1, 2}) - 128.0) / 64.0;
-  x = at::relu(at::conv2d(x, patch_w, patch_b, {4, 4}));
-  x = at::relu(at::conv2d(x, down_w, down_b, {2, 2}, {1, 1}));
-  x = at::relu(at::conv2d(x, down2_w, down2_b, {2, 2}, {1, 1}));
-  return at::relu(at::linear(x.flatten(1), out_w, out_b));
+int32_t PlaceTable::rowOf(const PlaceKey<9>& key, const kernels::Affine& conv, const std::vector<float>& below,
+                          std::vector<float>& x) {
+  auto [it, added] = seen.try_emplace(key, static_cast<int32_t>(seen.size()));
+  if (added) {
+    const int cin = conv.in / 9;
+    const float* nb[9];
+    for (int k = 0; k < 9; ++k) nb[k] = key.v[k] < 0 ? nullptr : below.data() + static_cast<size_t>(key.v[k]) * cin;
+    x.resize(conv.in);
+    rows.resize(rows.size() + conv.out);
+    kernels::mixCell(conv, nb, x.data(), rows.data() + rows.size() - conv.out);
+  }
+  return it->second;
+}
+
+void FoveaRunner::layer(const kernels::Affine& conv, const std::vector<int32_t>& below, int in,
+                        const std::vector<float>& below_rows, PlaceTable& table, int side, std::vector<int32_t>& rows) {
+  rows.resize(static_cast<size_t>(side) * side);
+  for (int oy = 0; oy < side; ++oy)
+    for (int ox = 0; ox < side; ++ox) {
+      PlaceKey<9> key;
+      for (int di = 0; di < 3; ++di)
+        for (int dj = 0; dj < 3; ++dj) {
+          const int y = 2 * oy - 1 + di, x = 2 * ox - 1 + dj;
+          key.v[di * 3 + dj] = y < 0 || x < 0 || y >= in || x >= in ? -1 : below[static_cast<size_t>(y) * in + x];
+        }
+      rows[static_cast<size_t>(oy) * side + ox] = table.rowOf(key, conv, below_rows, x_);
+    }
+}
+
+WindowLayers WindowLayers::of(torch::jit::Module& cnn, int cell_px, const std::string& file) {
+  const std::string what = "a 'windows' CNN";
+  WindowLayers l;
+  l.cell_px = cell_px;
+  auto conv = [&](const char* sub, int64_t cin) {
+    const at::Tensor w = layer(cnn, sub, "weight", file, what).contiguous(), b = layer(cnn, sub, "bias", file, what).contiguous();
+    if (w.dim() != 4 || w.size(1) != cin || w.size(2) != 3 || w.size(3) != 3 || b.numel() != w.size(0))
+      throw InputError(file + ": not " + what + " (" + sub + ".weight has shape " + shapeOf(w) + ")");
+    return kernels::Affine(w.data_ptr<float>(), b.data_ptr<float>(), static_cast<int>(w.size(0)), static_cast<int>(cin * 9));
+  };
+  l.c1 = conv("c1", 3);
+  l.c2 = conv("c2", l.c1.out);
+  l.c3 = conv("c3", l.c2.out);
+  // Probe windows: varied bytes, one of each border class.
+  c10::InferenceMode guard;
+  const int side = cell_px + 6;
+  const at::Tensor win = at::arange(9 * 3 * side * side, at::kLong).mul_(29).remainder_(251).to(at::kByte).view({9, 3, side, side});
+  const at::Tensor border = at::arange(9, at::kLong);
+  bool same = false;
+  try {
+    WindowRunner runner(l);
+    at::Tensor mine = at::empty({9, l.c3.out}, at::kFloat);
+    for (int r = 0; r < 9; ++r) runner.run(win[r].data_ptr<uint8_t>(), r, mine[r].data_ptr<float>());
+    same = near(mine, cnn.get_method("window_cells")({win, border}).toTensor(), 1e-4);
+  } catch (const std::exception& e) {
+    const std::string msg = e.what();
+    throw InputError(file + ": window_cells fails on a probe (" + msg.substr(0, msg.find('\n')) + ")");
+  }
+  if (!same) throw InputError(file + ": its window_cells is not the window CNN this build runs (a probe differs)");
+  return l;
+}
+
+void WindowRunner::run(const uint8_t* window, int border, float* features) {
+  // SparseDetectorCNN.window_cells, a place at a time. A layer's output at window position q lies
+  // at image pixel q - offset from the cell's first: zeroed beyond the image on the border's sides.
+  const int side = l_.cell_px + 6, n1 = side - 2, n2 = side - 4, n3 = side - 6;
+  const int row_class = border / 3, col_class = border % 3;
+  auto inside = [&](int qy, int qx, int offset) {
+    const int py = qy - offset, px = qx - offset;
+    return !((row_class == 0 && py < 0) || (row_class == 2 && py >= l_.cell_px) || (col_class == 0 && px < 0) ||
+             (col_class == 2 && px >= l_.cell_px));
+  };
+  const size_t plane = static_cast<size_t>(side) * side;
+  a_.resize(static_cast<size_t>(n1) * n1);
+  for (int y = 0; y < n1; ++y)
+    for (int x = 0; x < n1; ++x) {
+      if (!inside(y, x, 2)) {
+        a_[static_cast<size_t>(y) * n1 + x] = -1;
+        continue;
+      }
+      PlaceKey<7> key{};
+      uint8_t* bytes = reinterpret_cast<uint8_t*>(key.v.data());
+      for (int ci = 0; ci < 3; ++ci)
+        for (int ky = 0; ky < 3; ++ky)
+          std::memcpy(bytes + ci * 9 + ky * 3, window + ci * plane + static_cast<size_t>(y + ky) * side + x, 3);
+      auto [it, added] = pixels_.try_emplace(key, static_cast<int32_t>(pixels_.size()));
+      if (added) {
+        x_.resize(l_.c1.in);
+        for (int k = 0; k < 27; ++k) x_[k] = (static_cast<float>(bytes[k]) - 128.0f) / 64.0f;
+        first_.resize(first_.size() + l_.c1.out);
+        float* out = first_.data() + first_.size() - l_.c1.out;
+        l_.c1.apply(x_.data(), out);
+        for (int o = 0; o < l_.c1.out; ++o) out[o] = out[o] > 0.0f ? out[o] : 0.0f;
+      }
+      a_[static_cast<size_t>(y) * n1 + x] = it->second;
+    }
+  auto next = [&](const std::vector<int32_t>& below, int in, int out, int offset, const kernels::Affine& conv,
+                  const std::vector<float>& below_rows, PlaceTable& table, std::vector<int32_t>& rows) {
+    rows.resize(static_cast<size_t>(out) * out);
+    for (int y = 0; y < out; ++y)
+      for (int x = 0; x < out; ++x) {
+        if (offset >= 0 && !inside(y, x, offset)) {
+          rows[static_cast<size_t>(y) * out + x] = -1;
+          continue;
+        }
+        PlaceKey<9> key;
+        for (int di = 0; di < 3; ++di)
+          for (int dj = 0; dj < 3; ++dj) key.v[di * 3 + dj] = below[static_cast<size_t>(y + di) * in + x + dj];
+        rows[static_cast<size_t>(y) * out + x] = table.rowOf(key, conv, below_rows, x_);
+      }
+  };
+  next(a_, n1, n2, 1, l_.c2, first_, second_, b_);
+  next(b_, n2, n3, -1, l_.c3, second_.rows, third_, a_);
+  // The max over the cell's n3 x n3 places (relu outputs: all >= 0).
+  const int c = l_.c3.out;
+  for (int o = 0; o < c; ++o) features[o] = 0.0f;
+  for (int k = 0; k < n3 * n3; ++k) {
+    const float* f = third_.rows.data() + static_cast<size_t>(a_[k]) * c;
+    for (int o = 0; o < c; ++o) features[o] = f[o] > features[o] ? f[o] : features[o];
+  }
+}
+
+void FoveaRunner::run(const uint8_t* image, float* features) {
+  // models.cnn._centred, then FoveaCNN.forward, a place at a time.
+  const int s = l_.size, p = l_.patches, pc = l_.patch.out;
+  patch_rows_.resize(static_cast<size_t>(p) * p);
+  for (int py = 0; py < p; ++py)
+    for (int px = 0; px < p; ++px) {
+      PlaceKey<12> key;
+      uint8_t* bytes = reinterpret_cast<uint8_t*>(key.v.data());
+      for (int ky = 0; ky < 4; ++ky)
+        std::memcpy(bytes + ky * 12, image + (static_cast<size_t>(4 * py + ky) * s + 4 * px) * 3, 12);
+      auto [it, added] = patches_seen_.try_emplace(key, static_cast<int32_t>(patches_seen_.size()));
+      if (added) {
+        x_.resize(l_.patch.in);
+        for (int ci = 0; ci < 3; ++ci)
+          for (int k = 0; k < 16; ++k) x_[ci * 16 + k] = (static_cast<float>(bytes[k * 3 + ci]) - 128.0f) / 64.0f;
+        patch_table_.resize(patch_table_.size() + pc);
+        float* out = patch_table_.data() + patch_table_.size() - pc;
+        l_.patch.apply(x_.data(), out);
+        for (int o = 0; o < pc; ++o) out[o] = out[o] > 0.0f ? out[o] : 0.0f;
+      }
+      patch_rows_[static_cast<size_t>(py) * p + px] = it->second;
+    }
+  layer(l_.down, patch_rows_, p, patch_table_, mid_, l_.mid, mid_rows_);
+  layer(l_.down2, mid_rows_, l_.mid, mid_.rows, low_, l_.low, low_rows_);
+  // The linear layer over the (C, low, low) grid, flattened channel first.
+  const int c = l_.down2.out, places = l_.low * l_.low;
+  x_.resize(l_.out.in);
+  for (int k = 0; k < places; ++k) {
+    const float* f = low_.rows.data() + static_cast<size_t>(low_rows_[k]) * c;
+    for (int ch = 0; ch < c; ++ch) x_[ch * places + k] = f[ch];
+  }
+  l_.out.apply(x_.data(), features);
+  for (int o = 0; o < l_.out.out; ++o) features[o] = features[o] > 0.0f ? features[o] : 0.0f;
 }
 
 }  // namespace langrrt

@@ -91,6 +91,45 @@ at::Tensor probeWindows(torch::jit::Module& m, const WindowGeometry& geo, int gr
   throw InputError(file + ": fails on a blank window (" + msg.substr(0, msg.find('\n')) + ")");
 }
 
+/// A "windows" CNN's mix layer (`mix`, a 3x3 convolution across cells) as the guide's loops run
+/// it, checked against its scripted mix_cells on a probe grid (to 1e-4), or InputError.
+kernels::Affine loadMix(torch::jit::Module& m, int channels, int grid, const std::string& file) {
+  auto param = [&](const char* name) {
+    if (!m.hasattr("mix") || !m.attr("mix").isModule() || !m.attr("mix").toModule().hasattr(name))
+      throw InputError(file + ": a 'windows' CNN without its mix layer (mix." + name + ")");
+    return m.attr("mix").toModule().attr(name).toTensor().detach().contiguous();
+  };
+  const at::Tensor w = param("weight"), b = param("bias");
+  if (w.dim() != 4 || w.size(0) != channels || w.size(2) != 3 || w.size(3) != 3 || b.numel() != channels)
+    throw InputError(file + ": mix.weight has shape " + shapeOf(w) + ", expected (" + std::to_string(channels) + ", C, 3, 3)");
+  const int cin = static_cast<int>(w.size(1));
+  kernels::Affine mix(w.data_ptr<float>(), b.data_ptr<float>(), channels, cin * 9);
+  // A probe: five window cells of both signs, scattered over the grid.
+  c10::InferenceMode guard;
+  const at::Tensor cells = at::linspace(-1.0, 1.7, 5 * cin, at::kFloat).view({5, cin});
+  const at::Tensor index = at::arange(grid * grid, at::kLong).mul_(7).remainder_(5).view({1, grid, grid});
+  const at::Tensor theirs = m.get_method("mix_cells")({cells, index}).toTensor();
+  at::Tensor mine = at::empty({channels, grid, grid}, at::kFloat);
+  std::vector<float> x(cin * 9), y(channels);
+  const int64_t* ix = index.data_ptr<int64_t>();
+  const float* cp = cells.data_ptr<float>();
+  float* out = mine.data_ptr<float>();
+  for (int i = 0; i < grid; ++i)
+    for (int j = 0; j < grid; ++j) {
+      const float* nb[9];
+      for (int di = 0; di < 3; ++di)
+        for (int dj = 0; dj < 3; ++dj) {
+          const int a = i + di - 1, c = j + dj - 1;
+          nb[di * 3 + dj] = a < 0 || c < 0 || a >= grid || c >= grid ? nullptr : cp + ix[a * grid + c] * cin;
+        }
+      kernels::mixCell(mix, nb, x.data(), y.data());
+      for (int o = 0; o < channels; ++o) out[(o * grid + i) * grid + j] = y[o];
+    }
+  if (!at::allclose(mine.unsqueeze(0), theirs, 1e-4, 1e-4))
+    throw InputError(file + ": its mix_cells is not the 3x3 mix across cells this build runs (a probe differs)");
+  return mix;
+}
+
 template <typename T>
 T field(const Json& j, const std::string& key, const std::string& file) {
   if (!j.contains(key)) throw InputError(file + ": " + key + ": missing field");
@@ -183,6 +222,10 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   const at::Tensor probe = cnn_geometry.kind == CnnGeometry::Kind::Windows ? probeWindows(cnn_, cnn_geometry.windows, grid, cnn_where)
                                                                            : probeView(cnn_, view_size, cnn_where, "view");
   expectShape(probe, {1, scene_channels, grid, grid}, cnn_where, "its output");
+  if (cnn_geometry.kind == CnnGeometry::Kind::Windows) {
+    window_layers_ = WindowLayers::of(cnn_, cnn_geometry.windows.cell_px, cnn_where);
+    mix_ = loadMix(cnn_, scene_channels, grid, cnn_where);
+  }
 
   // The fovea (absent in exports of models without one): its view and its CNN, checked on a blank view.
   if (m.contains("fovea")) {
@@ -279,16 +322,38 @@ WordModule Lexicon::loadWord(const WordEntry& e) const {
   const at::Tensor in_w = attrTensor(w.module, "inputs", "weight", w.file);
   expectShape(in_w, {a * (1 + arity), c, 1, 1}, w.file, "inputs.weight");
   w.inputs_bias = attrTensor(w.module, "inputs", "bias", w.file).unsqueeze(1);
-  w.hidden_weight = attrTensor(w.module, "from_hidden", "weight", w.file);
-  expectShape(w.hidden_weight, {a, h}, w.file, "from_hidden.weight");
+  expectShape(w.inputs_bias, {a * (1 + arity), 1}, w.file, "inputs.bias");
+  const at::Tensor hw = attrTensor(w.module, "from_hidden", "weight", w.file).contiguous();
+  expectShape(hw, {a, h}, w.file, "from_hidden.weight");
+  w.from_hidden = kernels::Affine(hw.data_ptr<float>(), nullptr, a, h);
   w.hidden_bias = attrTensor(w.module, "from_hidden", "bias", w.file).unsqueeze(1);
-  w.out_weight = attrTensor(w.module, "out", "weight", w.file).view({1, a});
-  w.w_ih = attrTensor(w.module, "cell", "weight_ih", w.file);
-  expectShape(w.w_ih, {3 * h, c + robot_inputs_}, w.file, "cell.weight_ih");
-  w.w_hh = attrTensor(w.module, "cell", "weight_hh", w.file);
-  expectShape(w.w_hh, {3 * h, h}, w.file, "cell.weight_hh");
-  w.b_ih = attrTensor(w.module, "cell", "bias_ih", w.file);
-  w.b_hh = attrTensor(w.module, "cell", "bias_hh", w.file);
+  expectShape(w.hidden_bias, {a, 1}, w.file, "from_hidden.bias");
+  {
+    // project's weight (a word that does not see the scene has its first A rows masked to zero),
+    // and fold's constants: every input convolution's bias and the hidden term's, on the F rows.
+    at::Tensor pw = in_w.reshape({a * (1 + arity), c});
+    if (w.module.hasattr("input_mask") && w.module.attr("input_mask").isTensor())
+      pw = pw * w.module.attr("input_mask").toTensor().detach();
+    pw = pw.contiguous();
+    at::Tensor pb = at::zeros({a * (1 + arity)}, at::kFloat);
+    at::Tensor f = w.inputs_bias.slice(0, 0, a) + w.hidden_bias;
+    for (int i = 0; i < arity; ++i) f = f + w.inputs_bias.slice(0, a * (i + 1), a * (i + 2));
+    pb.slice(0, 0, a).copy_(f.view({a}));
+    w.project = kernels::Affine(pw.data_ptr<float>(), pb.data_ptr<float>(), a * (1 + arity), c);
+  }
+  const at::Tensor out = attrTensor(w.module, "out", "weight", w.file).contiguous();
+  expectShape(out, {1, a, 1, 1}, w.file, "out.weight");
+  w.out_weight.assign(out.data_ptr<float>(), out.data_ptr<float>() + a);
+  const at::Tensor w_ih = attrTensor(w.module, "cell", "weight_ih", w.file).contiguous();
+  expectShape(w_ih, {3 * h, c + robot_inputs_}, w.file, "cell.weight_ih");
+  const at::Tensor w_hh = attrTensor(w.module, "cell", "weight_hh", w.file).contiguous();
+  expectShape(w_hh, {3 * h, h}, w.file, "cell.weight_hh");
+  const at::Tensor b_ih = attrTensor(w.module, "cell", "bias_ih", w.file).contiguous();
+  expectShape(b_ih, {3 * h}, w.file, "cell.bias_ih");
+  const at::Tensor b_hh = attrTensor(w.module, "cell", "bias_hh", w.file).contiguous();
+  expectShape(b_hh, {3 * h}, w.file, "cell.bias_hh");
+  w.gru_ih = kernels::Affine(w_ih.data_ptr<float>(), b_ih.data_ptr<float>(), 3 * h, c + robot_inputs_);
+  w.gru_hh = kernels::Affine(w_hh.data_ptr<float>(), b_hh.data_ptr<float>(), 3 * h, h);
   return w;
 }
 

@@ -15,6 +15,7 @@
 
 #include "features/scene_window.h"
 #include "torchscript/direct_modules.h"
+#include "torchscript/node_kernels.h"
 
 namespace langrrt {
 
@@ -30,17 +31,19 @@ struct CnnGeometry {
   WindowGeometry windows{};      ///< Windows: each cell's window (the CNN has window_cells and mix_cells)
 };
 
-/// One word module: the scripted module and the tensors of its layers.
+/// One word module: the scripted module and its layers as the per-node loops read them.
 struct WordModule {
   std::string word;               ///< the lexicon word
   int arity = 0;                  ///< how many child maps it reads
   std::string file;               ///< its file and module path, for error messages
   torch::jit::Module module;      ///< `project` runs once per arrangement
-  at::Tensor inputs_bias;         ///< (A(1+arity), 1): the input convolutions' biases
-  at::Tensor hidden_weight;       ///< (A, H): the hidden state's term in the attention
-  at::Tensor hidden_bias;         ///< (A, 1)
-  at::Tensor out_weight;          ///< (1, A): the attention's output convolution
-  at::Tensor w_ih, w_hh, b_ih, b_hh;  ///< the GRU cell
+  at::Tensor inputs_bias;         ///< (A(1+arity), 1): the input convolutions' biases (folded in)
+  at::Tensor hidden_bias;         ///< (A, 1): the hidden term's bias (folded in)
+  kernels::Affine project;        ///< SoftWord.fold(project(.)) of one cell's features: (A(1+arity), C), the
+                                  ///< attention's constant biases in the first A rows (a "windows" CNN's cells)
+  kernels::Affine from_hidden;    ///< the hidden state's term in the attention, (A, H), its bias left out
+  std::vector<float> out_weight;  ///< (A): the attention's output convolution
+  kernels::Affine gru_ih, gru_hh;  ///< the GRU cell's input and hidden layers, with their biases
 };
 
 /// A word module as the manifest lists it.
@@ -63,6 +66,10 @@ class Lexicon {
   /// The proposal head's layers, run in ATen: the shared head's (compositional) or the word's (BoW).
   const HeadLayers& head(const std::string& word) const;
   torch::jit::Module& cnn() { return cnn_; }
+  /// A "windows" CNN's mix across cells (3x3, then relu), run in plain loops (node_kernels.h).
+  const kernels::Affine& mix() const { return mix_; }
+  /// A "windows" CNN's per-window layers (window_cells), run in plain loops.
+  const WindowLayers& windowLayers() const { return window_layers_; }
   /// Whether the heads read a fovea (the egocentric view around the fingers) through `fovea()`.
   bool hasFovea() const { return fovea_size > 0; }
   /// The fovea CNN's layers, run in ATen (where hasFovea()).
@@ -91,6 +98,8 @@ class Lexicon {
   /// The submodule at dotted `path` in root_, or InputError naming the file, `what` and the path.
   torch::jit::Module submodule(const std::string& path, const std::string& what) const;
   torch::jit::Module cnn_;                     ///< the shared CNN
+  kernels::Affine mix_;                        ///< a "windows" CNN's mix layer
+  WindowLayers window_layers_;                 ///< a "windows" CNN's per-window layers
   FoveaLayers fovea_;                          ///< the fovea's CNN (where hasFovea())
   WordModule loadWord(const WordEntry& entry) const;
   std::map<std::string, WordModule> words_;    ///< by "word/arity" (BoW: by word)

@@ -16,8 +16,8 @@ namespace {
 /// (normalised mean, log std, log gripper probabilities) in plain doubles.
 struct TorchState {
   int clause = 0;
-  int row = -1;       ///< the node's scene row
-  at::Tensor hidden;  ///< (words, H)
+  int row = -1;               ///< the node's scene row
+  std::vector<float> hidden;  ///< (words, H)
   std::array<double, 3> mean{}, log_std{}, log_grip{};
 };
 
@@ -49,7 +49,8 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
   spec_.size = lex_->view_size;
   spec_.px_per_m = lex_->px_per_m;
   const SceneSpec::Frame f = spec_.frame(world_);
-  centre_ = at::tensor({static_cast<float>(f.cx), static_cast<float>(f.cy)}, at::kFloat);
+  centre_x_ = static_cast<float>(f.cx);
+  centre_y_ = static_cast<float>(f.cy);
   renderer_.emplace(world_, spec_);
   const CommandNode root = parseCommandTree(tree);
   std::vector<const CommandNode*> clauses;
@@ -57,20 +58,24 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
     for (const CommandNode& c : root.children) clauses.push_back(&c);
   else
     clauses.push_back(&root);
+  if (lex_->attention > kMaxAttention)
+    throw InputError(lex_->folder + "/manifest.json: attention " + std::to_string(lex_->attention) + ", at most " +
+                     std::to_string(kMaxAttention) + " runs here");
   c10::InferenceMode guard;
   for (const CommandNode* c : clauses) {
     Plan p;
     compile(*c, *lex_, p.modules, p.children, p.words);
-    std::vector<at::Tensor> ih, hh, bi, bh;
-    for (const WordModule* m : p.modules) ih.push_back(m->w_ih), hh.push_back(m->w_hh), bi.push_back(m->b_ih), bh.push_back(m->b_hh);
-    p.w_ih = at::stack(ih);
-    p.w_hh = at::stack(hh);
-    p.b_ih = at::stack(bi).unsqueeze(2);
-    p.b_hh = at::stack(bh).unsqueeze(2);
-    p.fresh = at::zeros({static_cast<int64_t>(p.modules.size()), lex_->hidden}, at::kFloat);
+    for (const WordModule* m : p.modules)
+      if (m->arity > kMaxArity) throw InputError(m->file + ": arity " + std::to_string(m->arity) + ", at most " + std::to_string(kMaxArity) + " runs here");
+    p.fresh.assign(p.modules.size() * lex_->hidden, 0.0f);
     plans_.push_back(std::move(p));
   }
-  ones_ = at::ones({lex_->grid * lex_->grid}, at::kFloat);
+  const int64_t g2 = static_cast<int64_t>(lex_->grid) * lex_->grid;
+  const at::Tensor offsets = lex_->cell_offsets.contiguous();
+  for (int64_t c = 0; c < g2; ++c) {
+    cell_xs_.push_back(offsets[c][0].item<float>());
+    cell_ys_.push_back(offsets[c][1].item<float>());
+  }
   image_.resize(static_cast<size_t>(spec_.size) * spec_.size * 3);
   parent_image_.resize(image_.size());
   // How a new arrangement's features are computed: the CNN's own geometry (the manifest's).
@@ -112,13 +117,13 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
       added = window_cache_->add(image_.data(), cell_rows_);
     }
     if (added > 0) {
-      const int64_t side = window_cache_->side(), first = window_cache_->rows() - added;
-      at::Tensor win = at::from_blob(const_cast<uint8_t*>(window_cache_->window(static_cast<int>(first))),
-                                     {added, 3, side, side}, at::kByte);
-      at::Tensor border = at::empty({added}, at::kLong);
-      int64_t* b = border.data_ptr<int64_t>();
-      for (int r = 0; r < added; ++r) b[r] = window_cache_->border(static_cast<int>(first) + r);
-      at::Tensor fresh = lex_->cnn().get_method("window_cells")({win, border}).toTensor();
+      const int64_t first = window_cache_->rows() - added;
+      if (!window_runner_) window_runner_.emplace(lex_->windowLayers());
+      const int width = lex_->windowLayers().c3.out;
+      at::Tensor fresh = at::empty({added, width}, at::kFloat);
+      for (int r = 0; r < added; ++r)
+        window_runner_->run(window_cache_->window(static_cast<int>(first) + r),
+                            static_cast<int>(window_cache_->border(static_cast<int>(first) + r)), fresh[r].data_ptr<float>());
       // Appended to a table of doubling capacity (a cat would copy every row at each new arrangement).
       const int64_t used = window_cells_.defined() ? window_cells_.size(0) : 0, need = used + added;
       if (!window_table_.defined() || window_table_.size(0) < need) {
@@ -130,7 +135,9 @@ int TorchGuide::sceneRow(const WorldState& s, int parent) {
       window_table_.slice(0, used, need).copy_(fresh);
       window_cells_ = window_table_.slice(0, 0, need);
     }
-    feats = mixed(cell_rows_);
+    row_neighbourhoods_.push_back(neighbourhoods(cell_rows_));
+    row_parent_.push_back(parent);
+    feats = gathered(static_cast<int>(row_neighbourhoods_.size()) - 1);
   } else if (!w) {
     at::Tensor img = at::from_blob(image_.data(), {1, spec_.size, spec_.size, 3}, at::kByte);
     feats = lex_->cnn().forward({img}).toTensor()[0].contiguous();  // as the Python cache holds them (the CNN returns channels-last)
@@ -181,12 +188,57 @@ void TorchGuide::setHeldRows(int rows) {
   held_rows_ = rows;
 }
 
-at::Tensor TorchGuide::mixed(const std::vector<int32_t>& cells) {
-  // Python: models.cache.SceneCache._windowed. The same gather and mix of the same window cells
-  // whenever it runs, so a let-go row mixed again has the numbers it had.
-  const int64_t g = lex_->grid;
-  at::Tensor index = at::from_blob(const_cast<int32_t*>(cells.data()), {1, g, g}, at::kInt).to(at::kLong);
-  return lex_->cnn().get_method("mix_cells")({window_cells_, index}).toTensor()[0].contiguous();
+std::vector<int32_t> TorchGuide::neighbourhoods(const std::vector<int32_t>& cells) {
+  // A cell's mixed features are a function of its 3x3 neighbourhood of window cells alone (zeros
+  // beyond the grid): the same neighbourhood, the same features, computed once an episode. Most of a
+  // view is floor whose neighbourhoods repeat.
+  const int g = lex_->grid;
+  const kernels::Affine& mix = lex_->mix();
+  const int cin = mix.in / 9, c = mix.out;
+  std::vector<int32_t> out(static_cast<size_t>(g) * g);
+  const float* table = window_cells_.data_ptr<float>();
+  for (int i = 0; i < g; ++i)
+    for (int j = 0; j < g; ++j) {
+      Neighbourhood key;
+      for (int di = 0; di < 3; ++di)
+        for (int dj = 0; dj < 3; ++dj) {
+          const int a = i + di - 1, b = j + dj - 1;
+          key[di * 3 + dj] = a < 0 || b < 0 || a >= g || b >= g ? -1 : cells[static_cast<size_t>(a) * g + b];
+        }
+      auto [it, added] = neighbourhood_rows_.try_emplace(key, static_cast<int32_t>(neighbourhood_rows_.size()));
+      if (added) {
+        const float* nb[9];
+        for (int k = 0; k < 9; ++k) nb[k] = key[k] < 0 ? nullptr : table + static_cast<size_t>(key[k]) * cin;
+        mixed_.resize(mixed_.size() + c);
+        mix_x_.resize(mix.in);
+        kernels::mixCell(mix, nb, mix_x_.data(), mixed_.data() + mixed_.size() - c);
+      }
+      out[static_cast<size_t>(i) * g + j] = it->second;
+    }
+  return out;
+}
+
+at::Tensor TorchGuide::gathered(int row) const {
+  // Each cell's channels from its neighbourhood's row of mixed_: a copy of the parent's features
+  // (where they are held) with the cells whose neighbourhoods differ written, or every cell.
+  const int64_t g = lex_->grid, c = lex_->mix().out, cells = g * g;
+  const std::vector<int32_t>& nbs = row_neighbourhoods_[row];
+  const int parent = row_parent_[row];
+  const bool from_parent = parent >= 0 && features_[parent].defined();
+  at::Tensor feats = from_parent ? features_[parent].clone() : at::empty({c, g, g}, at::kFloat);
+  float* f = feats.data_ptr<float>();
+  for (int64_t k = 0; k < cells; ++k) {
+    if (from_parent && row_neighbourhoods_[parent][k] == nbs[k]) continue;
+    const float* m = mixed_.data() + static_cast<size_t>(nbs[k]) * c;
+    for (int64_t ch = 0; ch < c; ++ch) f[ch * cells + k] = m[ch];
+  }
+  return feats;
+}
+
+size_t TorchGuide::NeighbourhoodHash::operator()(const Neighbourhood& n) const {
+  uint64_t h = 1469598103934665603ull;
+  for (int32_t v : n) h = (h ^ static_cast<uint32_t>(v)) * 1099511628211ull;
+  return static_cast<size_t>(h);
 }
 
 bool TorchGuide::lettable(int row) const { return window_cache_.has_value() || windows_.count(row) > 0; }
@@ -196,8 +248,8 @@ at::Tensor TorchGuide::features(int row) {
     if (lettable(row)) touch(row);
     return features_[row];
   }
-  if (window_cache_) {  // a let-go row of a "windows" CNN: its cells mixed again
-    at::Tensor feats = mixed(row_cells_[row]);
+  if (window_cache_) {  // a let-go row of a "windows" CNN: its cells' features gathered again
+    at::Tensor feats = gathered(row);
     features_[row] = feats;
     touch(row);
     return feats;
@@ -218,7 +270,8 @@ TorchGuide::Folded TorchGuide::fold(const WordModule* m, const at::Tensor& p) co
   Folded f;
   f.base = p.slice(0, 0, a) + m->inputs_bias.slice(0, 0, a) + m->hidden_bias;
   for (int i = 0; i < m->arity; ++i) f.base = f.base + m->inputs_bias.slice(0, a * (i + 1), a * (i + 2));
-  for (int i = 0; i < m->arity; ++i) f.kids.push_back(p.slice(0, a * (i + 1), a * (i + 2)));
+  f.base = f.base.contiguous();
+  for (int i = 0; i < m->arity; ++i) f.kids.push_back(p.slice(0, a * (i + 1), a * (i + 2)).contiguous());
   return f;
 }
 
@@ -226,6 +279,37 @@ const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
   const auto key = std::make_pair(row, m);
   auto it = folded_.find(key);
   if (it != folded_.end()) return it->second;  // (the node's row was marked used by features(row))
+  if (window_cache_) {
+    // A "windows" CNN: each neighbourhood's projection once (fold's constants in), gathered to the cells.
+    std::vector<float>& table = projected_[m];
+    const int width = m->project.out, c = m->project.in, a = lex_->attention, g2 = lex_->grid * lex_->grid;
+    const size_t have = table.size() / width, now = mixed_.size() / c;
+    if (have < now) {
+      table.resize(now * width);
+      for (size_t n = have; n < now; ++n) m->project.apply(mixed_.data() + n * c, table.data() + n * width);
+    }
+    // A copy of the parent's fold (where it is held) with the cells whose neighbourhoods differ
+    // written, or every cell.
+    const std::vector<int32_t>& nbs = row_neighbourhoods_[row];
+    const int parent = row_parent_[row];
+    auto held = parent >= 0 ? folded_.find({parent, m}) : folded_.end();
+    const bool from_parent = held != folded_.end();
+    Folded f;
+    std::vector<float*> to;
+    for (int i = 0; i <= m->arity; ++i) {
+      at::Tensor& t = i == 0 ? f.base : f.kids.emplace_back();
+      t = !from_parent ? at::empty({a, g2}, at::kFloat) : (i == 0 ? held->second.base : held->second.kids[i - 1]).clone();
+      to.push_back(t.data_ptr<float>());
+    }
+    for (int k = 0; k < g2; ++k) {
+      if (from_parent && row_neighbourhoods_[parent][k] == nbs[k]) continue;
+      const float* t = table.data() + static_cast<size_t>(nbs[k]) * width;
+      for (int i = 0; i <= m->arity; ++i)
+        for (int r = 0; r < a; ++r) to[i][static_cast<size_t>(r) * g2 + k] = t[i * a + r];
+    }
+    touch(row);
+    return folded_.emplace(key, std::move(f)).first->second;
+  }
   auto project = [m](const at::Tensor& scene) {
     return const_cast<WordModule*>(m)->module.get_method("project")({scene.unsqueeze(0)}).toTensor()[0];
   };
@@ -258,90 +342,98 @@ const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
   return folded_.emplace(key, std::move(f)).first->second;
 }
 
-TorchGuide::Forward TorchGuide::forward(int clause, int row, const WorldState& s, const at::Tensor& hidden) {
+void TorchGuide::forward(int clause, int row, const WorldState& s, const float* hidden, float* new_hidden, float out[10]) {
+  // Python: SceneNet._forward_one, in plain loops (node_kernels.h).
   const Plan& plan = plans_[clause];
   const at::Tensor feats = features(row);  // (a handle: the row stays whole while this node uses it)
-  const int64_t c = feats.size(0), g2 = feats.size(1) * feats.size(2);
-  const int w = static_cast<int>(plan.modules.size());
-  std::vector<at::Tensor> logmaps, probs;
+  const float* fp = feats.data_ptr<float>();
+  const int c = static_cast<int>(feats.size(0)), g2 = static_cast<int>(feats.size(1) * feats.size(2));
+  const int w = static_cast<int>(plan.modules.size()), A = lex_->attention, H = lex_->hidden;
+  maps_.resize(static_cast<size_t>(w) * g2);
+  logmaps_.resize(maps_.size());
+  tmp_.resize(g2);
   for (int j = 0; j < w; ++j) {
     const WordModule* m = plan.modules[j];
     const Folded& f = folded(m, row);  // (read before the next word's fold can let a row go)
-    // Python: SoftWord.attend_one, in one scratch buffer: the same kernels written in place, so
-    // no (A, G*G) temporary is allocated per word and node (the heap stays unfragmented).
-    if (!scratch_.defined()) scratch_ = at::empty_like(f.base);
-    at::Tensor& z = scratch_;
-    at::addr_out(z, f.base, at::mv(m->hidden_weight, hidden[j]), ones_);
+    float hw[kMaxAttention];
+    m->from_hidden.apply(hidden + static_cast<size_t>(j) * H, hw);
     const auto& kids = plan.children[j];
-    for (size_t i = 0; i < kids.size(); ++i) z.addcmul_(probs[kids[i]], f.kids[i], static_cast<double>(g2));
-    at::Tensor logits = at::matmul(m->out_weight, z.relu_());
-    if (!kids.empty()) logits = logits + logmaps[kids[0]];
-    at::Tensor lm = at::log_softmax(logits, 1);
-    probs.push_back(lm.exp());
-    logmaps.push_back(std::move(lm));
+    const float* kid_p[kMaxArity];
+    const float* kid_maps[kMaxArity];
+    for (size_t i = 0; i < kids.size(); ++i) {
+      kid_p[i] = f.kids[i].data_ptr<float>();
+      kid_maps[i] = maps_.data() + static_cast<size_t>(kids[i]) * g2;
+    }
+    kernels::wordMap(f.base.data_ptr<float>(), hw, A, g2, static_cast<int>(kids.size()), kid_p, kid_maps,
+                     kids.empty() ? nullptr : logmaps_.data() + static_cast<size_t>(kids[0]) * g2, m->out_weight.data(),
+                     logmaps_.data() + static_cast<size_t>(j) * g2, maps_.data() + static_cast<size_t>(j) * g2, tmp_.data());
   }
-  const at::Tensor a = at::cat(probs);
-  const double th = static_cast<float>(s.robot.pose.theta);
-  const double cs = std::cos(th), sn = std::sin(th);
+  // The robot's pose as float32, as the Python guide holds it; the view's centre less the robot's
+  // position, and the rotation by -heading into the robot's frame.
+  const float th = static_cast<float>(s.robot.pose.theta);
+  const float cs = static_cast<float>(std::cos(static_cast<double>(th))), sn = static_cast<float>(std::sin(static_cast<double>(th)));
   const std::array<float, 2> pr = proprioception(s);
-  // The node's few numbers in one small tensor, written in place (no conversion per value):
-  // position (2), rotation (2 x 2), proprioception (2), as float32 like the Python guide's.
-  at::Tensor small = at::empty({8}, at::kFloat);
-  float* v = small.data_ptr<float>();
-  v[0] = static_cast<float>(s.robot.pose.x), v[1] = static_cast<float>(s.robot.pose.y);
-  v[2] = static_cast<float>(cs), v[3] = static_cast<float>(-sn), v[4] = static_cast<float>(sn), v[5] = static_cast<float>(cs);
-  v[6] = pr[0], v[7] = pr[1];
-  const at::Tensor pose = small.slice(0, 0, 2), rot = small.slice(0, 2, 6).view({2, 2});
-  const at::Tensor proprio = small.slice(0, 6, 8).view({1, 2});
-  // The maps' centroids in the robot's frame: (world - robot position) rotated by -heading.
-  const at::Tensor rel = at::matmul(at::matmul(a, lex_->cell_offsets) + (centre_ - pose), rot);
-  const at::Tensor x = at::cat({at::matmul(a, feats.view({c, g2}).t()), rel / lex_->coord_scale, proprio.expand({w, 2})}, 1);
-  // Every word's GRU at once (Python: _stacked_gru).
-  const int64_t hid = lex_->hidden;
-  const at::Tensor gi = at::baddbmm(plan.b_ih, plan.w_ih, x.unsqueeze(2)).squeeze(2);
-  const at::Tensor gh = at::baddbmm(plan.b_hh, plan.w_hh, hidden.unsqueeze(2)).squeeze(2);
-  const auto rz = at::sigmoid(gi.slice(1, 0, 2 * hid) + gh.slice(1, 0, 2 * hid)).chunk(2, 1);
-  const at::Tensor n = at::tanh(gi.slice(1, 2 * hid) + rz[0] * gh.slice(1, 2 * hid));
-  Forward out;
-  out.hidden = n + rz[1] * (hidden - n);
-  const at::Tensor fov = foveaFeatures(s);
+  const float dx = centre_x_ - static_cast<float>(s.robot.pose.x), dy = centre_y_ - static_cast<float>(s.robot.pose.y);
+  auto toRobot = [&](float px, float py, float* rel) {
+    px += dx, py += dy;
+    rel[0] = px * cs + py * sn;
+    rel[1] = py * cs - px * sn;
+  };
+  // Each word's GRU on the features pooled under its map, where its map lies in the robot's frame
+  // and the proprioception.
+  std::vector<float> rels(static_cast<size_t>(w) * 2);
+  x_.resize(c + 4);
+  gi_.resize(3 * H);
+  gh_.resize(3 * H);
+  const float inv_scale = static_cast<float>(1.0 / lex_->coord_scale);
+  for (int j = 0; j < w; ++j) {
+    const float* a = maps_.data() + static_cast<size_t>(j) * g2;
+    for (int ch = 0; ch < c; ++ch) x_[ch] = kernels::dot(a, fp + static_cast<size_t>(ch) * g2, g2);
+    float* rel = rels.data() + 2 * j;
+    toRobot(kernels::dot(a, cell_xs_.data(), g2), kernels::dot(a, cell_ys_.data(), g2), rel);
+    x_[c] = rel[0] * inv_scale, x_[c + 1] = rel[1] * inv_scale;
+    x_[c + 2] = pr[0], x_[c + 3] = pr[1];
+    kernels::gruCell(plan.modules[j]->gru_ih, plan.modules[j]->gru_hh, x_.data(), hidden + static_cast<size_t>(j) * H,
+                     new_hidden + static_cast<size_t>(j) * H, gi_.data(), gh_.data());
+  }
+  const float* fov = foveaFeatures(s);
   // The head on (hidden, centroid, proprioception[, fovea][, peak]) as in head.py; a peak head's
-  // own `peak` gives the soft-argmax of word j's map, turned into the robot's frame here as the
+  // own `peak` gives the soft-argmax of word j's map, turned into the robot's frame as the
   // centroid is (Python: SceneNet._forward_one).
-  auto runHead = [&](const HeadLayers& head, int j) {
-    at::Tensor peak;
-    if (head.reads_peak) peak = at::matmul(head.peak(logmaps[j], lex_->cell_offsets) + (centre_ - pose), rot);
-    return head.forward(out.hidden.slice(0, j, j + 1), rel.slice(0, j, j + 1), proprio, fov, peak);
+  auto runHead = [&](const HeadLayers& head, int j, float* y) {
+    float peak[2];
+    if (head.reads_peak) {
+      float at[2];
+      head.peak(logmaps_.data() + static_cast<size_t>(j) * g2, cell_xs_.data(), cell_ys_.data(), g2, tmp_.data(), at);
+      toRobot(at[0], at[1], peak);
+    }
+    head.forward(new_hidden + static_cast<size_t>(j) * H, rels.data() + 2 * j, pr.data(), fov, peak, y);
   };
   if (lex_->compositional()) {
-    auto y = runHead(lex_->head(""), w - 1);
-    out.mean = y[0];
-    out.log_std = y[1];
-    out.grip = y[2];
-    out.stop = y[3];
-    return out;
+    runHead(lex_->head(""), w - 1, out);
+    return;
   }
-  // BoW: each word's own head, combined as a product of experts.
-  std::vector<at::Tensor> ms, ls, gs, ss;
+  // BoW: each word's own head, combined as a product of experts (network.product_of_experts).
+  float prec[3] = {0, 0, 0}, mean[3] = {0, 0, 0};
+  for (int k = 6; k < 10; ++k) out[k] = 0.0f;
   for (int j = 0; j < w; ++j) {
-    auto y = runHead(lex_->head(plan.words[j]), j);
-    ms.push_back(y[0]);
-    ls.push_back(y[1]);
-    gs.push_back(y[2]);
-    ss.push_back(y[3]);
+    float y[10];
+    runHead(lex_->head(plan.words[j]), j, y);
+    for (int k = 0; k < 3; ++k) {
+      const float p = std::exp(y[3 + k] * -2.0f);
+      prec[k] += p;
+      mean[k] += p * y[k];
+    }
+    for (int k = 6; k < 10; ++k) out[k] += y[k];
   }
-  const at::Tensor mean = at::cat(ms), log_std = at::cat(ls);
-  const at::Tensor prec = at::exp(log_std * -2.0);
-  const at::Tensor tot = prec.sum(0, true);
-  out.mean = (prec * mean).sum(0, true) / tot;
-  out.log_std = at::log(tot) * -0.5;
-  out.grip = at::cat(gs).sum(0, true);
-  out.stop = at::cat(ss).sum(0, true);
-  return out;
+  for (int k = 0; k < 3; ++k) {
+    out[k] = mean[k] / prec[k];
+    out[3 + k] = std::log(prec[k]) * -0.5f;
+  }
 }
 
-at::Tensor TorchGuide::foveaFeatures(const WorldState& s) {
-  if (!lex_->hasFovea()) return {};
+const float* TorchGuide::foveaFeatures(const WorldState& s) {
+  if (!lex_->hasFovea()) return nullptr;
   if (!fovea_image_.defined()) fovea_image_ = at::empty({1, lex_->fovea_size, lex_->fovea_size, 3}, at::kByte);
   // Python: view.fovea_images (World.observe), then the fovea CNN.
   uint8_t* image = fovea_image_.data_ptr<uint8_t>();
@@ -359,11 +451,15 @@ at::Tensor TorchGuide::foveaFeatures(const WorldState& s) {
   for (const FoveaSeen& f : same)
     if (std::memcmp(f.image.data(), image, bytes) == 0) {
       ++fovea_hits_;
-      return f.features;
+      fovea_out_ = f.features;
+      return fovea_out_.data();
     }
   ++fovea_runs_;
-  at::Tensor features = lex_->fovea().forward(fovea_image_);
-  same.push_back({std::vector<uint8_t>(image, image + bytes), features});
+  if (!fovea_runner_) fovea_runner_.emplace(lex_->fovea());
+  std::vector<float> features(lex_->fovea().out.out);
+  fovea_runner_->run(image, features.data());
+  fovea_out_ = features;
+  same.push_back({std::vector<uint8_t>(image, image + bytes), std::move(features)});
   fovea_order_.push_back(h);
   if (fovea_order_.size() > kFoveaKept) {  // the oldest image goes (its features are made again if seen again)
     auto old = fovea_seen_.find(fovea_order_.front());
@@ -371,7 +467,7 @@ at::Tensor TorchGuide::foveaFeatures(const WorldState& s) {
     old->second.erase(old->second.begin());
     if (old->second.empty()) fovea_seen_.erase(old);
   }
-  return features;
+  return fovea_out_.data();
 }
 
 void TorchGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<GuideOutput>& out) {
@@ -382,16 +478,14 @@ void TorchGuide::evaluate(const std::vector<GuideQuery>& batch, std::vector<Guid
     const GuideQuery& q = batch[i];
     const int c = std::min(q.clause, static_cast<int>(plans_.size()) - 1);
     const auto* parent = q.parent && *q.parent ? static_cast<const TorchState*>(q.parent->get()) : nullptr;
-    const at::Tensor& hidden = parent && parent->clause == c ? parent->hidden : plans_[c].fresh;
+    const std::vector<float>& hidden = parent && parent->clause == c ? parent->hidden : plans_[c].fresh;
     const int row = sceneRow(*q.state, parent ? parent->row : -1);
-    const Forward f = forward(c, row, *q.state, hidden);
-    // The same numbers as the Python guide: float32 outputs, then plain doubles.
-    const at::Tensor outs = at::cat({f.mean, f.log_std, f.grip, f.stop.unsqueeze(1)}, 1).contiguous();
-    const float* r = outs.data_ptr<float>();
     auto st = std::make_shared<TorchState>();
     st->clause = c;
     st->row = row;
-    st->hidden = f.hidden;
+    st->hidden.resize(hidden.size());
+    float r[10];  // float32 outputs, as the Python guide's, then plain doubles
+    forward(c, row, *q.state, hidden.data(), st->hidden.data(), r);
     std::array<double, 3> std_{};
     double top = -INFINITY;
     for (int k = 0; k < 3; ++k) {

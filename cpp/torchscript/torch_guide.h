@@ -19,6 +19,7 @@
 // the same answers and the same trees.
 #pragma once
 
+#include <array>
 #include <list>
 #include <map>
 #include <optional>
@@ -60,19 +61,13 @@ class TorchGuide : public Guide {
     std::vector<const WordModule*> modules;      ///< per word
     std::vector<std::vector<int>> children;      ///< per word, its children's positions
     std::vector<std::string> words;              ///< per word (BoW heads are per word)
-    at::Tensor w_ih, w_hh, b_ih, b_hh;           ///< the words' GRU weights, stacked
-    at::Tensor fresh;                            ///< (words, H) zeros: the hidden states a clause starts from (never written)
+    std::vector<float> fresh;                    ///< (words, H) zeros: the hidden states a clause starts from
   };
   /// One word's projection of one arrangement with its constants folded in (Python: SoftWord.fold).
   struct Folded {
     at::Tensor base;                             ///< (A, G*G)
     std::vector<at::Tensor> kids;                ///< per child (A, G*G)
   };
-  /// What the network computes at one node.
-  struct Forward {
-    at::Tensor mean, log_std, grip, stop, hidden;  ///< (1,3) x3, (1,), (words, H)
-  };
-
   /// A window of cells (i0, i1, j0, j1), inclusive, and the row it differs from.
   struct Window {
     int parent, i0, i1, j0, j1;
@@ -82,8 +77,11 @@ class TorchGuide : public Guide {
   /// A row's features (C, G, G), pasted together again from its parents' (a "crop" CNN) or its
   /// cells mixed again (a "windows" CNN) if it was let go.
   at::Tensor features(int row);
-  /// A "windows" CNN's features of a view whose cells are `cells` (rows of window_cache_).
-  at::Tensor mixed(const std::vector<int32_t>& cells);
+  /// A "windows" CNN's cells' 3x3 neighbourhoods of window cells (`cells`, rows of window_cache_)
+  /// as rows of mixed_, each new one mixed.
+  std::vector<int32_t> neighbourhoods(const std::vector<int32_t>& cells);
+  /// A "windows" CNN's features (C, G, G) of a row, from its cells' neighbourhoods.
+  at::Tensor gathered(int row) const;
   /// Whether `row` may be let go: every row of a "windows" CNN, a "crop" CNN's windowed rows.
   bool lettable(int row) const;
   /// A word's folded projection of a row (cached while the row is held whole); the reference
@@ -94,14 +92,18 @@ class TorchGuide : public Guide {
   /// in the window cache), which is all they keep.
   void touch(int row);
   Folded fold(const WordModule* m, const at::Tensor& projected) const;
-  Forward forward(int clause, int row, const WorldState& s, const at::Tensor& hidden);
-  /// The fovea CNN's features of `s` (1, C), or an undefined tensor where the lexicon has no fovea.
-  at::Tensor foveaFeatures(const WorldState& s);
+  /// What the network computes at one node from its words' hidden states (words, H): their new
+  /// ones, and out: mean (3), log std (3), gripper logits (3), stop logit.
+  void forward(int clause, int row, const WorldState& s, const float* hidden, float* new_hidden, float out[10]);
+  /// The fovea CNN's features of `s` (C floats, valid until the next call), or null where the
+  /// lexicon has no fovea.
+  const float* foveaFeatures(const WorldState& s);
 
   std::shared_ptr<Lexicon> lex_;                 ///< the modules (shared with other guides)
   const World& world_;                           ///< rendered for the scene view (not owned)
   SceneSpec spec_;                               ///< the scene view's size and scale
-  at::Tensor centre_;                            ///< (2,) the view's centre in the world, float32
+  float centre_x_ = 0, centre_y_ = 0;            ///< the view's centre in the world, float32
+  std::vector<float> cell_xs_, cell_ys_;         ///< each cell's offset from the view's centre (m)
   std::vector<Plan> plans_;                      ///< per clause
   std::unordered_map<std::string, int> rows_;    ///< arrangement (sceneKey) -> row in features_
   std::vector<at::Tensor> features_;             ///< per arrangement (C, G, G); undefined for a let-go row
@@ -113,6 +115,16 @@ class TorchGuide : public Guide {
   at::Tensor window_table_;                      ///< their storage, of doubling capacity
   std::vector<int32_t> cell_rows_;               ///< one view's cells' rows in window_cache_
   std::vector<std::vector<int32_t>> row_cells_;  ///< a "windows" CNN: per arrangement, its cells' rows
+  using Neighbourhood = std::array<int32_t, 9>;  ///< a cell's 3x3 window cells (rows of window_cache_; -1 beyond the grid)
+  struct NeighbourhoodHash {
+    size_t operator()(const Neighbourhood& n) const;
+  };
+  std::unordered_map<Neighbourhood, int32_t, NeighbourhoodHash> neighbourhood_rows_;  ///< each one seen -> its row of mixed_
+  std::vector<float> mixed_;                     ///< (neighbourhoods, C): each one's mixed features
+  std::vector<float> mix_x_;                     ///< scratch: a neighbourhood's inputs
+  std::vector<std::vector<int32_t>> row_neighbourhoods_;  ///< a "windows" CNN: per arrangement, its cells' neighbourhoods
+  std::vector<int> row_parent_;                  ///< a "windows" CNN: per arrangement, the row it was made from (or -1)
+  std::unordered_map<const WordModule*, std::vector<float>> projected_;  ///< per word, each neighbourhood's folded projection
   std::vector<uint8_t> parent_image_, crop_;     ///< the parent's view, a crop of the new one
   std::map<std::pair<int, const WordModule*>, Folded> folded_;  ///< per (arrangement, word), while held whole
   /// Rows that can be let go, held whole at most this many at once: a let-go row keeps its
@@ -133,15 +145,19 @@ class TorchGuide : public Guide {
   /// far from every object sees only the floor and its own fingers (a few images for a tree).
   struct FoveaSeen {
     std::vector<uint8_t> image;                  ///< its bytes
-    at::Tensor features;                         ///< (1, C)
+    std::vector<float> features;                 ///< (C)
   };
   std::unordered_map<uint64_t, std::vector<FoveaSeen>> fovea_seen_;  ///< by a hash of the bytes
   std::list<uint64_t> fovea_order_;              ///< the hashes in the order first seen (one per image)
   /// Fovea images kept at most (about 12 KB each): a hit is exact, so the bound costs only misses.
   static constexpr size_t kFoveaKept = 256;
   int fovea_hits_ = 0, fovea_runs_ = 0;         ///< lookups that found their image, and CNN runs
-  at::Tensor ones_;                              ///< (G*G,) ones, for the hidden state's outer product
-  at::Tensor scratch_;                           ///< (A, G*G): each word's attention pre-activation, reused
+  std::vector<float> fovea_out_;                 ///< the features foveaFeatures last returned
+  std::optional<WindowRunner> window_runner_;    ///< a "windows" CNN's per-window layers, each distinct place computed once
+  std::optional<FoveaRunner> fovea_runner_;      ///< the fovea CNN, each distinct place of its layers computed once
+  static constexpr int kMaxAttention = 256, kMaxArity = 8;  ///< the largest A and arity a word may have here
+  std::vector<float> maps_, logmaps_;            ///< (words, G*G): a node's maps and log-maps
+  std::vector<float> tmp_, x_, gi_, gh_;         ///< scratch: a map's row, a GRU's input and gates
 };
 
 }  // namespace langrrt

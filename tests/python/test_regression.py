@@ -68,25 +68,35 @@ def test_learned_plans_may_differ_on_a_few_episodes_but_not_on_more(tmp_path):
     from langrrt.evaluation import regress
 
     golden = json.loads((SUITE / "golden.json").read_text())["learned"]
-    now = {ep: {"python": dict(o)} for ep, o in golden.items()}
+    assert all(set(row) == set(regress.LEARNED) for row in golden.values())  # a golden per learned guide
+    now = {ep: {p: dict(o) for p, o in row.items()} for ep, row in golden.items()}
     eps = sorted(now)
     for ep in eps[:regress.LEARNED_FLIPS]:  # as much as a CPU's rounding may flip
         now[ep]["python"]["success"] = not now[ep]["python"]["success"]
     assert regress.learned_changes(golden, now) == []
     now[eps[regress.LEARNED_FLIPS]]["python"]["stop_prob"] += 2 * regress.STOP_TOLERANCE
     moved = regress.learned_changes(golden, now)
-    assert [m[0] for m in moved] == eps[:regress.LEARNED_FLIPS + 1]
+    assert [m[0] for m in moved] == eps[:regress.LEARNED_FLIPS + 1] and {m[1] for m in moved} == {"python"}
     assert moved[-1][2] == "stop_prob"
 
 
-def test_the_two_learned_guides_must_agree_with_each_other():
+def test_each_learned_guide_is_held_to_its_own_golden():
+    # The C++ guide's own arithmetic grows its own trees: a golden of its own, its flips counted apart.
     from langrrt.evaluation import regress
 
-    o = {"success": False, "nodes": 300, "path_moves": 3, "path_length_m": 0.4, "path_sha": "a", "stop_prob": 0.2,
-         "reason": "r"}
-    assert regress.parity_changes({"touch": {"python": o, "langrrt-plan": dict(o)}}) == []
-    moved = regress.parity_changes({"touch": {"python": o, "langrrt-plan": {**o, "path_sha": "b"}}})
-    assert moved == [("touch", "langrrt-plan", "path_sha (vs python)", "a", "b")]
+    o = {"success": False, "stop_prob": 0.2}
+    eps = [f"ep{i}" for i in range(regress.LEARNED_FLIPS + 3)]
+    golden = {ep: {"python": dict(o), "langrrt-plan": {**o, "success": i % 2 == 0}} for i, ep in enumerate(eps)}
+    now = {ep: {p: dict(g) for p, g in row.items()} for ep, row in golden.items()}
+    assert regress.learned_changes(golden, now) == []
+    for ep in eps[:regress.LEARNED_FLIPS]:  # each guide up to its allowance
+        now[ep]["python"]["success"] = True
+        now[ep]["langrrt-plan"]["stop_prob"] = 0.9
+    assert regress.learned_changes(golden, now) == []
+    now[eps[-1]]["langrrt-plan"]["success"] = not now[eps[-1]]["langrrt-plan"]["success"]
+    moved = regress.learned_changes(golden, now)
+    assert {m[1] for m in moved} == {"langrrt-plan"} and [m[0] for m in moved] == eps[:regress.LEARNED_FLIPS] + [eps[-1]]
+    assert moved[-1][2:] == ("success", golden[eps[-1]]["langrrt-plan"]["success"], now[eps[-1]]["langrrt-plan"]["success"])
 
 
 def _perturbed_model(tmp_path, name, rel=1e-3):

@@ -244,7 +244,10 @@ def test_training_with_a_fovea_saves_a_model_that_plans_the_same_through_either_
     assert manifest["fovea"]["size"] == 64 and manifest["fovea"]["channels"] == 16
     fast = langrrt.plan(ep, "ours", nodes=60, seed=0, model=str(out))
     assert fast.guide in ("torchscript", "python")  # torchscript where langrrt._torch was built
-    assert fast.path == slow.path
+    # (the C++ guide's own arithmetic: the same tree here, its path to float rounding)
+    assert len(fast.path) == len(slow.path)
+    for a, b in zip(fast.path, slow.path):
+        assert a == pytest.approx(b, abs=1e-5)
 
 
 def test_a_time_budget_ends_each_stage_when_its_share_is_spent(demo_folders, tmp_path):

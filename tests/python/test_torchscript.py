@@ -75,78 +75,95 @@ def exports(tmp_path_factory):
     return out
 
 
-def _plans(arch, exports, ep, nodes=120, params=None):
+class _Paired(_core.Guide):
+    """The Python guide grows the tree; the C++ guide answers each of its queries too (with its own
+    state for the parent), and both answers are kept. The C++ guide's arithmetic is its own
+    (cpp/torchscript/node_kernels.h), so its own tree may part from this one where a rounding
+    tips a choice: the answers on one tree are what compares."""
+
+    def __init__(self, lead, follow):
+        super().__init__()
+        self.lead, self.follow = lead, follow
+        self.needs_observation = False
+        self.pairs = []
+
+    def evaluate(self, queries):
+        answers = self.lead.evaluate([(None if p is None else p[0], obs, move, c, s) for p, obs, move, c, s in queries])
+        native = self.follow.answer([(None if p is None else p[1], move, c, s) for p, _, move, c, s in queries])
+        self.pairs.extend((q[3], a[1:], b[1:]) for q, a, b in zip(queries, answers, native))
+        return [((a[0], b[0]),) + tuple(a[1:]) for a, b in zip(answers, native)]
+
+
+def _paired(arch, exports, ep, nodes=120, params=None, held=None):
+    """The Python guide's tree with the C++ guide's answers beside its own at every node, and the C++
+    guide's own plan."""
     world = _core.World(ep["map"])
     net = load_cached(str(MODELS[arch]))
+    lexicon = _torch.Lexicon(str(exports[arch]))
+    follow = _torch.TorchGuide(lexicon, world, ep["tree"])
+    if held is not None:
+        follow.held_rows = held
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
+        paired = _Paired(SceneModelGuide(net, ep["tree"], world), follow)
         with torch.no_grad():
-            py = _core.plan(world, ep["tree"], SceneModelGuide(net, ep["tree"], world), nodes, 3, params=params or {},
-                            record_nodes=True)
-        lexicon = _torch.Lexicon(str(exports[arch]))
+            py = _core.plan(world, ep["tree"], paired, nodes, 3, params=params or {}, record_nodes=True)
         cpp = _core.plan(world, ep["tree"], _torch.TorchGuide(lexicon, world, ep["tree"]), nodes, 3, params=params or {},
                          record_nodes=True)
     finally:
         torch.set_num_threads(threads)
-    return py, cpp
+    return py, paired.pairs, cpp
+
+
+def _assert_answers_agree(pairs):
+    for clause, (stop, q, conf, proposal), (stop_c, q_c, conf_c, proposal_c) in pairs:
+        assert stop_c == pytest.approx(stop, abs=1e-4)
+        assert q_c == pytest.approx(q, rel=1e-3, abs=1e-6)
+        assert conf_c == pytest.approx(conf, abs=1e-4)
+        for xs, ys in zip(proposal, proposal_c):  # mean, stddev, gripper
+            assert list(ys) == pytest.approx(list(xs), abs=1e-4)
 
 
 @pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "fovea", "fovea-bow", "peak",
                                   "peak-bow"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
-def test_the_cpp_guide_answers_as_the_python_guide_and_grows_the_same_tree(arch, split, exports):
+def test_the_cpp_guide_answers_as_the_python_guide_on_every_node_of_its_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)
     assert ep["tree"].startswith("(seq") == (split == "seq-2")
     # A low stop threshold, so that the tree reaches the second clause (its hidden states fresh).
-    py, cpp = _plans(arch, exports, ep, params={"stop_threshold": 0.1} if split == "seq-2" else None)
-    assert py["nodes"] == cpp["nodes"] and py["iterations"] == cpp["iterations"]
-    clauses = set()
-    for a, b in zip(py["node_outputs"], cpp["node_outputs"]):
-        assert a[0] == b[0]  # the clause
-        clauses.add(a[0])
-        for x, y in zip(a[1:4], b[1:4]):  # stop, q, confidence
-            assert x == pytest.approx(y, abs=1e-5)
-        assert a[7:] == b[7:]  # the parent, and whether the oracle says the node completes the command
-        for xs, ys in zip(a[4:7], b[4:7]):  # proposal: mean, stddev, gripper
-            assert xs == pytest.approx(ys, abs=1e-5)
-    assert len(py["path"]) == len(cpp["path"])
-    for p, q in zip(py["path"], cpp["path"]):
-        assert p == pytest.approx(q, abs=1e-9)
+    py, pairs, cpp = _paired(arch, exports, ep, params={"stop_threshold": 0.1} if split == "seq-2" else None)
+    assert len(pairs) == py["nodes"] == cpp["nodes"]
+    _assert_answers_agree(pairs)
+    clauses = {a[0] for a in py["node_outputs"]}
     assert clauses == ({0, 1} if split == "seq-2" else {0})
+    # The C++ guide's own tree reaches as far (the same clauses).
+    assert {a[0] for a in cpp["node_outputs"]} == clauses
 
 
-def test_arrangements_let_go_and_pasted_together_again_grow_the_same_tree(exports):
-    # The guide holds a bounded number of arrangements whole; the others keep only the window
-    # their view changed in (a "crop" CNN) or their cells' rows in the window cache (a "windows"
-    # CNN, the shipped one), and are made again when a node needs them. Holding one changes
-    # nothing: the same tree to the last bit, and the Python guide's (which holds them all).
+def test_arrangements_let_go_and_made_again_give_the_same_tree(exports):
+    # The guide holds a bounded number of arrangements whole; the others keep only what they are
+    # made of (their cells' neighbourhoods for the shipped "windows" CNN, a window's features and
+    # projections for a "crop" one), and are made again when a node needs them. Holding one
+    # changes nothing: the same tree to the last bit, and answers as the Python guide's (which
+    # holds them all) on every node of its tree.
     ep = generate_episode("test", 13, 0)  # a grasp: the held object moves, arrangements by the dozen
     world = _core.World(ep["map"])
     lexicon = _torch.Lexicon(str(exports["compositional"]))
-    net = load_cached(str(MODELS["compositional"]))
     trees = []
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # (both guides on one thread, as planning runs them)
-    try:
-        for held in (None, 1):
-            guide = _torch.TorchGuide(lexicon, world, ep["tree"])
-            if held is not None:
-                guide.held_rows = held
-            trees.append(_core.plan(world, ep["tree"], guide, 300, 1, record_nodes=True))
-            assert guide.arrangements > 10
-            # A fovea image seen before reuses its features (the Python guide runs the CNN on every
-            # node: the trees below are equal all the same); every node's fovea is one or the other.
-            assert guide.fovea_runs > 0 and guide.fovea_hits > 0
-            assert guide.fovea_runs + guide.fovea_hits == len(trees[-1]["node_outputs"])
-        with torch.no_grad():
-            py = _core.plan(world, ep["tree"], SceneModelGuide(net, ep["tree"], world), 300, 1, record_nodes=True)
-    finally:
-        torch.set_num_threads(threads)
+    for held in (None, 1):
+        guide = _torch.TorchGuide(lexicon, world, ep["tree"])
+        if held is not None:
+            guide.held_rows = held
+        trees.append(_core.plan(world, ep["tree"], guide, 300, 1, record_nodes=True))
+        assert guide.arrangements > 10
+        # A fovea image seen before reuses its features (the Python guide runs the CNN on every
+        # node); every node's fovea is one or the other.
+        assert guide.fovea_runs > 0 and guide.fovea_hits > 0
+        assert guide.fovea_runs + guide.fovea_hits == len(trees[-1]["node_outputs"])
     assert trees[0]["node_outputs"] == trees[1]["node_outputs"] and trees[0]["path"] == trees[1]["path"]
-    assert [a[7:] for a in py["node_outputs"]] == [b[7:] for b in trees[1]["node_outputs"]]  # parents, completions
-    for a, b in zip(py["node_outputs"], trees[1]["node_outputs"]):
-        assert a[1] == pytest.approx(b[1], abs=1e-5)  # the stop
+    _, pairs, _ = _paired("compositional", exports, ep, nodes=300, held=1)
+    _assert_answers_agree(pairs)
     with pytest.raises(_core.InputError, match="held rows: expected at least 1"):
         _torch.TorchGuide(lexicon, world, ep["tree"]).held_rows = 0
 
@@ -164,7 +181,10 @@ def test_planning_takes_the_fast_path_with_a_fresh_export_and_says_so(exports, t
     fast = plan(ep, "ours", nodes=60, model=str(model))
     slow = plan(ep, "ours", nodes=60, model=str(model), guide_path="python")
     assert fast.guide == "torchscript" and slow.guide == "python"
-    assert fast.path == slow.path and fast.stop_prob == pytest.approx(slow.stop_prob, abs=1e-6)
+    # (the C++ guide's own arithmetic: the same tree here, its path to float rounding)
+    assert len(fast.path) == len(slow.path) and fast.stop_prob == pytest.approx(slow.stop_prob, abs=1e-4)
+    for a, b in zip(fast.path, slow.path):
+        assert a == pytest.approx(b, abs=1e-5)
     (model / "model.pt").write_bytes((model / "model.pt").read_bytes() + b"\0")  # weights changed: export stale
     assert fresh_export(model) is None
 
@@ -187,13 +207,13 @@ def test_langrrt_plan_prints_what_langrrt_plan_json_prints(exports, episode_file
     got = json.loads(r.stdout)
     assert got == json.loads((tmp_path / "r.json").read_text())
     py = subprocess.run([sys.executable, "-m", "langrrt", "plan", "--episode", str(episode_file), "--planner", "ours",
-                         "--nodes", "80", "--seed", "2", "--json", "--guide", "python"], capture_output=True, text=True)
+                         "--nodes", "80", "--seed", "2", "--json", "--guide", "torchscript"], capture_output=True, text=True)
     assert py.returncode == 0, py.stderr
     want = json.loads(py.stdout)
     for key in ("success", "nodes", "iterations", "path", "moves", "states", "final_state", "reason",
-                "first_success_nodes", "planner", "seed", "command"):
+                "first_success_nodes", "planner", "seed", "command", "guide"):
         assert got[key] == want[key], key
-    assert got["guide"] == "torchscript" and want["guide"] == "python"
+    assert got["guide"] == "torchscript"
     from PIL import Image
 
     with Image.open(tmp_path / "r.png") as im:

@@ -11,15 +11,18 @@ is promised, and how it is checked (tests/regression/golden.json and network.jso
   the renderer), the oracle, the parser and OMPL are compiled without fast-math or FMA contraction
   and use no vendor kernels, so their arithmetic is the same on every CPU: these held bit for bit on
   AMD EPYC and on the Intel machine that wrote the goldens.
-- **Exact, on one machine**: the Python guide and `langrrt-plan` grow the same tree, so their
-  outcomes (path hash included) agree with each other in the same run. No golden is needed.
+- **The two learned guides, each against its own golden**: the Python guide (PyTorch) and
+  `langrrt-plan` (its own per-node loops, cpp/torchscript/node_kernels.h) answer alike to float
+  rounding (tests/python/test_torchscript.py compares them on every node of a tree), and their
+  trees part where a rounding tips a choice, as two CPUs' do (measured on this suite: 3 of 24
+  episodes with another verdict or stop probability). So each has a golden of its own.
 - **The weights**: a digest of each module's parameters in model.pt (exact): any changed weight,
   even one whose effect is below the CPU's rounding, fails the suite and names the module.
 - **The network, at a tolerance**: every exported module's outputs and the Python guide's numbers
   on fixed inputs (network_golden.py), within network_golden.TOLERANCE of their scale.
-- **The learned plans, at a tolerance**: the verdict and the chosen node's stop probability of the
-  learned guide on each episode; at most LEARNED_FLIPS episodes may differ from the golden (in
-  verdict, or in stop probability by more than STOP_TOLERANCE).
+- **The learned plans, at a tolerance**: the verdict and the chosen node's stop probability of
+  each learned guide on each episode; at most LEARNED_FLIPS episodes of a guide may differ from its
+  golden (in verdict, or in stop probability by more than STOP_TOLERANCE).
 
 Why the learned trees are not pinned bit for bit: the network's last bits differ between CPUs, and
 a search tree turns a 1e-7 difference into another tree whenever a node's weighted selection or a
@@ -61,13 +64,13 @@ SUITE = ROOT / "tests" / "regression"
 #: guide, langrrt-plan's TorchScript one); not planning.defaults.PLANNERS, the planners by name.
 RUNS = ("rrt", "oracle", "python", "langrrt-plan")
 EXACT = ("rrt", "oracle")  #: planners whose outcomes are golden bit for bit on every machine
-LEARNED = ("python", "langrrt-plan")  #: the learned guides: equal to each other, near their golden
+LEARNED = ("python", "langrrt-plan")  #: the learned guides: each near its own golden
 FIELDS = ("success", "nodes", "path_moves", "path_length_m", "path_sha", "stop_prob", "reason")
 TREE_FIELD = "tree_sha"  #: the exact planners' whole tree, hashed: a changed contact anywhere in it shows
-LEARNED_FIELDS = ("success", "stop_prob")  #: what the learned golden keeps
+LEARNED_FIELDS = ("success", "stop_prob")  #: what a learned guide's golden keeps
 LEARNED_FLIPS = 2  #: learned episodes that may differ from their golden (a CPU's rounding can flip a tree)
 STOP_TOLERANCE = 0.05  #: |stop probability - golden| beyond which a learned episode counts as differing
-FORMAT = 2  #: golden.json's layout
+FORMAT = 3  #: golden.json's layout (3: a learned golden per guide)
 #: Numerics pinned for the suite's own runs where the environment does not say otherwise (see above).
 PINNED_ENV = {"ATEN_CPU_CAPABILITY": "avx2", "ONEDNN_MAX_CPU_ISA": "AVX2", "MKL_CBWR": "COMPATIBLE",
               "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -244,33 +247,33 @@ def exact_changes(golden: dict, now: dict) -> list[tuple]:
     return diff
 
 
-def parity_changes(now: dict) -> list[tuple]:
-    """The Python guide and langrrt-plan disagree: no golden needed, they run on the same CPU."""
-    diff = []
-    for ep, row in sorted(now.items()):
-        if all(p in row for p in LEARNED):
-            a, b = (row[p] for p in LEARNED)
-            diff += [(ep, "langrrt-plan", f"{field} (vs python)", a[field], b[field]) for field in FIELDS
-                     if a[field] != b[field]]
-    return diff
+def _moved(a: dict, b: dict) -> tuple | None:
+    """(field, a's, b's) where learned outcome b differs from a: the verdict, or the stop probability
+    by more than STOP_TOLERANCE."""
+    if a["success"] != b["success"]:
+        return "success", a["success"], b["success"]
+    if abs(a["stop_prob"] - b["stop_prob"]) > STOP_TOLERANCE:
+        return "stop_prob", a["stop_prob"], b["stop_prob"]
+    return None
 
 
 def learned_changes(golden: dict, now: dict) -> list[tuple]:
     """Episodes whose learned verdict flipped or whose stop probability moved past STOP_TOLERANCE,
-    if there are more than LEARNED_FLIPS of them (else none: a CPU's rounding may do that much)."""
-    moved = []
-    for ep in sorted(set(golden) | set(now)):
-        g, row = golden.get(ep), now.get(ep, {})
-        n = next((row[p] for p in LEARNED if p in row), None)
-        if n is None and ep in now:
-            continue
-        if g is None or n is None:
-            moved.append((ep, "learned", "episode", "(none)" if g is None else "present", "(none)" if n is None else "present"))
-        elif g["success"] != n["success"]:
-            moved.append((ep, "learned", "success", g["success"], n["success"]))
-        elif abs(g["stop_prob"] - n["stop_prob"]) > STOP_TOLERANCE:
-            moved.append((ep, "learned", "stop_prob", g["stop_prob"], n["stop_prob"]))
-    return moved if len(moved) > LEARNED_FLIPS else []
+    for either learned guide, if there are more than LEARNED_FLIPS of them for it (else none: a
+    CPU's rounding may do that much)."""
+    out = []
+    for p in LEARNED:
+        moved = []
+        for ep in sorted(set(golden) | set(now)):
+            g, n = golden.get(ep, {}).get(p), now.get(ep, {}).get(p)
+            if n is None and ep in now:
+                continue
+            if g is None or n is None:
+                moved.append((ep, p, "episode", "(none)" if g is None else "present", "(none)" if n is None else "present"))
+            elif (m := _moved(g, n)) is not None:
+                moved.append((ep, p) + m)
+        out += moved if len(moved) > LEARNED_FLIPS else []
+    return out
 
 
 def weight_changes(golden: dict, now: dict) -> list[tuple]:
@@ -290,7 +293,8 @@ def network_changes(golden: dict, now: dict) -> list[tuple]:
 
 
 def learned_golden(now: dict) -> dict:
-    return {ep: {f: row["python"][f] for f in LEARNED_FIELDS} for ep, row in now.items() if "python" in row}
+    return {ep: {p: {f: row[p][f] for f in LEARNED_FIELDS} for p in LEARNED if p in row}
+            for ep, row in now.items() if any(p in row for p in LEARNED)}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -379,8 +383,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {golden_path}: format {golden.get('format')!r}, expected {FORMAT} (make regress-bless)",
                   file=sys.stderr)
             return 2
-        # format 1 held every planner's exact outcome per episode: keep its exact planners' to compare
-        golden = {"exact": {ep: {p: o for p, o in row.items() if p in EXACT} for ep, row in golden.items()}}
+        # format 1 held every planner's exact outcome per episode, format 2 one learned golden (the
+        # Python guide's): keep the exact planners' to compare
+        exact = golden.get("exact", {}) if golden.get("format") == 2 else golden
+        golden = {"exact": {ep: {p: o for p, o in row.items() if p in EXACT} for ep, row in exact.items()}}
     params = _pairs(args.param, "--param")
     now = run_suite(names, planners, params)
     network_golden = json.loads(network_path.read_text()) if network_path.exists() and not args.no_network else {}
@@ -394,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
     if names or set(planners) != set(RUNS):
         exact_golden = {ep: {p: o for p, o in row.items() if p in planners} for ep, row in exact_golden.items() if ep in now}
     learned_g = {ep: o for ep, o in golden.get("learned", {}).items() if ep in now} if names else golden.get("learned", {})
-    diff = exact_changes(exact_golden, exact_now) + parity_changes(now)
+    diff = exact_changes(exact_golden, exact_now)
     if any(p in planners for p in LEARNED):
         diff += learned_changes(learned_g, now)
     if check_network:
@@ -402,16 +408,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.bless:
         from . import network_golden as ng
 
-        disagree = parity_changes(now)
-        if disagree:  # nothing to bless: a golden cannot make the two guides agree
-            print(format_changes(disagree))
-            print("error: not blessed: the Python guide and langrrt-plan grew different trees", file=sys.stderr)
-            return 1
-
         merged = {"format": FORMAT,
                   "exact": {**golden.get("exact", {}),
                             **{ep: {**golden.get("exact", {}).get(ep, {}), **row} for ep, row in exact_now.items()}},
-                  "learned": {**golden.get("learned", {}), **learned_golden(now)},
+                  "learned": {**golden.get("learned", {}),
+                              **{ep: {**golden.get("learned", {}).get(ep, {}), **row} for ep, row in learned_golden(now).items()}},
                   "weights": weights_now if check_network else golden.get("weights", {})}
         _write(golden_path, json.dumps(merged, indent=1, sort_keys=True) + "\n")
         if check_network:

@@ -1,0 +1,199 @@
+#include "torchscript/node_kernels.h"
+
+#include <cmath>
+#include <cstring>
+
+namespace langrrt::kernels {
+
+namespace {
+
+/// sum of x[0..n) in eight interleaved partial sums.
+float sumOf(const float* x, int n) {
+  float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  int i = 0;
+  for (; i + 8 <= n; i += 8)
+    for (int l = 0; l < 8; ++l) acc[l] += x[i + l];
+  float s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+  for (; i < n; ++i) s += x[i];
+  return s;
+}
+
+}  // namespace
+
+Affine::Affine(const float* weight, const float* b, int out_, int in_) : in(in_), out(out_) {
+  wt.resize(static_cast<size_t>(in) * out);
+  for (int o = 0; o < out; ++o)
+    for (int k = 0; k < in; ++k) wt[static_cast<size_t>(k) * out + o] = weight[static_cast<size_t>(o) * in + k];
+  bias.assign(out, 0.0f);
+  if (b) std::memcpy(bias.data(), b, sizeof(float) * out);
+}
+
+void Affine::apply(const float* x, float* y) const {
+  // Sixteen outputs at a time, their sums held in four vector registers across the inputs (GCC's
+  // vector extension: SSE2 at the baseline flags).
+  using v4 = float __attribute__((vector_size(16)));
+  auto load = [](const float* p) {
+    v4 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+  };
+  int o0 = 0;
+  for (; o0 + 16 <= out; o0 += 16) {
+    v4 a0 = {0, 0, 0, 0}, a1 = a0, a2 = a0, a3 = a0;
+    const float* w = wt.data() + o0;
+    for (int k = 0; k < in; ++k, w += out) {
+      const v4 xk = {x[k], x[k], x[k], x[k]};
+      a0 += load(w) * xk;
+      a1 += load(w + 4) * xk;
+      a2 += load(w + 8) * xk;
+      a3 += load(w + 12) * xk;
+    }
+    a0 += load(&bias[o0]), a1 += load(&bias[o0 + 4]), a2 += load(&bias[o0 + 8]), a3 += load(&bias[o0 + 12]);
+    std::memcpy(y + o0, &a0, 16), std::memcpy(y + o0 + 4, &a1, 16), std::memcpy(y + o0 + 8, &a2, 16), std::memcpy(y + o0 + 12, &a3, 16);
+  }
+  for (; o0 + 4 <= out; o0 += 4) {
+    v4 a = {0, 0, 0, 0};
+    const float* w = wt.data() + o0;
+    for (int k = 0; k < in; ++k, w += out) a += load(w) * v4{x[k], x[k], x[k], x[k]};
+    a += load(&bias[o0]);
+    std::memcpy(y + o0, &a, 16);
+  }
+  for (int o = o0; o < out; ++o) {
+    float acc = 0.0f;
+    for (int k = 0; k < in; ++k) acc += wt[static_cast<size_t>(k) * out + o] * x[k];
+    y[o] = acc + bias[o];
+  }
+}
+
+float dot(const float* a, const float* b, int n) {
+  float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  int i = 0;
+  for (; i + 8 <= n; i += 8)
+    for (int l = 0; l < 8; ++l) acc[l] += a[i + l] * b[i + l];
+  float s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+  for (; i < n; ++i) s += a[i] * b[i];
+  return s;
+}
+
+float maxOf(const float* x, int n) {
+  float acc[8];
+  for (int l = 0; l < 8; ++l) acc[l] = -INFINITY;
+  int i = 0;
+  for (; i + 8 <= n; i += 8)
+    for (int l = 0; l < 8; ++l) acc[l] = x[i + l] > acc[l] ? x[i + l] : acc[l];
+  float m = acc[0];
+  for (int l = 1; l < 8; ++l) m = acc[l] > m ? acc[l] : m;
+  for (; i < n; ++i) m = x[i] > m ? x[i] : m;
+  return m;
+}
+
+void expInPlace(float* x, int n) {
+  for (int i = 0; i < n; ++i) {
+    float v = x[i];
+    v = v < -87.3f ? -87.3f : v;
+    v = v > 88.3f ? 88.3f : v;
+    // exp(v) = 2^k exp(r), k = round(v / ln 2) (the 1.5 * 2^23 trick rounds to nearest), r =
+    // v - k ln 2 in two parts, exp(r) by Cephes' expf polynomial.
+    const float k = (v * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
+    float r = v - k * 0.693359375f;
+    r = r - k * -2.12194440e-4f;
+    float p = 1.9875691500e-4f;
+    p = p * r + 1.3981999507e-3f;
+    p = p * r + 8.3334519073e-3f;
+    p = p * r + 4.1665795894e-2f;
+    p = p * r + 1.6666665459e-1f;
+    p = p * r + 5.0000001201e-1f;
+    p = p * r * r + r + 1.0f;
+    const int32_t e = (static_cast<int32_t>(k) + 127) << 23;
+    float scale;
+    std::memcpy(&scale, &e, sizeof scale);
+    x[i] = p * scale;
+  }
+}
+
+void wordMap(const float* base, const float* hw, int attention, int cells, int arity, const float* const* kids,
+             const float* const* kid_maps, const float* first_kid_logmap, const float* out_w, float* logmap, float* map,
+             float* tmp) {
+  // The logits are summed over the attention channels into `logmap`, one channel's row at a time
+  // (each row's pre-activation: the folded projection, the hidden term, each child's map times
+  // its projection, as attend_one adds them).
+  float* acc = logmap;
+  const float scale = static_cast<float>(cells);  // a map's mean is 1/cells: the children's terms in units of it
+  for (int c = 0; c < cells; ++c) acc[c] = 0.0f;
+  for (int a = 0; a < attention; ++a) {
+    const float h = hw[a], w = out_w[a];
+    const float* row = base + static_cast<size_t>(a) * cells;
+    if (arity == 0) {
+      for (int c = 0; c < cells; ++c) {
+        const float t = row[c] + h;
+        acc[c] += w * (t > 0.0f ? t : 0.0f);
+      }
+    } else if (arity == 1) {
+      const float* k = kids[0] + static_cast<size_t>(a) * cells;
+      const float* p = kid_maps[0];
+      for (int c = 0; c < cells; ++c) {
+        const float t = (row[c] + h) + (p[c] * scale) * k[c];
+        acc[c] += w * (t > 0.0f ? t : 0.0f);
+      }
+    } else {
+      for (int c = 0; c < cells; ++c) tmp[c] = row[c] + h;
+      for (int i = 0; i < arity; ++i) {
+        const float* k = kids[i] + static_cast<size_t>(a) * cells;
+        const float* p = kid_maps[i];
+        for (int c = 0; c < cells; ++c) tmp[c] += (p[c] * scale) * k[c];
+      }
+      for (int c = 0; c < cells; ++c) acc[c] += w * (tmp[c] > 0.0f ? tmp[c] : 0.0f);
+    }
+  }
+  if (first_kid_logmap)
+    for (int c = 0; c < cells; ++c) acc[c] += first_kid_logmap[c];
+  // log-softmax, and the map as exp(logit - max) / sum (one exp a cell).
+  const float m = maxOf(acc, cells);
+  for (int c = 0; c < cells; ++c) map[c] = acc[c] - m;
+  expInPlace(map, cells);
+  const float sum = sumOf(map, cells);
+  const float shift = m + std::log(sum), inv = 1.0f / sum;
+  for (int c = 0; c < cells; ++c) {
+    logmap[c] = acc[c] - shift;
+    map[c] *= inv;
+  }
+}
+
+void gruCell(const Affine& ih, const Affine& hh, const float* x, const float* h, float* h_out, float* gi, float* gh) {
+  const int H = hh.in;
+  ih.apply(x, gi);
+  hh.apply(h, gh);
+  // r, z = sigmoid(gi + gh) over the first 2H; n = tanh(gi_n + r gh_n) = 1 - 2 / (exp(2x) + 1).
+  for (int o = 0; o < 2 * H; ++o) gi[o] = -(gi[o] + gh[o]);
+  expInPlace(gi, 2 * H);
+  for (int o = 0; o < 2 * H; ++o) gi[o] = 1.0f / (1.0f + gi[o]);
+  float* n = gi + 2 * H;
+  for (int o = 0; o < H; ++o) n[o] = 2.0f * (n[o] + gi[o] * gh[2 * H + o]);
+  expInPlace(n, H);
+  for (int o = 0; o < H; ++o) {
+    const float t = 1.0f - 2.0f / (n[o] + 1.0f);
+    h_out[o] = t + gi[H + o] * (h[o] - t);
+  }
+}
+
+void mixCell(const Affine& mix, const float* const neighbours[9], float* x, float* out) {
+  const int cin = mix.in / 9;
+  for (int k = 0; k < 9; ++k) {
+    const float* f = neighbours[k];
+    for (int ci = 0; ci < cin; ++ci) x[ci * 9 + k] = f ? f[ci] : 0.0f;  // the weight's (ci, di, dj) order
+  }
+  mix.apply(x, out);
+  for (int o = 0; o < mix.out; ++o) out[o] = out[o] > 0.0f ? out[o] : 0.0f;
+}
+
+void softArgmax(const float* logmap, float t, const float* xs, const float* ys, int cells, float* tmp, float out[2]) {
+  for (int c = 0; c < cells; ++c) tmp[c] = logmap[c] * t;
+  const float m = maxOf(tmp, cells);
+  for (int c = 0; c < cells; ++c) tmp[c] -= m;
+  expInPlace(tmp, cells);
+  const float inv = 1.0f / sumOf(tmp, cells);
+  out[0] = dot(tmp, xs, cells) * inv;
+  out[1] = dot(tmp, ys, cells) * inv;
+}
+
+}  // namespace langrrt::kernels
