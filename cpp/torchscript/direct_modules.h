@@ -1,8 +1,8 @@
-// The proposal head and the fovea CNN run per node by the C++ guide, the same operations as their
-// scripted forward (python/langrrt/models/head.py: CentroidHead; models/cnn.py: FoveaCNN) without
-// TorchScript's interpreter: the head in plain loops (node_kernels.h), the fovea CNN straight into
-// ATen. Each is read from its exported module and checked against it on a probe when the lexicon
-// loads (the head to float rounding, the fovea CNN to the bit).
+// The proposal head, the fovea CNN and a "windows" scene CNN's per-window layers, run by the C++
+// guide in plain loops (node_kernels.h) on their exported weights: the operations of their
+// scripted forward (python/langrrt/models/head.py: CentroidHead; models/cnn.py: FoveaCNN,
+// SparseDetectorCNN.window_cells) without libtorch. Each is read from its exported module and
+// checked against its scripted method on a probe when the lexicon loads (to float rounding).
 #pragma once
 
 #include <array>

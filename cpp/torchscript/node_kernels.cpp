@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 namespace langrrt::kernels {
 
@@ -75,6 +76,36 @@ float dot(const float* a, const float* b, int n) {
   return s;
 }
 
+void dots(const float* a, const float* const* rows, int m, int n, float* out) {
+  // dot's arithmetic, four rows at a time (a read once for them): each row's eight partial sums
+  // are two vectors of four, combined as dot combines them.
+  using v4 = float __attribute__((vector_size(16)));
+  auto load = [](const float* p) {
+    v4 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+  };
+  int r = 0;
+  const int body = n / 8 * 8;
+  for (; r + 4 <= m; r += 4) {
+    v4 lo[4] = {}, hi[4] = {};
+    for (int i = 0; i < body; i += 8) {
+      const v4 a0 = load(a + i), a1 = load(a + i + 4);
+      for (int k = 0; k < 4; ++k) {
+        lo[k] += a0 * load(rows[r + k] + i);
+        hi[k] += a1 * load(rows[r + k] + i + 4);
+      }
+    }
+    for (int k = 0; k < 4; ++k) {
+      const v4 t = lo[k] + hi[k];
+      float s = (t[0] + t[1]) + (t[2] + t[3]);
+      for (int i = body; i < n; ++i) s += a[i] * rows[r + k][i];
+      out[r + k] = s;
+    }
+  }
+  for (; r < m; ++r) out[r] = dot(a, rows[r], n);
+}
+
 float maxOf(const float* x, int n) {
   float acc[8];
   for (int l = 0; l < 8; ++l) acc[l] = -INFINITY;
@@ -87,28 +118,50 @@ float maxOf(const float* x, int n) {
   return m;
 }
 
+namespace {
+
+/// expInPlace's arithmetic on one lane type: a float, or GCC's vector of four (the same IEEE
+/// operations lane by lane, so the same bits either way).
+template <typename F, typename I>
+F expOf(F v) {
+  // exp(v) = 2^k exp(r), k = round(v / ln 2) (the 1.5 * 2^23 trick rounds to nearest), r =
+  // v - k ln 2 in two parts, exp(r) by Cephes' expf polynomial.
+  const F lo = F{} - 87.3f, hi = F{} + 88.3f;
+  v = v < lo ? lo : v;
+  v = v > hi ? hi : v;
+  const F k = (v * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
+  F r = v - k * 0.693359375f;
+  r = r - k * -2.12194440e-4f;
+  F p = F{} + 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  I e;
+  if constexpr (std::is_same_v<F, float>)
+    e = (static_cast<int32_t>(k) + 127) << 23;
+  else
+    e = (__builtin_convertvector(k, I) + 127) << 23;
+  F scale;
+  std::memcpy(&scale, &e, sizeof scale);
+  return p * scale;
+}
+
+}  // namespace
+
 void expInPlace(float* x, int n) {
-  for (int i = 0; i < n; ++i) {
-    float v = x[i];
-    v = v < -87.3f ? -87.3f : v;
-    v = v > 88.3f ? 88.3f : v;
-    // exp(v) = 2^k exp(r), k = round(v / ln 2) (the 1.5 * 2^23 trick rounds to nearest), r =
-    // v - k ln 2 in two parts, exp(r) by Cephes' expf polynomial.
-    const float k = (v * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
-    float r = v - k * 0.693359375f;
-    r = r - k * -2.12194440e-4f;
-    float p = 1.9875691500e-4f;
-    p = p * r + 1.3981999507e-3f;
-    p = p * r + 8.3334519073e-3f;
-    p = p * r + 4.1665795894e-2f;
-    p = p * r + 1.6666665459e-1f;
-    p = p * r + 5.0000001201e-1f;
-    p = p * r * r + r + 1.0f;
-    const int32_t e = (static_cast<int32_t>(k) + 127) << 23;
-    float scale;
-    std::memcpy(&scale, &e, sizeof scale);
-    x[i] = p * scale;
+  using v4 = float __attribute__((vector_size(16)));
+  using v4i = int32_t __attribute__((vector_size(16)));
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    v4 v;
+    std::memcpy(&v, x + i, sizeof v);
+    v = expOf<v4, v4i>(v);
+    std::memcpy(x + i, &v, sizeof v);
   }
+  for (; i < n; ++i) x[i] = expOf<float, int32_t>(x[i]);
 }
 
 void wordMap(const float* base, const float* hw, int attention, int cells, int arity, const float* const* kids,

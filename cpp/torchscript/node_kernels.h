@@ -27,6 +27,8 @@ struct Affine {
 
 /// sum_i a[i] b[i], in eight interleaved partial sums (a fixed order that vectorises).
 float dot(const float* a, const float* b, int n);
+/// out[r] = dot(a, rows[r], n) for r < m, the same bits as dot, a read once for every four rows.
+void dots(const float* a, const float* const* rows, int m, int n, float* out);
 /// exp of each of x[0..n), in place (Cephes' expf polynomial, within 2 ulp of std::exp on
 /// [-87.3, 88.3]; x is clamped to that range).
 void expInPlace(float* x, int n);

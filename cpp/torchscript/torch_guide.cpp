@@ -386,11 +386,17 @@ void TorchGuide::forward(int clause, int row, const WorldState& s, const float* 
   gi_.resize(3 * H);
   gh_.resize(3 * H);
   const float inv_scale = static_cast<float>(1.0 / lex_->coord_scale);
+  // What each map pools: the feature channels, then the cells' places.
+  pool_rows_.resize(c + 2);
+  for (int ch = 0; ch < c; ++ch) pool_rows_[ch] = fp + static_cast<size_t>(ch) * g2;
+  pool_rows_[c] = cell_xs_.data(), pool_rows_[c + 1] = cell_ys_.data();
+  pooled_.resize(c + 2);
   for (int j = 0; j < w; ++j) {
     const float* a = maps_.data() + static_cast<size_t>(j) * g2;
-    for (int ch = 0; ch < c; ++ch) x_[ch] = kernels::dot(a, fp + static_cast<size_t>(ch) * g2, g2);
+    kernels::dots(a, pool_rows_.data(), c + 2, g2, pooled_.data());
+    std::copy(pooled_.begin(), pooled_.begin() + c, x_.begin());
     float* rel = rels.data() + 2 * j;
-    toRobot(kernels::dot(a, cell_xs_.data(), g2), kernels::dot(a, cell_ys_.data(), g2), rel);
+    toRobot(pooled_[c], pooled_[c + 1], rel);
     x_[c] = rel[0] * inv_scale, x_[c + 1] = rel[1] * inv_scale;
     x_[c + 2] = pr[0], x_[c + 3] = pr[1];
     kernels::gruCell(plan.modules[j]->gru_ih, plan.modules[j]->gru_hh, x_.data(), hidden + static_cast<size_t>(j) * H,

@@ -1,22 +1,24 @@
 // The trained network as a C++ guide (DESIGN §5, §6): the exported lexicon composed by each
-// clause's tree exactly as python/langrrt/models/network.py composes it (SceneNet._forward_one, the
-// path the Python guide takes per tree node), with no Python at run time.
+// clause's tree as python/langrrt/models/network.py composes it (SceneNet._forward_one, the path
+// the Python guide takes per tree node), with no Python at run time.
 //
-// Per node: the scene features of the node's arrangement (the CNN once per arrangement, cached),
-// each word's map in post-order from its folded projection (once per (word, arrangement),
-// cached) and its children's maps, every word's GRU at once from the features pooled under its
-// map and where the map lies in the robot's frame, then the proposal head. A node that moves
-// something has its features computed as the CNN's geometry allows (as models.cache.SceneCache;
-// the arithmetic is features/scene_window.h, shared with it): for a "crop" CNN, the CNN on the
-// window of cells the change reaches, pasted into the parent's, and each word's projection
-// likewise; for a "windows" CNN, each distinct window of the episode's views once (a per-episode
-// cache), the cells then mixed. Of the rows computed from a parent's window (a "crop" CNN), or of
-// every row (a "windows" CNN), at most kHeldRows are held whole at once; the others keep their
-// window's features and folds, or their cells' rows in the window cache, and are pasted or mixed
-// together again when a node needs them (the same operations on the same numbers). The
-// guide state holds the clause, the words' hidden states and the node's own proposal, from
-// which a child's q is a few float operations. All of it in the order and precision of the Python guide, so both give
-// the same answers and the same trees.
+// Per node: the scene features of the node's arrangement (once per arrangement, cached), each
+// word's map in post-order from its folded projection (once per (word, arrangement), cached) and
+// its children's maps, every word's GRU from the features pooled under its map and where the map
+// lies in the robot's frame, then the proposal head; all of it in plain loops (node_kernels.h,
+// direct_modules.h) on the exported weights, which agree with the Python guide to float rounding
+// (their sums run in other orders: the trees part where a rounding tips a choice). A node that
+// moves something has its features computed as the CNN's geometry allows (as
+// models.cache.SceneCache; the arithmetic is features/scene_window.h, shared with it): for a
+// "windows" CNN (the shipped one), each distinct window of the episode's views once (a per-episode
+// cache), each distinct 3x3 neighbourhood of windows mixed once, each word's projection once per
+// neighbourhood, an arrangement's features and folds copied from its parent's with the changed
+// cells written; for a "crop" CNN, the scripted CNN on the window of cells the change reaches,
+// pasted into the parent's, and each word's projection likewise. At most kHeldRows rows that can be
+// made again are held whole at once; the others keep their cells' neighbourhoods, or their window's
+// features and folds, and are gathered or pasted together again when a node needs them (the same
+// numbers). The guide state holds the clause, the words' hidden states and the node's own
+// proposal, from which a child's q is a few float operations.
 #pragma once
 
 #include <array>
@@ -75,7 +77,7 @@ class TorchGuide : public Guide {
   /// The row of `s`'s arrangement; a new one computed from `parent`'s (a row, or -1) where it can be.
   int sceneRow(const WorldState& s, int parent);
   /// A row's features (C, G, G), pasted together again from its parents' (a "crop" CNN) or its
-  /// cells mixed again (a "windows" CNN) if it was let go.
+  /// cells' neighbourhoods gathered again (a "windows" CNN) if it was let go.
   at::Tensor features(int row);
   /// A "windows" CNN's cells' 3x3 neighbourhoods of window cells (`cells`, rows of window_cache_)
   /// as rows of mixed_, each new one mixed.
@@ -158,6 +160,8 @@ class TorchGuide : public Guide {
   static constexpr int kMaxAttention = 256, kMaxArity = 8;  ///< the largest A and arity a word may have here
   std::vector<float> maps_, logmaps_;            ///< (words, G*G): a node's maps and log-maps
   std::vector<float> tmp_, x_, gi_, gh_;         ///< scratch: a map's row, a GRU's input and gates
+  std::vector<const float*> pool_rows_;          ///< what a map pools: the feature channels, the cells' places
+  std::vector<float> pooled_;                    ///< scratch: their sums under a map
 };
 
 }  // namespace langrrt

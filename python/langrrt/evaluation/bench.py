@@ -386,6 +386,9 @@ def bench_torchscript(quick: bool = False) -> dict:
 SCALING_NODES, SCALING_NODES_QUICK = (500, 2000, 8000), (50, 200)
 #: One-node runs whose median is the start-up figure (quick: the test's).
 STARTUP_RUNS, STARTUP_RUNS_QUICK = 7, 3
+#: Runs at each tree size whose median time a node is (quick: the test's): one 8,000-node plan on a
+#: shared host varied by a third from run to run.
+SCALING_RUNS, SCALING_RUNS_QUICK = 3, 1
 #: What `bench_scaling` runs langrrt-plan as: the shipped model's guide, and the two baselines.
 SCALING_PLANNERS = ("model", "oracle", "rrt")
 
@@ -417,7 +420,7 @@ def plan_process(exe: str, args: list[str]) -> tuple[dict, float, float]:
 def bench_scaling(quick: bool = False) -> dict:
     """langrrt-plan (C++, one thread) on one test episode at growing tree sizes, the shipped
     model's guide beside plain RRT and RRT+Oracle in the same run: milliseconds per node (the
-    planner's own clock over the nodes), the process's peak memory, and the start-up to the first
+    planner's own clock over the nodes, the median of SCALING_RUNS plans), the process's peak memory, and the start-up to the first
     node (a one-node plan's wall time: loading, the episode, the guide's first scene features).
     Empty if langrrt-plan or the export is missing."""
     import json
@@ -441,9 +444,11 @@ def bench_scaling(quick: bool = False) -> dict:
             how = ["--model", model] if planner == "model" else ["--planner", planner]
             per_node, memory = [], []
             for n in sizes:
-                r, _, mb = plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
-                per_node.append(round(1e3 * r["seconds"] / max(r["nodes"], 1), 4))
-                memory.append(round(mb, 1))
+                runs = [plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
+                        for _ in range(SCALING_RUNS_QUICK if quick else SCALING_RUNS)]
+                times = sorted(1e3 * r["seconds"] / max(r["nodes"], 1) for r, _, _ in runs)
+                per_node.append(round(times[len(times) // 2], 4))
+                memory.append(round(max(mb for _, _, mb in runs), 1))
             # The median of STARTUP_RUNS one-node runs: a process start on a shared host varies by a
             # tenth of a second from run to run.
             runs = STARTUP_RUNS_QUICK if quick else STARTUP_RUNS
