@@ -444,11 +444,11 @@ def bench_scaling(quick: bool = False) -> dict:
             how = ["--model", model] if planner == "model" else ["--planner", planner]
             per_node, memory = [], []
             for n in sizes:
-                runs = [plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
-                        for _ in range(SCALING_RUNS_QUICK if quick else SCALING_RUNS)]
-                times = sorted(1e3 * r["seconds"] / max(r["nodes"], 1) for r, _, _ in runs)
+                plans = [plan_process(exe, ["--episode", str(ep), "--nodes", str(n), "--seed", "1", *how])
+                         for _ in range(SCALING_RUNS_QUICK if quick else SCALING_RUNS)]
+                times = sorted(1e3 * r["seconds"] / max(r["nodes"], 1) for r, _, _ in plans)
                 per_node.append(round(times[len(times) // 2], 4))
-                memory.append(round(max(mb for _, _, mb in runs), 1))
+                memory.append(round(max(mb for _, _, mb in plans), 1))
             # The median of STARTUP_RUNS one-node runs: a process start on a shared host varies by a
             # tenth of a second from run to run.
             runs = STARTUP_RUNS_QUICK if quick else STARTUP_RUNS
