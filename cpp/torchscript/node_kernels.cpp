@@ -8,6 +8,17 @@ namespace langrrt::kernels {
 
 namespace {
 
+/// Four floats in one vector register (GCC's vector extension: SSE2 at the baseline flags), and
+/// their unaligned load and store.
+using v4 = float __attribute__((vector_size(16)));
+using v4i = int32_t __attribute__((vector_size(16)));
+v4 load(const float* p) {
+  v4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+void store(float* p, v4 v) { std::memcpy(p, &v, sizeof v); }
+
 /// sum of x[0..n) in eight interleaved partial sums.
 float sumOf(const float* x, int n) {
   float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
@@ -30,14 +41,7 @@ Affine::Affine(const float* weight, const float* b, int out_, int in_) : in(in_)
 }
 
 void Affine::apply(const float* x, float* y) const {
-  // Sixteen outputs at a time, their sums held in four vector registers across the inputs (GCC's
-  // vector extension: SSE2 at the baseline flags).
-  using v4 = float __attribute__((vector_size(16)));
-  auto load = [](const float* p) {
-    v4 v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
-  };
+  // Sixteen outputs at a time, their sums held in four vector registers across the inputs.
   int o0 = 0;
   for (; o0 + 16 <= out; o0 += 16) {
     v4 a0 = {0, 0, 0, 0}, a1 = a0, a2 = a0, a3 = a0;
@@ -50,14 +54,14 @@ void Affine::apply(const float* x, float* y) const {
       a3 += load(w + 12) * xk;
     }
     a0 += load(&bias[o0]), a1 += load(&bias[o0 + 4]), a2 += load(&bias[o0 + 8]), a3 += load(&bias[o0 + 12]);
-    std::memcpy(y + o0, &a0, 16), std::memcpy(y + o0 + 4, &a1, 16), std::memcpy(y + o0 + 8, &a2, 16), std::memcpy(y + o0 + 12, &a3, 16);
+    store(y + o0, a0), store(y + o0 + 4, a1), store(y + o0 + 8, a2), store(y + o0 + 12, a3);
   }
   for (; o0 + 4 <= out; o0 += 4) {
     v4 a = {0, 0, 0, 0};
     const float* w = wt.data() + o0;
     for (int k = 0; k < in; ++k, w += out) a += load(w) * v4{x[k], x[k], x[k], x[k]};
     a += load(&bias[o0]);
-    std::memcpy(y + o0, &a, 16);
+    store(y + o0, a);
   }
   for (int o = o0; o < out; ++o) {
     float acc = 0.0f;
@@ -79,12 +83,6 @@ float dot(const float* a, const float* b, int n) {
 void dots(const float* a, const float* const* rows, int m, int n, float* out) {
   // dot's arithmetic, four rows at a time (a read once for them): each row's eight partial sums
   // are two vectors of four, combined as dot combines them.
-  using v4 = float __attribute__((vector_size(16)));
-  auto load = [](const float* p) {
-    v4 v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
-  };
   int r = 0;
   const int body = n / 8 * 8;
   for (; r + 4 <= m; r += 4) {
@@ -152,15 +150,8 @@ F expOf(F v) {
 }  // namespace
 
 void expInPlace(float* x, int n) {
-  using v4 = float __attribute__((vector_size(16)));
-  using v4i = int32_t __attribute__((vector_size(16)));
   int i = 0;
-  for (; i + 4 <= n; i += 4) {
-    v4 v;
-    std::memcpy(&v, x + i, sizeof v);
-    v = expOf<v4, v4i>(v);
-    std::memcpy(x + i, &v, sizeof v);
-  }
+  for (; i + 4 <= n; i += 4) store(x + i, expOf<v4, v4i>(load(x + i)));
   for (; i < n; ++i) x[i] = expOf<float, int32_t>(x[i]);
 }
 

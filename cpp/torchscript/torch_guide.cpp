@@ -199,16 +199,16 @@ std::vector<int32_t> TorchGuide::neighbourhoods(const std::vector<int32_t>& cell
   const float* table = window_cells_.data_ptr<float>();
   for (int i = 0; i < g; ++i)
     for (int j = 0; j < g; ++j) {
-      Neighbourhood key;
+      PlaceKey<9> key;
       for (int di = 0; di < 3; ++di)
         for (int dj = 0; dj < 3; ++dj) {
           const int a = i + di - 1, b = j + dj - 1;
-          key[di * 3 + dj] = a < 0 || b < 0 || a >= g || b >= g ? -1 : cells[static_cast<size_t>(a) * g + b];
+          key.v[di * 3 + dj] = a < 0 || b < 0 || a >= g || b >= g ? -1 : cells[static_cast<size_t>(a) * g + b];
         }
       auto [it, added] = neighbourhood_rows_.try_emplace(key, static_cast<int32_t>(neighbourhood_rows_.size()));
       if (added) {
         const float* nb[9];
-        for (int k = 0; k < 9; ++k) nb[k] = key[k] < 0 ? nullptr : table + static_cast<size_t>(key[k]) * cin;
+        for (int k = 0; k < 9; ++k) nb[k] = key.v[k] < 0 ? nullptr : table + static_cast<size_t>(key.v[k]) * cin;
         mixed_.resize(mixed_.size() + c);
         mix_x_.resize(mix.in);
         kernels::mixCell(mix, nb, mix_x_.data(), mixed_.data() + mixed_.size() - c);
@@ -233,12 +233,6 @@ at::Tensor TorchGuide::gathered(int row) const {
     for (int64_t ch = 0; ch < c; ++ch) f[ch * cells + k] = m[ch];
   }
   return feats;
-}
-
-size_t TorchGuide::NeighbourhoodHash::operator()(const Neighbourhood& n) const {
-  uint64_t h = 1469598103934665603ull;
-  for (int32_t v : n) h = (h ^ static_cast<uint32_t>(v)) * 1099511628211ull;
-  return static_cast<size_t>(h);
 }
 
 bool TorchGuide::lettable(int row) const { return window_cache_.has_value() || windows_.count(row) > 0; }
@@ -381,7 +375,7 @@ void TorchGuide::forward(int clause, int row, const WorldState& s, const float* 
   };
   // Each word's GRU on the features pooled under its map, where its map lies in the robot's frame
   // and the proprioception.
-  std::vector<float> rels(static_cast<size_t>(w) * 2);
+  rels_.resize(static_cast<size_t>(w) * 2);
   x_.resize(c + 4);
   gi_.resize(3 * H);
   gh_.resize(3 * H);
@@ -395,7 +389,7 @@ void TorchGuide::forward(int clause, int row, const WorldState& s, const float* 
     const float* a = maps_.data() + static_cast<size_t>(j) * g2;
     kernels::dots(a, pool_rows_.data(), c + 2, g2, pooled_.data());
     std::copy(pooled_.begin(), pooled_.begin() + c, x_.begin());
-    float* rel = rels.data() + 2 * j;
+    float* rel = rels_.data() + 2 * j;
     toRobot(pooled_[c], pooled_[c + 1], rel);
     x_[c] = rel[0] * inv_scale, x_[c + 1] = rel[1] * inv_scale;
     x_[c + 2] = pr[0], x_[c + 3] = pr[1];
@@ -413,7 +407,7 @@ void TorchGuide::forward(int clause, int row, const WorldState& s, const float* 
       head.peak(logmaps_.data() + static_cast<size_t>(j) * g2, cell_xs_.data(), cell_ys_.data(), g2, tmp_.data(), at);
       toRobot(at[0], at[1], peak);
     }
-    head.forward(new_hidden + static_cast<size_t>(j) * H, rels.data() + 2 * j, pr.data(), fov, peak, y);
+    head.forward(new_hidden + static_cast<size_t>(j) * H, rels_.data() + 2 * j, pr.data(), fov, peak, y);
   };
   if (lex_->compositional()) {
     runHead(lex_->head(""), w - 1, out);

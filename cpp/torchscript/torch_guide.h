@@ -117,11 +117,8 @@ class TorchGuide : public Guide {
   at::Tensor window_table_;                      ///< their storage, of doubling capacity
   std::vector<int32_t> cell_rows_;               ///< one view's cells' rows in window_cache_
   std::vector<std::vector<int32_t>> row_cells_;  ///< a "windows" CNN: per arrangement, its cells' rows
-  using Neighbourhood = std::array<int32_t, 9>;  ///< a cell's 3x3 window cells (rows of window_cache_; -1 beyond the grid)
-  struct NeighbourhoodHash {
-    size_t operator()(const Neighbourhood& n) const;
-  };
-  std::unordered_map<Neighbourhood, int32_t, NeighbourhoodHash> neighbourhood_rows_;  ///< each one seen -> its row of mixed_
+  /// each neighbourhood seen (a cell's 3x3 window cells, rows of window_cache_; -1 beyond the grid) -> its row of mixed_
+  std::unordered_map<PlaceKey<9>, int32_t, PlaceKeyHash<9>> neighbourhood_rows_;
   std::vector<float> mixed_;                     ///< (neighbourhoods, C): each one's mixed features
   std::vector<float> mix_x_;                     ///< scratch: a neighbourhood's inputs
   std::vector<std::vector<int32_t>> row_neighbourhoods_;  ///< a "windows" CNN: per arrangement, its cells' neighbourhoods
@@ -162,6 +159,7 @@ class TorchGuide : public Guide {
   std::vector<float> tmp_, x_, gi_, gh_;         ///< scratch: a map's row, a GRU's input and gates
   std::vector<const float*> pool_rows_;          ///< what a map pools: the feature channels, the cells' places
   std::vector<float> pooled_;                    ///< scratch: their sums under a map
+  std::vector<float> rels_;                      ///< scratch: (words, 2) where each map lies in the robot's frame
 };
 
 }  // namespace langrrt
