@@ -155,8 +155,9 @@ def bench_parse(quick: bool = False) -> dict:
             t = time.perf_counter()
             subprocess.run([sys.executable, "-m", "langrrt", "parse", text], check=True, capture_output=True)
             times[text].append(time.perf_counter() - t)
-    unknown, lexicon = (float(np.median(times[k])) for k in (PARSE_UNKNOWN, PARSE_LEXICON))
-    return {"parse_unknown_s": round(unknown, 3), "parse_lexicon_s": round(lexicon, 3),
+    # The ratio is that of the two figures as printed, so a reader dividing them gets it too.
+    unknown, lexicon = (round(float(np.median(times[k])), 3) for k in (PARSE_UNKNOWN, PARSE_LEXICON))
+    return {"parse_unknown_s": unknown, "parse_lexicon_s": lexicon,
             "parse_ratio": round(unknown / lexicon, 2),
             "parse_workload": {"unknown": PARSE_UNKNOWN, "lexicon": PARSE_LEXICON, "runs": runs}}
 
