@@ -292,14 +292,17 @@ def test_a_guide_that_raises_or_miscounts_stops_the_plan_with_its_own_error():
 
 def test_the_time_limit_is_honoured_within_one_guide_call():
     class Slow(langrrt.Guide):
+        calls = 0
+
         def evaluate(self, queries):
+            Slow.calls += 1
             time.sleep(0.02)
             return [_answer(conf=0.0)] * len(queries)
 
-    t0 = time.perf_counter()
     r = langrrt.plan({"tree": "", "map": OPEN}, guide=Slow(), nodes=100000, time_limit=0.2)
-    took = time.perf_counter() - t0
-    assert r.nodes < 100 and took < 0.2 + 0.02 + 0.25  # the limit, one more call, and slack for the machine
+    # Each call sleeps at least 0.02 s, so a planner that checks the limit between calls makes at most
+    # 0.2 / 0.02 of them and one more (counted, not timed: a busy machine only makes it fewer).
+    assert r.nodes < 100 and 1 <= Slow.calls <= 11
 
 
 def test_cli_plan_json_agrees_with_judge(tmp_path):
