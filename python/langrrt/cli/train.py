@@ -38,10 +38,10 @@ def add_parser(sub) -> None:
                    help="the CNN's precision in training (auto: bfloat16 where the CPU runs it natively; "
                         "inference is always float32)")
     t.add_argument("--cnn", choices=list(CNNS), default=cfg.cnn,
-                   help="the scene CNN: patch (4x4 patches, the shipped one), overlap (8x8 windows of stride 4 and a "
+                   help="the scene CNN: patch (4x4 patches, the default), overlap (8x8 windows of stride 4 and a "
                         "max per cell), strided or dense (3x3 detectors from full resolution; slow), sparse (dense "
                         "computed on the view's distinct 14x14 windows only: the same features, a few times "
-                        "the patch CNN's cost)")
+                        "the patch CNN's cost; the shipped models')")
     t.add_argument("--word-scene", choices=list(WORD_SCENE), default=cfg.word_scene,
                    help="which words read the scene features themselves: all (default), or leaves (the paper's: a word "
                         "with children sees the scene only through its children's maps)")
@@ -49,8 +49,9 @@ def add_parser(sub) -> None:
                    help="give the proposal heads a fovea: the egocentric view 1.6 m across at 40 px/m around the "
                         "fingers, through a small CNN of its own (what a grasp needs; the map's cells are 0.4 m)")
     t.add_argument("--head", choices=list(HEADS), default=cfg.readout,
-                   help="what the proposal head reads of the root's map: centroid (its mean place; the shipped "
-                        "models'), or peak (also its soft-argmax at a learned temperature, driven at directly)")
+                   help="what the proposal head reads of the root's map: centroid (its mean place; the default), "
+                        "or peak (also its soft-argmax at a learned temperature, driven at directly; the shipped "
+                        "models')")
     t.add_argument("--backbone", metavar="FILE", default=cfg.backbone,
                    help="start the scene CNN from a pretrained backbone (benchmarks/feature_probe.py --save-cnn, or "
                         "another run's OUT/backbone.pt)")
