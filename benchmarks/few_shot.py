@@ -26,16 +26,13 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from langrrt.models.recipe import SHIPPED_RECIPE, recipe_value
+
 SPLITS = {"two": "test-2", "five_six": "test-56"}
 ARCHS = {"compositional": "ours", "bow": "bow"}  # architecture -> the planner that uses it
-#: The shipped recipe's flags (README, Models), besides the data, the output and the budget.
-RECIPE = ["--cnn", "sparse", "--word-scene", "leaves", "--fovea", "--head", "peak", "--epochs-frames", "12",
-          "--epochs-recurrent", "3", "--epochs2", "3", "--grip-weight", "5", "--threads", "1", "--quiet"]
-
-
-def _recipe(flag: str) -> str:
-    """The value RECIPE gives `flag`."""
-    return RECIPE[RECIPE.index(flag) + 1]
+#: The shipped recipe's flags (langrrt.models.recipe), besides the data, the output and the budget.
+RECIPE = list(SHIPPED_RECIPE)
+_recipe = recipe_value
 
 
 def _langrrt(*args: str) -> subprocess.Popen:

@@ -203,15 +203,16 @@ def bench_planner(quick: bool = False) -> dict:
 
 def _shipped_net():
     """The shipped compositional model (its trained weights: what a user trains on from and plans
-    with), or where none is installed a fresh network of the shipped recipe's CNN."""
+    with), or where none is installed a fresh network of the shipped recipe."""
     from ..models.loading import load_model
     from ..models.network import SceneNet
+    from ..models.recipe import shipped_network
     from ..planning.plan import default_model
 
     try:
         return load_model(default_model("ours"))
     except (_core.InputError, OSError):
-        return SceneNet(cnn="sparse", word_scene="leaves", fovea=True, readout="peak")
+        return SceneNet(**shipped_network())
 
 
 def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:

@@ -3,5 +3,5 @@ scale, likelihood), view (the scene view's geometry), cnn (the scene CNNs), word
 head (the proposal head), network (the compositional network and BoW), cache (features per
 arrangement), data (demonstrations), frames (the network along demonstrations), train, loading,
 objects (which object a map picks out), diagnostics, guide (the planner adapter), rollout (the
-greedy RNN-Only baseline and closed-loop reach) and dagger (demonstrations from the model's
-states)."""
+greedy RNN-Only baseline and closed-loop reach), dagger (demonstrations from the model's
+states) and recipe (the shipped models' training flags)."""
