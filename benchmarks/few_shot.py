@@ -30,9 +30,6 @@ from langrrt.models.recipe import SHIPPED_RECIPE, recipe_value
 
 SPLITS = {"two": "test-2", "five_six": "test-56"}
 ARCHS = {"compositional": "ours", "bow": "bow"}  # architecture -> the planner that uses it
-#: The shipped recipe's flags (langrrt.models.recipe), besides the data, the output and the budget.
-RECIPE = list(SHIPPED_RECIPE)
-_recipe = recipe_value
 
 
 def _langrrt(*args: str) -> subprocess.Popen:
@@ -52,7 +49,7 @@ def train_bases(a, out: Path) -> dict:
         if (folder / "model.pt").exists():
             continue
         resume = ["--resume"] if (folder / "checkpoint.pt").exists() else []
-        procs.append(_langrrt("train", "--data", a.data, "--arch", arch, "--out", str(folder), *RECIPE,
+        procs.append(_langrrt("train", "--data", a.data, "--arch", arch, "--out", str(folder), *SHIPPED_RECIPE,
                               "--exclude-word", a.word, "--minutes", str(a.base_minutes), *resume,
                               *(["--val-data", a.val_data] if a.val_data else [])))
     _wait(procs)
@@ -69,8 +66,8 @@ def train_shots(a, out: Path, bases: dict) -> dict:
                 frames, recurrent = a.shot_epochs
                 procs.append(_langrrt("train", "--data", a.data, "--out", str(folder), "--new-word", a.word,
                                       "--from", str(base), "--limit", str(n), "--epochs-frames", str(frames),
-                                      "--epochs-recurrent", str(recurrent), "--grip-weight", _recipe("--grip-weight"), "--threads", "1",
-                                      "--minutes", str(a.shot_minutes), "--quiet"))
+                                      "--epochs-recurrent", str(recurrent), "--grip-weight", recipe_value("--grip-weight"),
+                                      "--threads", "1", "--minutes", str(a.shot_minutes), "--quiet"))
         _wait(procs)  # the two architectures at once, one thread each
     return models
 
@@ -162,7 +159,7 @@ def main(argv=None) -> int:
     p.add_argument("--base-minutes", type=float, default=60.0)
     p.add_argument("--shots", default="10,30,100")
     p.add_argument("--shot-minutes", type=float, default=10.0, help="budget of each few-shot training")
-    p.add_argument("--shot-epochs", default=f"{_recipe('--epochs-frames')},{_recipe('--epochs-recurrent')}",
+    p.add_argument("--shot-epochs", default=f"{recipe_value('--epochs-frames')},{recipe_value('--epochs-recurrent')}",
                    metavar="FRAMES,RECURRENT",
                    help="epochs of each few-shot training's frames and recurrent stages (default: the shipped recipe's)")
     p.add_argument("--full", action="append", default=[], metavar="ARCH=DIR",

@@ -20,6 +20,9 @@ from .view import COORD_SCALE, HIDDEN, STEP
 HEADS = ("centroid", "peak")
 #: The peak readout's temperature at first: softmax(T x log-map) is the map raised to the power T.
 PEAK_TEMPERATURE = 4.0
+#: The linear layer's output row that is the stop logit (forward's y[:, 9], written there as a
+#: literal: TorchScript reads no globals).
+STOP_ROW = 9
 
 
 class CentroidHead(nn.Module):
