@@ -3,7 +3,10 @@ trees of the shipped default (the C++ guide, planner seed 1), the rank correlati
 probability with the robot's distance to where the clause's patient stands at the start (push
 and carry move it; the other verbs do not), among the completing nodes and among the rest, beside
 the within-tree AUC. A stop that judges the state would rise with the
-distance on leave (done = far from the patient) and fall with it on approach and touch.
+distance on leave (done = far from the patient) and fall with it on approach and touch. Over the
+trees that hold a completing node but return another ("missed"): how often the object nearest the
+returned node is the patient, and the returned node's distance to the patient beside the completing
+nodes' (medians; push and carry move the patient, so theirs are distances to where it started).
 
     python benchmarks/stop_ranking.py --split test-2 --seed 7000 --count 60 [--model DIR]
 
@@ -61,16 +64,32 @@ def main(argv=None) -> int:
         dist = np.hypot(poses[:, 0] - px, poses[:, 1] - py)
         stop = np.array([n[1] for n in r["node_outputs"]])
         done = np.array([bool(n[8]) for n in r["node_outputs"]])
-        v = per_verb.setdefault(verb, {"auc": [], "rho_done": [], "rho_rest": [], "returned_done": []})
+        v = per_verb.setdefault(verb, {"auc": [], "rho_done": [], "rho_rest": [], "returned_done": [],
+                                       "missed_nearest_is_patient": [], "missed_dist": [], "done_dist": []})
         auc = tree_stop_auc(stop.tolist(), done.tolist())
         if auc is not None:
             v["auc"].append(auc)
             v["returned_done"].append(bool(r["success"]))
+        if done.any() and not r["success"]:
+            # The tree held a completing node and returned another: where the returned node stands
+            # (its robot's distance to the patient at the start, and whether the patient is the
+            # object nearest it), beside the completing nodes' median distance.
+            at = np.array(r["path"][-1][:2])
+            centres = np.asarray(world.initial_state().object_poses)[:, :2]
+            near = np.hypot(*(centres - at).T)
+            v["missed_nearest_is_patient"].append(bool(int(np.argmin(near)) == patient))
+            v["missed_dist"].append(float(near[patient]))
+            v["done_dist"].append(float(np.median(dist[done])))
         for key, mask in (("rho_done", done), ("rho_rest", ~done)):
             rho = _spearman(stop[mask], dist[mask])
             if rho is not None:
                 v[key].append(rho)
-    out = {verb: {k: (round(float(np.mean(x)), 3) if x else None) for k, x in v.items()} | {"trees": len(v["auc"])}
+    def summary(k, x):
+        if not x:
+            return None
+        return round(float(np.median(x) if k.endswith("dist") else np.mean(x)), 3)  # distances: medians (m)
+
+    out = {verb: {k: summary(k, x) for k, x in v.items()} | {"trees": len(v["auc"]), "missed": len(v["missed_dist"])}
            for verb, v in sorted(per_verb.items())}
     print(json.dumps({"model": model, "split": a.split, "seed": a.seed, "count": a.count, "per_verb": out}, indent=1))
     return 0
