@@ -6,7 +6,9 @@ the within-tree AUC. A stop that judges the state would rise with the
 distance on leave (done = far from the patient) and fall with it on approach and touch. Over the
 trees that hold a completing node but return another ("missed"): how often the object nearest the
 returned node is the patient, and the returned node's distance to the patient beside the completing
-nodes' (medians; push and carry move the patient, so theirs are distances to where it started).
+nodes' (medians; push and carry move the patient, so theirs are distances to where it started),
+and how often the root's map at the returned node peaks on the patient, beside the same at the
+returned nodes that complete (the network's own maps, through the Python modules, along the path).
 
     python benchmarks/stop_ranking.py --split test-2 --seed 7000 --count 60 [--model DIR]
 
@@ -29,6 +31,29 @@ def _spearman(a, b) -> float | None:
     return None if np.isnan(c) else float(c)
 
 
+def root_map_on_patient(net, ep: dict, world, states) -> bool:
+    """Whether the clause root's map peaks on the patient at the last of `states` (a path from the
+    start), the hidden state carried along it as the guide carries it (map_tracking.py's scoring)."""
+    from langrrt.language.tree import parse_sexpr
+    from langrrt.models.basics import Plan
+    from langrrt.models.cache import SceneCache
+    from langrrt.models.objects import radii_of, score_map, visible, word_referents
+    from langrrt.models.view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
+
+    clause = parse_sexpr(ep["tree"]).clauses[0]
+    specs = ep["map"]["objects"]
+    cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
+    patient = word_referents(world, clause, specs)[-1].get("clause_root", set())
+    cache, plan = SceneCache(net, world), Plan.of(clause)
+    hidden = net.initial_hidden(plan, 1)
+    for state in states:
+        out = cache.step([plan], [state], [hidden[:, 0]])[0]
+        hidden = out.hidden
+    scored = score_map(out.attention[-1][0].numpy(), cells, np.asarray(states[-1].object_poses), radii_of(specs),
+                       visible(specs), patient)
+    return bool(scored and scored[0])
+
+
 def main(argv=None) -> int:
     import torch
 
@@ -36,6 +61,7 @@ def main(argv=None) -> int:
     from langrrt.episodes.verify import verified_episode
     from langrrt.evaluation.tables import tree_stop_auc
     from langrrt.models.export import fresh_export
+    from langrrt.models.loading import load_model
     from langrrt.planning.plan import default_model
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -51,6 +77,7 @@ def main(argv=None) -> int:
     if export is None:
         raise SystemExit(f"error: no fresh export of {model} (run: langrrt export --model {model})")
     lexicon = _torch.Lexicon(str(export))
+    net = load_model(model).eval()
     per_verb: dict[str, dict[str, list]] = {}
     for i in range(a.count):
         ep, _ = verified_episode(a.split, a.seed, i)
@@ -65,7 +92,8 @@ def main(argv=None) -> int:
         stop = np.array([n[1] for n in r["node_outputs"]])
         done = np.array([bool(n[8]) for n in r["node_outputs"]])
         v = per_verb.setdefault(verb, {"auc": [], "rho_done": [], "rho_rest": [], "returned_done": [],
-                                       "missed_nearest_is_patient": [], "missed_dist": [], "done_dist": []})
+                                       "missed_nearest_is_patient": [], "missed_dist": [], "done_dist": [],
+                                       "missed_map_on_patient": [], "returned_done_map_on_patient": []})
         auc = tree_stop_auc(stop.tolist(), done.tolist())
         if auc is not None:
             v["auc"].append(auc)
@@ -80,6 +108,11 @@ def main(argv=None) -> int:
             v["missed_nearest_is_patient"].append(bool(int(np.argmin(near)) == patient))
             v["missed_dist"].append(float(near[patient]))
             v["done_dist"].append(float(np.median(dist[done])))
+            with torch.no_grad():
+                v["missed_map_on_patient"].append(root_map_on_patient(net, ep, world, r["states"]))
+        elif r["success"] and len(r["states"]) > 1:  # beside it: the returned nodes that complete
+            with torch.no_grad():
+                v["returned_done_map_on_patient"].append(root_map_on_patient(net, ep, world, r["states"]))
         for key, mask in (("rho_done", done), ("rho_rest", ~done)):
             rho = _spearman(stop[mask], dist[mask])
             if rho is not None:

@@ -16,6 +16,8 @@ def test_each_verb_reports_its_missed_trees_consistently():
     assert per_verb  # (here one of these 8 trees is missed, a leave; a learned tree is not pinned to a CPU's bits)
     for verb, v in per_verb.items():
         # Figures over the missed trees exist exactly where there are some.
-        assert (v["missed"] == 0) == (v["missed_dist"] is None) == (v["missed_nearest_is_patient"] is None), verb
+        none = [v[k] is None for k in ("missed_dist", "missed_nearest_is_patient", "missed_map_on_patient")]
+        assert none == [v["missed"] == 0] * 3, verb
         if v["missed"]:
             assert 0.0 <= v["missed_nearest_is_patient"] <= 1.0 and v["missed_dist"] >= 0 and v["done_dist"] >= 0
+            assert 0.0 <= v["missed_map_on_patient"] <= 1.0
