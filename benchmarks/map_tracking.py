@@ -20,12 +20,10 @@ import torch
 
 from langrrt import _core
 from langrrt.language.tree import parse_sexpr
-from langrrt.models.basics import Plan
 from langrrt.models.cache import SceneCache
+from langrrt.models.diagnostics import root_map_on_patient
 from langrrt.models.loading import load_model
-from langrrt.models.objects import radii_of, score_map, visible, word_referents
 from langrrt.models.rollout import greedy_rollout
-from langrrt.models.view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
 
 VERBS = ("approach", "touch")  #: the verbs whose patient the robot must end at
 
@@ -37,21 +35,10 @@ def map_on_patient(net, episode: dict) -> tuple[bool, list[bool], dict] | None:
     clause = parse_sexpr(episode["tree"]).clauses[0]
     if clause.word not in VERBS:
         return None
-    world, specs = _core.World(episode["map"]), episode["map"]["objects"]
-    cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
-    patient = word_referents(world, clause, specs)[-1].get("clause_root", set())
+    world = _core.World(episode["map"])
     cache = SceneCache(net, world)
     rollout = greedy_rollout(net, episode, world, oracle_stop=True, cache=cache, guarded=True)
-    plan = Plan.of(clause)
-    hidden = net.initial_hidden(plan, 1)
-    on = []
-    for state in rollout["states"]:
-        out = cache.step([plan], [state], [hidden[:, 0]])[0]
-        hidden = out.hidden
-        scored = score_map(out.attention[-1][0].numpy(), cells, np.asarray(state.object_poses), radii_of(specs),
-                           visible(specs), patient)
-        on.append(bool(scored and scored[0]))
-    return bool(rollout["reached"]), on, rollout
+    return bool(rollout["reached"]), root_map_on_patient(net, episode, world, rollout["states"], cache), rollout
 
 
 def main(model: str, folder: str) -> None:

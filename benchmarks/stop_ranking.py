@@ -31,35 +31,13 @@ def _spearman(a, b) -> float | None:
     return None if np.isnan(c) else float(c)
 
 
-def root_map_on_patient(net, ep: dict, world, states) -> bool:
-    """Whether the clause root's map peaks on the patient at the last of `states` (a path from the
-    start), the hidden state carried along it as the guide carries it (map_tracking.py's scoring)."""
-    from langrrt.language.tree import parse_sexpr
-    from langrrt.models.basics import Plan
-    from langrrt.models.cache import SceneCache
-    from langrrt.models.objects import radii_of, score_map, visible, word_referents
-    from langrrt.models.view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
-
-    clause = parse_sexpr(ep["tree"]).clauses[0]
-    specs = ep["map"]["objects"]
-    cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
-    patient = word_referents(world, clause, specs)[-1].get("clause_root", set())
-    cache, plan = SceneCache(net, world), Plan.of(clause)
-    hidden = net.initial_hidden(plan, 1)
-    for state in states:
-        out = cache.step([plan], [state], [hidden[:, 0]])[0]
-        hidden = out.hidden
-    scored = score_map(out.attention[-1][0].numpy(), cells, np.asarray(states[-1].object_poses), radii_of(specs),
-                       visible(specs), patient)
-    return bool(scored and scored[0])
-
-
 def main(argv=None) -> int:
     import torch
 
     from langrrt import _core, _torch
     from langrrt.episodes.verify import verified_episode
     from langrrt.evaluation.tables import tree_stop_auc
+    from langrrt.models.diagnostics import root_map_on_patient
     from langrrt.models.export import fresh_export
     from langrrt.models.loading import load_model
     from langrrt.planning.plan import default_model
@@ -108,11 +86,9 @@ def main(argv=None) -> int:
             v["missed_nearest_is_patient"].append(bool(int(np.argmin(near)) == patient))
             v["missed_dist"].append(float(near[patient]))
             v["done_dist"].append(float(np.median(dist[done])))
-            with torch.no_grad():
-                v["missed_map_on_patient"].append(root_map_on_patient(net, ep, world, r["states"]))
+            v["missed_map_on_patient"].append(root_map_on_patient(net, ep, world, r["states"])[-1])
         elif r["success"] and len(r["states"]) > 1:  # beside it: the returned nodes that complete
-            with torch.no_grad():
-                v["returned_done_map_on_patient"].append(root_map_on_patient(net, ep, world, r["states"]))
+            v["returned_done_map_on_patient"].append(root_map_on_patient(net, ep, world, r["states"])[-1])
         for key, mask in (("rho_done", done), ("rho_rest", ~done)):
             rho = _spearman(stop[mask], dist[mask])
             if rho is not None:

@@ -24,14 +24,14 @@ and the within-tree AUC per verb for the shipped row and the fitted one, beside 
 from __future__ import annotations
 
 import argparse
+import io
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
+from langrrt.io import write_atomic
 from langrrt.planning.defaults import DEFAULT_NODES, DEFAULTS
-
 
 
 def collect(split: str, seed: int, count: int, nodes: int, out: Path, model: str | None) -> None:
@@ -66,10 +66,9 @@ def collect(split: str, seed: int, count: int, nodes: int, out: Path, model: str
         trees.append({"index": i, "verb": clauses[0].word, "x": x,
                       "stop": torch.tensor(r.node_stops), "done": torch.tensor(r.node_completes, dtype=torch.bool),
                       "success": bool(r.success)})
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    torch.save({"split": split, "seed": seed, "nodes": nodes, "model": model, "trees": trees}, tmp)
-    os.replace(tmp, out)
+    buf = io.BytesIO()
+    torch.save({"split": split, "seed": seed, "nodes": nodes, "model": model, "trees": trees}, buf)
+    write_atomic(out, buf.getvalue())
     print(f"wrote {out}: {len(trees)} trees")
 
 
@@ -89,22 +88,18 @@ def probabilities(logits) -> np.ndarray:
     return np.where(z > -700, 1.0 / (1.0 + np.exp(-np.maximum(z, -700))), 0.0)
 
 
-def _auc(stop, done):
-    from langrrt.evaluation.tables import tree_stop_auc
-
-    return tree_stop_auc(list(map(float, stop)), list(map(bool, done)))
-
-
 def report(trees, stops_of, name: str) -> dict:
     """Per verb, over `trees`: the returned success with the stops `stops_of(tree)` gives, the
     tree success (what any read-out could reach) and the within-tree AUC."""
+    from langrrt.evaluation.tables import tree_stop_auc
+
     per_verb: dict[str, dict[str, list]] = {}
     for t in trees:
         s = stops_of(t)
         v = per_verb.setdefault(t["verb"], {"returned": [], "tree": [], "auc": []})
         v["returned"].append(returned_completes(s, t["done"].numpy()))
         v["tree"].append(bool(t["done"].any()))
-        a = _auc(s, t["done"].numpy())
+        a = tree_stop_auc(list(map(float, s)), t["done"].tolist())
         if a is not None:
             v["auc"].append(a)
     out = {verb: {k: round(float(np.mean(x)), 3) if x else None for k, x in v.items()} | {"n": len(v["returned"])}

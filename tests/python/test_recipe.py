@@ -6,14 +6,17 @@ import shlex
 from pathlib import Path
 
 from langrrt.models.network import SceneNet
-from langrrt.models.recipe import SHIPPED_RECIPE, flags_of, recipe_value, shipped_network
+from langrrt.models.recipe import SHIPPED_RECIPE, shipped_args, shipped_network, train_args
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def _holds_the_recipe(command: str) -> bool:
-    got = flags_of(shlex.split(command))
-    return all(got.get(flag) == value for flag, value in flags_of(SHIPPED_RECIPE).items())
+    """Whether `langrrt train ...` sets everything the recipe sets (by the command's own parser)."""
+    words = shlex.split(command)
+    assert words[:2] == ["langrrt", "train"], command
+    got, want, default = vars(train_args(words[2:])), vars(shipped_args()), vars(train_args([]))
+    return all(got[k] == v for k, v in want.items() if v != default[k])
 
 
 def test_each_shipped_model_was_trained_with_the_recipe_and_the_manual_shows_it():
@@ -27,6 +30,6 @@ def test_each_shipped_model_was_trained_with_the_recipe_and_the_manual_shows_it(
 
 
 def test_the_recipe_builds_the_shipped_kind_of_network():
-    assert recipe_value("--grip-weight") == "5" and flags_of(["--fovea", "--cnn", "x"]) == {"--fovea": True, "--cnn": "x"}
+    assert "--fovea" in SHIPPED_RECIPE and shipped_args().grip_weight == 5.0
     net = SceneNet(**shipped_network())
     assert (net.cnn_name, net.word_scene, net.uses_fovea, net.readout) == ("sparse", "leaves", True, "peak")

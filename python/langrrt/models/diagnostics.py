@@ -30,6 +30,7 @@ word's hidden state carried forward, fresh hidden states when a clause starts.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -37,6 +38,9 @@ import torch
 from ..language.tree import parse_sexpr
 from .frames import recurrent_steps
 from .objects import NEAR, ObjectScores, radii_of, score_map, visible, word_referents
+
+if TYPE_CHECKING:
+    from .network import SceneNet
 
 
 def referent_share(attention: np.ndarray, cells_world: np.ndarray, patient_xy, radius: float) -> tuple[float, float]:
@@ -271,6 +275,31 @@ def distance_trace(states: list, patient: set) -> tuple[float, float, float]:
     return d[0], min(d), d[-1]
 
 
+@torch.no_grad()
+def root_map_on_patient(net: SceneNet, episode: dict, world, states: list, cache=None) -> list[bool]:
+    """Whether the first clause root's map peaks on the patient at each of `states` (a path from
+    the start), the hidden state carried along it as the guide carries it. `cache`: a SceneCache of
+    `world` to reuse."""
+    from .basics import Plan
+    from .cache import SceneCache
+    from .view import GRID, SCENE_PPM, SCENE_SIZE, cell_world
+
+    clause = parse_sexpr(episode["tree"]).clauses[0]
+    specs = episode["map"]["objects"]
+    cells = cell_world(world.scene_centre(SCENE_SIZE, SCENE_PPM), GRID)
+    patient = word_referents(world, clause, specs)[-1].get("clause_root", set())
+    cache, plan = cache or SceneCache(net, world), Plan.of(clause)
+    hidden = net.initial_hidden(plan, 1)
+    on = []
+    for state in states:
+        out = cache.step([plan], [state], [hidden[:, 0]])[0]
+        hidden = out.hidden
+        scored = score_map(out.attention[-1][0].numpy(), cells, np.asarray(state.object_poses), radii_of(specs),
+                           visible(specs), patient)
+        on.append(bool(scored and scored[0]))
+    return on
+
+
 def diagnose(net: torch.nn.Module, demos: list, episodes: list[dict] | None = None) -> dict:
     """The diagnostics of `net` on `demos` (n: the translating steps the agreement averages), and
     with `episodes`, at their start states and driving from them (`start`)."""
@@ -286,4 +315,5 @@ def diagnose(net: torch.nn.Module, demos: list, episodes: list[dict] | None = No
     return out
 
 
-__all__ = ["at_start", "collect_scene", "cosine", "diagnose", "distance_trace", "referent_share", "stop_auc", "summarise"]
+__all__ = ["at_start", "collect_scene", "cosine", "diagnose", "distance_trace", "referent_share", "root_map_on_patient",
+           "stop_auc", "summarise"]
