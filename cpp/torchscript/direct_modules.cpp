@@ -162,13 +162,13 @@ FoveaLayers FoveaLayers::of(torch::jit::Module& fovea, int size, const std::stri
   return l;
 }
 
-int32_t PlaceTable::rowOf(const PlaceKey<9>& key, const kernels::Affine& conv, const std::vector<float>& below,
+int32_t PlaceTable::rowOf(const PlaceKey<9>& key, const kernels::Affine& conv, const float* below,
                           std::vector<float>& x) {
   auto [it, added] = seen.try_emplace(key, static_cast<int32_t>(seen.size()));
   if (added) {
     const int cin = conv.in / 9;
     const float* nb[9];
-    for (int k = 0; k < 9; ++k) nb[k] = key.v[k] < 0 ? nullptr : below.data() + static_cast<size_t>(key.v[k]) * cin;
+    for (int k = 0; k < 9; ++k) nb[k] = key.v[k] < 0 ? nullptr : below + static_cast<size_t>(key.v[k]) * cin;
     x.resize(conv.in);
     rows.resize(rows.size() + conv.out);
     kernels::mixCell(conv, nb, x.data(), rows.data() + rows.size() - conv.out);
@@ -187,7 +187,7 @@ void FoveaRunner::layer(const kernels::Affine& conv, const std::vector<int32_t>&
           const int y = 2 * oy - 1 + di, x = 2 * ox - 1 + dj;
           key.v[di * 3 + dj] = y < 0 || x < 0 || y >= in || x >= in ? -1 : below[static_cast<size_t>(y) * in + x];
         }
-      rows[static_cast<size_t>(oy) * side + ox] = table.rowOf(key, conv, below_rows, x_);
+      rows[static_cast<size_t>(oy) * side + ox] = table.rowOf(key, conv, below_rows.data(), x_);
     }
 }
 
@@ -269,7 +269,7 @@ void WindowRunner::run(const uint8_t* window, int border, float* features) {
         PlaceKey<9> key;
         for (int di = 0; di < 3; ++di)
           for (int dj = 0; dj < 3; ++dj) key.v[di * 3 + dj] = below[static_cast<size_t>(y + di) * in + x + dj];
-        rows[static_cast<size_t>(y) * out + x] = table.rowOf(key, conv, below_rows, x_);
+        rows[static_cast<size_t>(y) * out + x] = table.rowOf(key, conv, below_rows.data(), x_);
       }
   };
   next(a_, n1, n2, 1, l_.c2, first_, second_, b_);

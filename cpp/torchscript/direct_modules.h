@@ -84,8 +84,8 @@ struct PlaceTable {
   std::unordered_map<PlaceKey<9>, int32_t, PlaceKeyHash<9>> seen;  ///< a 3x3 of rows below -> its row
   std::vector<float> rows;                                         ///< (rows, the layer's outputs)
   /// The row of a 3x3 layer `conv` (with its relu) at a place whose inputs are `key`'s rows of
-  /// `below`, computed the first time.
-  int32_t rowOf(const PlaceKey<9>& key, const kernels::Affine& conv, const std::vector<float>& below, std::vector<float>& x);
+  /// `below` (rows of conv.in / 9 floats; -1: zeros), computed the first time.
+  int32_t rowOf(const PlaceKey<9>& key, const kernels::Affine& conv, const float* below, std::vector<float>& x);
 };
 
 /// WindowLayers run on a guide's new windows, each distinct place of each layer computed once (a

@@ -193,8 +193,6 @@ std::vector<int32_t> TorchGuide::neighbourhoods(const std::vector<int32_t>& cell
   // beyond the grid): the same neighbourhood, the same features, computed once an episode. Most of a
   // view is floor whose neighbourhoods repeat.
   const int g = lex_->grid;
-  const kernels::Affine& mix = lex_->mix();
-  const int cin = mix.in / 9, c = mix.out;
   std::vector<int32_t> out(static_cast<size_t>(g) * g);
   const float* table = window_cells_.data_ptr<float>();
   for (int i = 0; i < g; ++i)
@@ -205,15 +203,7 @@ std::vector<int32_t> TorchGuide::neighbourhoods(const std::vector<int32_t>& cell
           const int a = i + di - 1, b = j + dj - 1;
           key.v[di * 3 + dj] = a < 0 || b < 0 || a >= g || b >= g ? -1 : cells[static_cast<size_t>(a) * g + b];
         }
-      auto [it, added] = neighbourhood_rows_.try_emplace(key, static_cast<int32_t>(neighbourhood_rows_.size()));
-      if (added) {
-        const float* nb[9];
-        for (int k = 0; k < 9; ++k) nb[k] = key.v[k] < 0 ? nullptr : table + static_cast<size_t>(key.v[k]) * cin;
-        mixed_.resize(mixed_.size() + c);
-        mix_x_.resize(mix.in);
-        kernels::mixCell(mix, nb, mix_x_.data(), mixed_.data() + mixed_.size() - c);
-      }
-      out[static_cast<size_t>(i) * g + j] = it->second;
+      out[static_cast<size_t>(i) * g + j] = mixed_.rowOf(key, lex_->mix(), table, mix_x_);
     }
   return out;
 }
@@ -229,7 +219,7 @@ at::Tensor TorchGuide::gathered(int row) const {
   float* f = feats.data_ptr<float>();
   for (int64_t k = 0; k < cells; ++k) {
     if (from_parent && row_neighbourhoods_[parent][k] == nbs[k]) continue;
-    const float* m = mixed_.data() + static_cast<size_t>(nbs[k]) * c;
+    const float* m = mixed_.rows.data() + static_cast<size_t>(nbs[k]) * c;
     for (int64_t ch = 0; ch < c; ++ch) f[ch * cells + k] = m[ch];
   }
   return feats;
@@ -277,10 +267,10 @@ const TorchGuide::Folded& TorchGuide::folded(const WordModule* m, int row) {
     // A "windows" CNN: each neighbourhood's projection once (fold's constants in), gathered to the cells.
     std::vector<float>& table = projected_[m];
     const int width = m->project.out, c = m->project.in, a = lex_->attention, g2 = lex_->grid * lex_->grid;
-    const size_t have = table.size() / width, now = mixed_.size() / c;
+    const size_t have = table.size() / width, now = mixed_.rows.size() / c;
     if (have < now) {
       table.resize(now * width);
-      for (size_t n = have; n < now; ++n) m->project.apply(mixed_.data() + n * c, table.data() + n * width);
+      for (size_t n = have; n < now; ++n) m->project.apply(mixed_.rows.data() + n * c, table.data() + n * width);
     }
     // A copy of the parent's fold (where it is held) with the cells whose neighbourhoods differ
     // written, or every cell.

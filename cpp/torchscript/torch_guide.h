@@ -117,9 +117,9 @@ class TorchGuide : public Guide {
   at::Tensor window_table_;                      ///< their storage, of doubling capacity
   std::vector<int32_t> cell_rows_;               ///< one view's cells' rows in window_cache_
   std::vector<std::vector<int32_t>> row_cells_;  ///< a "windows" CNN: per arrangement, its cells' rows
-  /// each neighbourhood seen (a cell's 3x3 window cells, rows of window_cache_; -1 beyond the grid) -> its row of mixed_
-  std::unordered_map<PlaceKey<9>, int32_t, PlaceKeyHash<9>> neighbourhood_rows_;
-  std::vector<float> mixed_;                     ///< (neighbourhoods, C): each one's mixed features
+  /// each neighbourhood seen (a cell's 3x3 window cells, rows of window_cache_; -1 beyond the grid)
+  /// -> its row of mixed features (C each)
+  PlaceTable mixed_;
   std::vector<float> mix_x_;                     ///< scratch: a neighbourhood's inputs
   std::vector<std::vector<int32_t>> row_neighbourhoods_;  ///< a "windows" CNN: per arrangement, its cells' neighbourhoods
   std::vector<int> row_parent_;                  ///< a "windows" CNN: per arrangement, the row it was made from (or -1)
