@@ -26,7 +26,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from langrrt.models.recipe import SHIPPED_RECIPE, shipped_args
+from langrrt.models.recipe import SHIPPED_RECIPE, recipe_value
 
 SPLITS = {"two": "test-2", "five_six": "test-56"}
 ARCHS = {"compositional": "ours", "bow": "bow"}  # architecture -> the planner that uses it
@@ -66,7 +66,7 @@ def train_shots(a, out: Path, bases: dict) -> dict:
                 frames, recurrent = a.shot_epochs
                 procs.append(_langrrt("train", "--data", a.data, "--out", str(folder), "--new-word", a.word,
                                       "--from", str(base), "--limit", str(n), "--epochs-frames", str(frames),
-                                      "--epochs-recurrent", str(recurrent), "--grip-weight", str(shipped_args().grip_weight),
+                                      "--epochs-recurrent", str(recurrent), "--grip-weight", recipe_value("--grip-weight"),
                                       "--threads", "1", "--minutes", str(a.shot_minutes), "--quiet"))
         _wait(procs)  # the two architectures at once, one thread each
     return models
@@ -159,7 +159,7 @@ def main(argv=None) -> int:
     p.add_argument("--base-minutes", type=float, default=60.0)
     p.add_argument("--shots", default="10,30,100")
     p.add_argument("--shot-minutes", type=float, default=10.0, help="budget of each few-shot training")
-    p.add_argument("--shot-epochs", default=f"{shipped_args().epochs_frames},{shipped_args().epochs_recurrent}",
+    p.add_argument("--shot-epochs", default=f"{recipe_value('--epochs-frames')},{recipe_value('--epochs-recurrent')}",
                    metavar="FRAMES,RECURRENT",
                    help="epochs of each few-shot training's frames and recurrent stages (default: the shipped recipe's)")
     p.add_argument("--full", action="append", default=[], metavar="ARCH=DIR",

@@ -6,33 +6,38 @@ three together). Everything that trains or builds a network of the shipped kind 
 
 from __future__ import annotations
 
-import argparse
-
 #: The flags, in the order docs/models.md writes them.
 SHIPPED_RECIPE: tuple[str, ...] = (
     "--cnn", "sparse", "--word-scene", "leaves", "--fovea", "--head", "peak", "--epochs-frames", "12",
     "--epochs-recurrent", "3", "--epochs2", "3", "--grip-weight", "5", "--threads", "1", "--quiet")
 
 
-def train_args(words) -> argparse.Namespace:
-    """`langrrt train WORDS` as the command reads it (its own parser: the same names, types and
-    choices), with placeholders for the data and output where WORDS give none."""
-    from ..cli import build_parser  # (the command line imports the models, not the other way round)
+def flags_of(args) -> dict[str, str | bool]:
+    """Command-line words -> {flag: its value, or True for a flag without one}. (Not `langrrt
+    train`'s own parser: the models are below the command line, which imports them; the tests hold
+    the recipe to that parser.)"""
+    out: dict[str, str | bool] = {}
+    words = list(args)
+    for i, w in enumerate(words):
+        if w.startswith("--"):
+            nxt = words[i + 1] if i + 1 < len(words) else None
+            out[w] = nxt if nxt is not None and not nxt.startswith("--") else True
+    return out
 
-    words = list(words)
-    fill = [w for flag in ("--data", "--out") if flag not in words for w in (flag, flag[2:].upper())]
-    return build_parser().parse_args(["train", *fill, *words])
 
-
-def shipped_args() -> argparse.Namespace:
-    """The recipe's settings, by the command's names (e.g. `grip_weight`, `epochs_frames`)."""
-    return train_args(SHIPPED_RECIPE)
+def recipe_value(flag: str) -> str:
+    """The value the recipe gives `flag`."""
+    value = flags_of(SHIPPED_RECIPE).get(flag)
+    if not isinstance(value, str):
+        raise KeyError(f"the shipped recipe gives {flag} no value")
+    return value
 
 
 def shipped_network() -> dict:
     """The network the recipe builds, as SceneNet's keyword arguments."""
-    a = shipped_args()
-    return {"cnn": a.cnn, "word_scene": a.word_scene, "fovea": a.fovea, "readout": a.head}
+    f = flags_of(SHIPPED_RECIPE)
+    return {"cnn": f["--cnn"], "word_scene": f["--word-scene"], "fovea": bool(f.get("--fovea", False)),
+            "readout": f["--head"]}
 
 
-__all__ = ["SHIPPED_RECIPE", "shipped_args", "shipped_network", "train_args"]
+__all__ = ["SHIPPED_RECIPE", "flags_of", "recipe_value", "shipped_network"]
