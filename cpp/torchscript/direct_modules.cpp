@@ -171,7 +171,9 @@ int32_t PlaceTable::rowOf(const PlaceKey<9>& key, const kernels::Affine& conv, c
     for (int k = 0; k < 9; ++k) nb[k] = key.v[k] < 0 ? nullptr : below + static_cast<size_t>(key.v[k]) * cin;
     x.resize(conv.in);
     rows.resize(rows.size() + conv.out);
-    kernels::mixCell(conv, nb, x.data(), rows.data() + rows.size() - conv.out);
+    float* out = rows.data() + rows.size() - conv.out;
+    kernels::mixCell(conv, nb, x.data(), out);
+    if (layer_norm_eps > 0.0f) kernels::layerNorm(out, conv.out, layer_norm_eps);
   }
   return it->second;
 }

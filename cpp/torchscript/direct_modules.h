@@ -83,7 +83,8 @@ struct PlaceKeyHash {
 struct PlaceTable {
   std::unordered_map<PlaceKey<9>, int32_t, PlaceKeyHash<9>> seen;  ///< a 3x3 of rows below -> its row
   std::vector<float> rows;                                         ///< (rows, the layer's outputs)
-  /// The row of a 3x3 layer `conv` (with its relu) at a place whose inputs are `key`'s rows of
+  float layer_norm_eps = 0.0f;  ///< > 0: each new row then layer-normed with this epsilon (kernels::layerNorm)
+  /// The row of a 3x3 layer `conv` (with its relu, then the layer norm where one is set) at a place whose inputs are `key`'s rows of
   /// `below` (rows of conv.in / 9 floats; -1: zeros), computed the first time.
   int32_t rowOf(const PlaceKey<9>& key, const kernels::Affine& conv, const float* below, std::vector<float>& x);
 };

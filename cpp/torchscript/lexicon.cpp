@@ -92,8 +92,9 @@ at::Tensor probeWindows(torch::jit::Module& m, const WindowGeometry& geo, int gr
 }
 
 /// A "windows" CNN's mix layer (`mix`, a 3x3 convolution across cells) as the guide's loops run
-/// it, checked against its scripted mix_cells on a probe grid (to 1e-4), or InputError.
-kernels::Affine loadMix(torch::jit::Module& m, int channels, int grid, const std::string& file) {
+/// it (then the layer norm of epsilon `norm_eps` where it is > 0), checked against its scripted
+/// mix_cells on a probe grid (to 1e-4), or InputError.
+kernels::Affine loadMix(torch::jit::Module& m, int channels, int grid, float norm_eps, const std::string& file) {
   auto param = [&](const char* name) {
     if (!m.hasattr("mix") || !m.attr("mix").isModule() || !m.attr("mix").toModule().hasattr(name))
       throw InputError(file + ": a 'windows' CNN without its mix layer (mix." + name + ")");
@@ -123,6 +124,7 @@ kernels::Affine loadMix(torch::jit::Module& m, int channels, int grid, const std
           nb[di * 3 + dj] = a < 0 || c < 0 || a >= grid || c >= grid ? nullptr : cp + ix[a * grid + c] * cin;
         }
       kernels::mixCell(mix, nb, x.data(), y.data());
+      if (norm_eps > 0.0f) kernels::layerNorm(y.data(), channels, norm_eps);
       for (int o = 0; o < channels; ++o) out[(o * grid + i) * grid + j] = y[o];
     }
   if (!at::allclose(mine.unsqueeze(0), theirs, 1e-4, 1e-4))
@@ -177,6 +179,15 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   } else if (kind != "whole") {
     throw InputError(gfile + ": kind: expected whole, crop or windows, not '" + kind + "'");
   }
+  const Json norm = field<Json>(m, "feature_norm", mfile);
+  const std::string nfile = mfile + ": feature_norm";
+  const auto norm_kind = field<std::string>(norm, "kind", nfile);
+  if (norm_kind == "layer") {
+    feature_norm_eps = field<float>(norm, "eps", nfile);
+    if (!(feature_norm_eps > 0.0f)) throw InputError(nfile + ": eps: expected a positive number");
+  } else if (norm_kind != "none") {
+    throw InputError(nfile + ": kind: expected none or layer, not '" + norm_kind + "'");
+  }
   const Json obs = field<Json>(m, "observation", mfile);
   view_size = field<int>(obs, "size", mfile + ": observation");
   px_per_m = field<double>(obs, "px_per_m", mfile + ": observation");
@@ -224,7 +235,7 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   expectShape(probe, {1, scene_channels, grid, grid}, cnn_where, "its output");
   if (cnn_geometry.kind == CnnGeometry::Kind::Windows) {
     window_layers_ = WindowLayers::of(cnn_, cnn_geometry.windows.cell_px, cnn_where);
-    mix_ = loadMix(cnn_, scene_channels, grid, cnn_where);
+    mix_ = loadMix(cnn_, scene_channels, grid, feature_norm_eps, cnn_where);
   }
 
   // The fovea (absent in exports of models without one): its view and its CNN, checked on a blank view.

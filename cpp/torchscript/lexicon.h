@@ -20,7 +20,7 @@
 namespace langrrt {
 
 /// Format of `manifest.json` this build reads (python/langrrt/export.py: FORMAT_VERSION).
-constexpr int kExportFormatVersion = 3;
+constexpr int kExportFormatVersion = 4;
 
 /// How a new arrangement's scene features are computed: the scene CNN's own geometry (the
 /// manifest's "cnn_geometry", python/langrrt/models/cnn.py: GEOMETRY).
@@ -78,6 +78,10 @@ class Lexicon {
   std::string folder;             ///< where it was loaded from
   std::string cnn_name;           ///< the scene CNN (models.cnn.CNNS)
   CnnGeometry cnn_geometry;       ///< how its features are computed per arrangement
+  /// The manifest's feature_norm: > 0, the epsilon of the layer norm over each cell's channels
+  /// that the CNN hands the words (models.cnn.normalised: in its scripted forward, and in the
+  /// guide's mix of a "windows" CNN); 0, none.
+  float feature_norm_eps = 0.0f;
   int view_size = 256;            ///< the scene view's pixels a side
   double px_per_m = 20.0;         ///< its scale
   int grid = 32;                  ///< the features are grid x grid

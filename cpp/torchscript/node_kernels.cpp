@@ -230,6 +230,19 @@ void mixCell(const Affine& mix, const float* const neighbours[9], float* x, floa
   for (int o = 0; o < mix.out; ++o) out[o] = out[o] > 0.0f ? out[o] : 0.0f;
 }
 
+void layerNorm(float* x, int n, float eps) {
+  float mean = 0.0f;
+  for (int i = 0; i < n; ++i) mean += x[i];
+  mean /= static_cast<float>(n);
+  float var = 0.0f;
+  for (int i = 0; i < n; ++i) {
+    x[i] -= mean;
+    var += x[i] * x[i];
+  }
+  const float inv = 1.0f / std::sqrt(var / static_cast<float>(n) + eps);
+  for (int i = 0; i < n; ++i) x[i] *= inv;
+}
+
 void softArgmax(const float* logmap, float t, const float* xs, const float* ys, int cells, float* tmp, float out[2]) {
   for (int c = 0; c < cells; ++c) tmp[c] = logmap[c] * t;
   const float m = maxOf(tmp, cells);

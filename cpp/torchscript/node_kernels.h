@@ -51,6 +51,10 @@ void gruCell(const Affine& ih, const Affine& hh, const float* x, const float* h,
 /// `mix.in / 9` floats -> out (mix.out); `x` holds mix.in floats of scratch.
 void mixCell(const Affine& mix, const float* const neighbours[9], float* x, float* out);
 
+/// A layer norm without a learned scale, in place: x[0..n) - its mean, over the root of its
+/// variance + eps (models.cnn.normalised's "layer", one cell's channels).
+void layerNorm(float* x, int n, float eps);
+
 /// The softmax of `logmap` * t over `cells`, its weighted mean of the cells' places (xs, ys):
 /// CentroidHead.peak. `tmp` holds `cells` floats.
 void softArgmax(const float* logmap, float t, const float* xs, const float* ys, int cells, float* tmp, float out[2]);

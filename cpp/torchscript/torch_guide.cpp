@@ -47,6 +47,7 @@ void compile(const CommandNode& n, Lexicon& lex, std::vector<const WordModule*>&
 TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, const std::string& tree)
     : lex_(std::move(lexicon)), world_(world) {
   spec_.size = lex_->view_size;
+  mixed_.layer_norm_eps = lex_->feature_norm_eps;  // the features as the CNN's mix_cells hands them on
   spec_.px_per_m = lex_->px_per_m;
   const SceneSpec::Frame f = spec_.frame(world_);
   centre_x_ = static_cast<float>(f.cx);

@@ -40,7 +40,7 @@ def test_each_shipped_model_was_trained_with_the_recipe_and_the_manual_shows_it(
 def test_the_recipe_builds_the_shipped_kind_of_network_as_the_command_reads_it():
     args = _train_args(SHIPPED_RECIPE)  # (every flag a name, type and choice of `langrrt train`)
     assert shipped_network() == {"cnn": args["cnn"], "word_scene": args["word_scene"], "fovea": args["fovea"],
-                                 "readout": args["head"]}
+                                 "readout": args["head"], "feature_norm": args["feature_norm"]}
     assert float(recipe_value("--grip-weight")) == args["grip_weight"] == 5.0
     net = SceneNet(**shipped_network())
     assert (net.cnn_name, net.word_scene, net.uses_fovea, net.readout) == ("sparse", "leaves", True, "peak")

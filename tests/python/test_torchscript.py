@@ -48,6 +48,13 @@ def exports(tmp_path_factory):
     torch.save({"arch": "compositional", "view": "scene", "cnn": "sparse", "model": SceneNet(cnn="sparse").state_dict()},
                sparse / "model.pt")
     MODELS["sparse"] = sparse
+    # Its features layer-normed per cell where the CNN hands them to the words (--feature-norm
+    # layer): in the scripted mix_cells, and in the C++ guide's own mix.
+    normed = tmp_path_factory.mktemp("sparse-norm")
+    torch.manual_seed(7)
+    torch.save({"arch": "compositional", "view": "scene", "cnn": "sparse", "feature_norm": "layer",
+                "model": SceneNet(cnn="sparse", feature_norm="layer").state_dict()}, normed / "model.pt")
+    MODELS["sparse-norm"] = normed
     # Models with a fovea (the heads' fourth input, rendered per node in C++), both architectures.
     for name, arch in (("fovea", "compositional"), ("fovea-bow", "bow")):
         folder = tmp_path_factory.mktemp(name)
@@ -125,8 +132,8 @@ def _assert_answers_agree(pairs):
             assert list(ys) == pytest.approx(list(xs), abs=1e-4)
 
 
-@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "fovea", "fovea-bow", "peak",
-                                  "peak-bow"])
+@pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "sparse-norm", "fovea",
+                                  "fovea-bow", "peak", "peak-bow"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_on_every_node_of_its_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)
@@ -334,6 +341,11 @@ CASES = {
         "kind": "crop", "cell_px": 8, "reach_before": 15, "reach_after": 12})), "halo"),
     "a windows geometry without its halo": (_manifest_edit(lambda m: m.update(cnn_geometry={
         "kind": "windows", "cell_px": 8, "pad_value": 128})), "halo_px"),
+    "no feature norm": (_manifest_edit(lambda m: m.pop("feature_norm")), "feature_norm: missing field"),
+    "an unknown feature norm": (_manifest_edit(lambda m: m["feature_norm"].update(kind="batch")),
+                                "feature_norm: kind: expected none or layer, not 'batch'"),
+    "a feature norm its CNN does not apply": (_manifest_edit(lambda m: m["feature_norm"].update(kind="layer")),
+                                              "its mix_cells is not the 3x3 mix across cells this build runs"),
 }
 
 

@@ -10,7 +10,7 @@ from .common import episode_files, model_folder, positive, seed_number, UsageErr
 
 
 def add_parser(sub) -> None:
-    from ..models.cnn import CNNS
+    from ..models.cnn import CNNS, FEATURE_NORMS
     from ..models.frames import CNN_PRECISIONS
     from ..models.head import HEADS
     from ..models.network import ARCHITECTURES, WORD_SCENE
@@ -52,6 +52,10 @@ def add_parser(sub) -> None:
                    help="what the proposal head reads of the root's map: centroid (its mean place; the default), "
                         "or peak (also its soft-argmax at a learned temperature, driven at directly; the shipped "
                         "models')")
+    t.add_argument("--feature-norm", choices=list(FEATURE_NORMS), default=cfg.feature_norm,
+                   help="how the scene features are normalised where the CNN hands them to the words: none (the "
+                        "default), or layer (each cell's channels to mean 0 and variance 1, no learned scale: the "
+                        "words then learn on features of any scale, a pretrained backbone's included)")
     t.add_argument("--backbone", metavar="FILE", default=cfg.backbone,
                    help="start the scene CNN from a pretrained backbone (benchmarks/feature_probe.py --save-cnn, or "
                         "another run's OUT/backbone.pt)")
@@ -63,6 +67,13 @@ def add_parser(sub) -> None:
     t.add_argument("--ceiling", action="store_true",
                    help="a diagnostic model, never shipped: every word's map is the exact referent mask of its phrase "
                         "(from the oracle), so its figures say how far the head and stop go with perfect maps")
+    t.add_argument("--features-ceiling", action="store_true",
+                   help="a diagnostic model, never shipped: the scene features are each cell's exact attributes "
+                        "(occupied, shape, colour, size, from the world) instead of the CNN's, so its figures say how "
+                        "far the words, head and stop go with features that hold the answer")
+    t.add_argument("--feature-scale", type=float, default=cfg.feature_scale,
+                   help="with --features-ceiling: multiply the exact features by this (1: unit scale; a diagnostic "
+                        "of how the words learn on large features)")
     t.add_argument("--init", "--from", dest="init", metavar="MODEL", default=cfg.init_model,
                    help="start from this model folder's weights (the same architecture, CNN and fovea)")
     t.add_argument("--new-word", metavar="WORD", default=cfg.new_word,
@@ -119,6 +130,12 @@ def run(args) -> int:
             load_backbone(args.backbone, args.cnn)
         except ValueError as e:
             raise UsageError(str(e)) from None
+    if args.ceiling and args.features_ceiling:
+        raise UsageError("--ceiling and --features-ceiling: give one (the maps, or the features, from the world)")
+    if args.feature_scale <= 0 or args.feature_scale != args.feature_scale:
+        raise UsageError(f"--feature-scale: {args.feature_scale} is not a positive number")
+    if args.feature_scale != 1.0 and not args.features_ceiling:
+        raise UsageError("--feature-scale scales the exact features: give it with --features-ceiling")
     if args.pretrain_minutes < 0 or args.backbone_lr_scale < 0:
         raise UsageError("--pretrain-minutes and --backbone-lr-scale must not be negative")
     from ..models.basics import WORD_ARITIES
@@ -140,15 +157,16 @@ def run(args) -> int:
 
         model_folder(args.init, "--from")
         base = load_model(args.init)  # the architecture, CNN, fovea and head are the model's
-        args.arch, args.word_scene, args.cnn, args.fovea, args.head = (
-            base.arch, base.word_scene, base.cnn_name, base.uses_fovea, base.readout)
+        args.arch, args.word_scene, args.cnn, args.fovea, args.head, args.feature_norm = (
+            base.arch, base.word_scene, base.cnn_name, base.uses_fovea, base.readout, base.feature_norm)
     val_episodes = episode_files(args.val_episodes, "--val-episodes", args.val_episode_limit) if args.val_episodes else None
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch, lr=args.lr, aux_weight=args.aux_weight,
                            grip_weight=args.grip_weight, cnn_precision=args.cnn_precision, word_scene=args.word_scene,
                            cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
                            pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
-                           init_model=args.init, ceiling=args.ceiling, readout=args.head,
+                           init_model=args.init, ceiling=args.ceiling, readout=args.head, feature_norm=args.feature_norm,
+                           features_ceiling=args.features_ceiling, feature_scale=args.feature_scale,
                            new_word=args.new_word, exclude_words=excluded,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)
     if model_folder(args.init or None, "--init"):

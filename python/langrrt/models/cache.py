@@ -28,8 +28,10 @@ class SceneCache:
         #: the CNN's geometry: "crop" recomputes a changed window alone, "windows" each distinct
         #: window once, "whole" the whole view
         self.geometry = dict(type(net.cnn).GEOMETRY)
-        self.incremental = self.geometry["kind"] == "crop"
-        self.window_cache = _core.WindowCache(self.geometry, SCENE_SIZE) if self.geometry["kind"] == "windows" else None
+        exact = net.exact_features  # (the features ceiling: no view, no CNN)
+        self.incremental = self.geometry["kind"] == "crop" and not exact
+        self.window_cache = (_core.WindowCache(self.geometry, SCENE_SIZE)
+                             if self.geometry["kind"] == "windows" and not exact else None)
         self.window_cells = torch.empty(0, 0)  # per row of window_cache, its cell's features
         self.centre = torch.tensor([world.scene_centre(SCENE_SIZE, SCENE_PPM)], dtype=torch.float32)
         self.index: dict[bytes, int] = {}  # arrangement (State.scene_key) -> row of the features
@@ -57,6 +59,10 @@ class SceneCache:
         return torch.tensor(rows)
 
     def _compute(self, state, parent: int | None) -> int:
+        if self.net.exact_features:  # the features ceiling's: from the world, not from a view
+            self._rows.append(self.net.features_of([(self.world, state)])[0])  # type: ignore[operator]
+            self.states.append(state)
+            return len(self._rows) - 1
         image = self._view(state)
         window = None
         if parent is not None and self.incremental:

@@ -21,6 +21,22 @@ from torch import Tensor, nn
 
 from .view import C_FOVEA, C_SCENE
 
+#: How the scene CNN's features are normalised where it hands them to the words: "none", or
+#: "layer" (each cell's channels to mean 0 and variance 1, no learned scale: the words' attention
+#: then sees features at unit scale whatever trained the CNN, issue 43's "x 30" failure).
+FEATURE_NORMS = ("none", "layer")
+#: The layer norm's epsilon (a cell whose channels are all equal, empty floor, stays 0).
+FEATURE_NORM_EPS = 1e-3
+
+
+def normalised(x: Tensor, kind: str, eps: float = FEATURE_NORM_EPS) -> Tensor:
+    """Features (B, C, G, G) normalised as `kind` (FEATURE_NORMS) says, over the channels of each cell."""
+    if kind == "layer":
+        mean = x.mean(1, keepdim=True)
+        centred = x - mean
+        return centred * torch.rsqrt((centred * centred).mean(1, keepdim=True) + eps)
+    return x
+
 
 class SceneCNN(nn.Module):
     """Scene view (B, 256, 256, 3) uint8 -> (B, 32, 32, 32): a 4x4 patch embedding of the full-
@@ -35,6 +51,7 @@ class SceneCNN(nn.Module):
         self.patch = nn.Conv2d(3, 24, 4, stride=4)
         self.down = nn.Conv2d(24, C_SCENE, 3, stride=2, padding=1)
         self.mix = nn.Conv2d(C_SCENE, C_SCENE, 3, padding=1)
+        self.feature_norm = "none"  #: FEATURE_NORMS: set by the network that reads the features
 
     def forward(self, image: Tensor) -> Tensor:
         # The input's centring, (x - 128) / 64, folded into the first convolution: one pass fewer
@@ -48,7 +65,7 @@ class SceneCNN(nn.Module):
         x = image.float().permute(0, 3, 1, 2)  # converted in its own layout (a third faster than permuted)
         x = torch.relu(nn.functional.conv2d(x, w, b, stride=4))
         x = torch.relu(self.down(x))
-        return torch.relu(self.mix(x))
+        return normalised(torch.relu(self.mix(x)), self.feature_norm)
 
 
 def _centred(image: Tensor) -> Tensor:
@@ -75,13 +92,14 @@ class DetectorCNN(nn.Module):
         self.c3 = nn.Conv2d(16 * stride, 32, 3, padding=1)
         self.mix = nn.Conv2d(32, C_SCENE, 3, padding=1)
         self.pool = 8 // stride  #: the max-pool's size, to the 32 x 32 grid
+        self.feature_norm = "none"  #: FEATURE_NORMS: set by the network that reads the features
 
     def forward(self, image: Tensor) -> Tensor:
         x = torch.relu(self.c1(_centred(image)))
         x = torch.relu(self.c2(x))
         x = torch.relu(self.c3(x))
         x = nn.functional.max_pool2d(x, self.pool)
-        return torch.relu(self.mix(x))
+        return normalised(torch.relu(self.mix(x)), self.feature_norm)
 
 
 class SparseDetectorCNN(DetectorCNN):
@@ -169,7 +187,7 @@ class SparseDetectorCNN(DetectorCNN):
     def mix_cells(self, cells: Tensor, index: Tensor) -> Tensor:
         """Window cells (R, 32) and each grid cell's row (B, GH, GW) -> the features (B, C, GH, GW)."""
         grid = cells[index].permute(0, 3, 1, 2)
-        return torch.relu(self.mix(grid))
+        return normalised(torch.relu(self.mix(grid)), self.feature_norm)
 
     def forward(self, image: Tensor) -> Tensor:
         b, h, w, _ = image.shape
@@ -198,12 +216,13 @@ class OverlapCNN(nn.Module):
         self.patch = nn.Conv2d(3, templates, 8, stride=4, padding=2)
         self.combine = nn.Conv2d(templates, templates, 1)
         self.mix = nn.Conv2d(templates, C_SCENE, 3, padding=1)
+        self.feature_norm = "none"  #: FEATURE_NORMS: set by the network that reads the features
 
     def forward(self, image: Tensor) -> Tensor:
         x = torch.relu(self.patch(_centred(image)))
         x = torch.relu(self.combine(x))
         x = nn.functional.max_pool2d(x, 2)
-        return torch.relu(self.mix(x))
+        return normalised(torch.relu(self.mix(x)), self.feature_norm)
 
 
 class FoveaCNN(nn.Module):

@@ -35,8 +35,9 @@ import torch
 
 from .. import _core
 from .basics import MOVE_SCALE
+from .cnn import FEATURE_NORM_EPS
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 #: The one TorchScript file of an export, and the submodule path of its CNN.
 LEXICON_FILE, CNN_MODULE = "lexicon.pt", "cnn"
@@ -115,6 +116,9 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     if net.ceiling:
         raise _core.InputError(f"model: {model} is a ceiling model (its maps come from the oracle): diagnostic "
                                "only, it does not export")
+    if net.exact_features:
+        raise _core.InputError(f"model: {model} is a features-ceiling model (its features come from the world): "
+                               "diagnostic only, it does not export")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -141,6 +145,8 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
             "architecture": net.arch,
             "cnn": net.cnn_name,
             "cnn_geometry": type(net.cnn).GEOMETRY,  # how the guides compute a new arrangement's features
+            # what the CNN's forward and mix_cells apply last (models.cnn.normalised); the C++ guide's mix too
+            "feature_norm": {"kind": net.feature_norm, "eps": FEATURE_NORM_EPS},
             "lexicon": lexicon,
             "heads": heads,
             "observation": {"view": "scene", "size": SCENE_SIZE, "px_per_m": SCENE_PPM,

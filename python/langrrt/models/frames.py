@@ -47,7 +47,9 @@ def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"
         centres.extend([d.centre] * len(d.scene_states))
     if net.ceiling:  # its maps are the referent masks of what each row shows
         net.bind_rows(items)  # type: ignore[operator]  # CeilingNet's
-    if _frozen_windows(net):
+    if net.exact_features:
+        feats = _exact_features(net, demos)
+    elif _frozen_windows(net):
         feats = _frozen_window_features(net, demos)
     else:
         feats = _features(net, render_scenes(items), precision)
@@ -91,6 +93,19 @@ def _frozen_window_features(net: SceneNet, demos: list[SceneDemo]) -> torch.Tens
         offset += hit[1].shape[0]
     with torch.no_grad():
         return net.cnn.mix_cells(torch.cat(cells), torch.cat(index))
+
+
+def _exact_features(net: SceneNet, demos: list[SceneDemo]) -> torch.Tensor:
+    """The features ceiling's features of the demonstrations' arrangements: constants of each
+    demonstration, computed once per training (models.features_ceiling)."""
+    cache = net.__dict__.setdefault("_exact_feature_cache", {})  # id(demo) -> (demo, features)
+    parts = []
+    for d in demos:
+        hit = cache.get(id(d))
+        if hit is None or hit[0] is not d:
+            hit = cache[id(d)] = (d, net.features_of([(d.world, s) for s in d.scene_states]))  # type: ignore[operator]
+        parts.append(hit[1])
+    return torch.cat(parts)
 
 
 def clause_plan(d: SceneDemo, t: int):

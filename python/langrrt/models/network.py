@@ -18,7 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from .basics import WORD_ARITIES, Plan, module_key
-from .cnn import CNNS, FoveaCNN
+from .cnn import CNNS, FEATURE_NORMS, FoveaCNN
 from .head import CentroidHead
 from .view import C_FOVEA, CELL_OFFSETS, COORD_SCALE, HIDDEN, robot_frame
 from .word import SoftWord
@@ -133,10 +133,12 @@ class SceneNet(nn.Module):
 
     view = "scene"
     ceiling = False  #: whether the words' maps are the referent masks (models.ceiling: diagnostic only)
+    #: whether the scene features are each cell's exact attributes (models.features_ceiling: diagnostic only)
+    exact_features = False
     one_frame_path = True  #: whether one frame takes _forward_one (a tree node's cost), not the batched path
 
     def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = DEFAULT_CNN, fovea: bool = False,
-                 readout: str = "centroid"):
+                 readout: str = "centroid", feature_norm: str = "none"):
         super().__init__()
         if word_scene not in WORD_SCENE:
             raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
@@ -144,7 +146,11 @@ class SceneNet(nn.Module):
             raise ValueError(f"cnn: expected one of {', '.join(CNNS)}, not {cnn!r}")
         self.arch, self.word_scene, self.cnn_name = arch, word_scene, cnn
         self.readout = readout  #: what the heads read of their map (head.HEADS)
+        if feature_norm not in FEATURE_NORMS:
+            raise ValueError(f"feature norm: expected one of {', '.join(FEATURE_NORMS)}, not {feature_norm!r}")
+        self.feature_norm = feature_norm  #: how the CNN's features are normalised for the words (cnn.FEATURE_NORMS)
         self.cnn = CNNS[cnn]()
+        self.cnn.feature_norm = feature_norm
         #: the fovea's own small CNN (None: no fovea); its features reach the proposal heads alone
         self.fovea = FoveaCNN() if fovea else None
         nf = C_FOVEA if fovea else 0

@@ -37,7 +37,7 @@ def shipped_network() -> dict:
     """The network the recipe builds, as SceneNet's keyword arguments."""
     f = flags_of(SHIPPED_RECIPE)
     return {"cnn": f["--cnn"], "word_scene": f["--word-scene"], "fovea": bool(f.get("--fovea", False)),
-            "readout": f["--head"]}
+            "readout": f["--head"], "feature_norm": str(f.get("--feature-norm", "none"))}
 
 
 __all__ = ["SHIPPED_RECIPE", "flags_of", "recipe_value", "shipped_network"]

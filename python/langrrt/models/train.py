@@ -69,7 +69,10 @@ class SceneTrainConfig:
     backbone_lr_scale: float = 1.0  #: the scene CNN's learning rate in phase 1, relative to lr (0: frozen)
     init_model: str = ""  #: start from this model folder's weights (its architecture, CNN and fovea must be these)
     ceiling: bool = False  #: the diagnostic ceiling: every word's map the exact referent mask (models.ceiling)
+    features_ceiling: bool = False  #: the features ceiling: F is each cell's exact attributes (models.features_ceiling)
+    feature_scale: float = 1.0  #: the features ceiling's features multiplied by this (a diagnostic of scale)
     readout: str = "centroid"  #: what the proposal heads read of the root's map (models.head.HEADS)
+    feature_norm: str = "none"  #: how the scene features are normalised for the words (models.cnn.FEATURE_NORMS)
     exclude_words: tuple = ()  #: leave out every demonstration whose command uses one of these words
     new_word: str = ""  #: few-shot: train only this word's modules from init_model, on its demonstrations
 
@@ -260,12 +263,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         val = load_scene_demos(val_data, cfg.val_limit, progress)
     torch.manual_seed(cfg.seed)
     random.seed(cfg.seed)
-    if cfg.ceiling:
-        from .ceiling import CeilingNet
-
-        net: SceneNet = CeilingNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea, cfg.readout)
-    else:
-        net = SceneNet(cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea, cfg.readout)
+    net = build_network(cfg)
     ranks.broadcast_parameters(net)
     record = {"command": command, "data": str(data), "extra_data": ",".join(map(str, extras)), "val_data": str(val_data or ""), "demonstrations": len(demos),
               "config": asdict(cfg), "epochs": [], "view": "scene", "cnn_bf16": cnn_bf16(cfg.cnn_precision),
@@ -329,7 +327,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     if ranks.main:
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
                                  "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "ceiling": cfg.ceiling,
-                                 "readout": cfg.readout, "model": net.state_dict()})
+                                 "features_ceiling": cfg.features_ceiling, "feature_scale": cfg.feature_scale,
+                                 "readout": cfg.readout, "feature_norm": cfg.feature_norm, "model": net.state_dict()})
         write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
         if val or val_episodes:
             learning_curves(record, out / "curves.png")
@@ -337,11 +336,29 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
     return record
 
 
+def build_network(cfg: SceneTrainConfig) -> SceneNet:
+    """The untrained network `cfg` describes (a ceiling or features-ceiling model where it says so)."""
+    if cfg.ceiling and cfg.features_ceiling:
+        raise ValueError("ceiling and features ceiling: give one (the maps, or the features, from the world)")
+    args = (cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea, cfg.readout)
+    if cfg.ceiling:
+        from .ceiling import CeilingNet
+
+        return CeilingNet(*args, feature_norm=cfg.feature_norm)
+    if cfg.features_ceiling:
+        from .features_ceiling import FeaturesCeilingNet
+
+        return FeaturesCeilingNet(*args, feature_norm=cfg.feature_norm, feature_scale=cfg.feature_scale)
+    return SceneNet(*args, feature_norm=cfg.feature_norm)
+
+
 def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
     """Why a model cannot start a training of `cfg` (another architecture, word module, CNN or
     fovea), or None."""
     if other.ceiling != cfg.ceiling:
         return "a ceiling model and a network that learns its maps do not share weights this way"
+    if other.exact_features != cfg.features_ceiling:
+        return "a features-ceiling model and a network with a scene CNN do not share weights this way"
     if (other.arch, other.word_scene, other.cnn_name, other.uses_fovea) == (cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea):
         return None  # (another head's readout is fine: the head starts afresh, the rest from the model)
     return (f"a {other.arch} / --word-scene {other.word_scene} / --cnn {other.cnn_name} model"
