@@ -104,3 +104,34 @@ def test_bad_features_ceiling_flags_are_refused_by_name(tmp_path, flags, message
                         *flags], capture_output=True, text=True)
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert not (tmp_path / "m").exists()
+
+
+def test_colour_words_learn_on_a_hand_set_colour_detector(tmp_path):
+    # The frozen-backbone failure (issue 43): words that never learnt to read fixed features. On a
+    # fixed CNN whose features hold each cell's colours and nothing else (--cnn colours), the
+    # colour words must learn from command-path pairs alone in a few hundred steps.
+    from langrrt.models.data import load_scene_demos
+    from langrrt.models.diagnostics import collect_scene, summarise
+    from langrrt.models.loading import load_model
+    from langrrt.models.network import SceneNet
+    from langrrt.models.train import SceneTrainConfig, train_scene
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        demos = load_scene_demos(demo_folder(tmp_path / "d", 150, 77))
+        val = load_scene_demos(demo_folder(tmp_path / "v", 40, 78))
+        cfg = SceneTrainConfig(cnn="colours", word_scene="leaves", epochs_frames=4, epochs_recurrent=0, epochs_stop=1,
+                               batch=8, lr=0.01, threads=1)
+        train_scene(tmp_path / "d", tmp_path / "m", cfg, progress=False, demos=demos)
+        trained = summarise(collect_scene(load_model(tmp_path / "m"), val))
+        torch.manual_seed(0)
+        untrained = summarise(collect_scene(SceneNet(cnn="colours", word_scene="leaves").eval(), val))
+    finally:
+        torch.set_num_threads(threads)
+    chance = trained["object_chance"]["colour"]
+    assert trained["object_frames"]["colour"] >= 50
+    assert trained["object_accuracy"]["colour"] > chance + 0.15, (trained["object_accuracy"], chance)
+    # and each colour's map holds its objects at twice the share of the cells near them (untrained: 1x)
+    assert untrained["leaf_attention"]["color"]["ratio"] < 1.2 < 1.8 < trained["leaf_attention"]["color"]["ratio"]
+    assert not any(p.requires_grad for p in load_model(tmp_path / "m").cnn.parameters())  # nothing of it learnt

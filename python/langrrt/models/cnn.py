@@ -244,6 +244,40 @@ class FoveaCNN(nn.Module):
         return torch.relu(self.out(x.flatten(1)))
 
 
+class ColourDetectorCNN(nn.Module):
+    """A hand-set colour detector, nothing learned (a diagnostic CNN: `--cnn colours`): the view is
+    drawn in flat colours (World.render: no shading, no antialiasing), so a pixel is an object's
+    colour exactly when it is that colour. Channel 1 + k is 1 on a cell holding a pixel of the k-th
+    colour (shapes.COLORS, within a tolerance far below the distance between any two of the
+    palette, the floor, the walls and the outside), channel 0 on a cell holding any of them, the
+    rest zero. A colour word can learn on these features in a few epochs; if it does not, what
+    fails is the words or their training, not the features (the test that says so:
+    tests/python/test_features_ceiling.py)."""
+
+    GEOMETRY = {"kind": "whole"}
+
+    def __init__(self):
+        super().__init__()
+        from ..shapes import COLOR_RGB, COLORS
+
+        self.register_buffer("palette", torch.tensor([COLOR_RGB[c] for c in COLORS], dtype=torch.float32))
+        self.cell_px = 8  #: pixels a cell (256 / 32)
+        #: the squared RGB distance at which a pixel stops matching (the nearest two of the palette,
+        #: the floor, the walls and the outside: 2,700 apart)
+        self.tolerance = 300.0
+        self.feature_norm = "none"  #: FEATURE_NORMS: set by the network that reads the features
+
+    def forward(self, image: Tensor) -> Tensor:
+        palette = self.palette
+        assert isinstance(palette, Tensor)
+        d2 = ((image.float()[:, :, :, None, :] - palette) ** 2).sum(-1)  # (B, H, W, colours)
+        match = torch.relu(1.0 - d2 * (1.0 / self.tolerance)).permute(0, 3, 1, 2)
+        cells = nn.functional.max_pool2d(match, self.cell_px)  # (B, colours, G, G)
+        b, k, g, _ = cells.shape
+        rest = cells.new_zeros(b, C_SCENE - 1 - k, g, g)
+        return normalised(torch.cat([cells.amax(1, keepdim=True), cells, rest], 1), self.feature_norm)
+
+
 #: The scene CNNs by name (benchmarks/feature_probe.py probes any of them).
 CNNS = {"patch": SceneCNN, "overlap": OverlapCNN, "dense": DetectorCNN, "strided": functools.partial(DetectorCNN, 2),
-        "sparse": SparseDetectorCNN}
+        "sparse": SparseDetectorCNN, "colours": ColourDetectorCNN}

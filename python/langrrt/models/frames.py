@@ -48,7 +48,9 @@ def demo_features(net: SceneNet, demos: list[SceneDemo], precision: str = "auto"
     if net.ceiling:  # its maps are the referent masks of what each row shows
         net.bind_rows(items)  # type: ignore[operator]  # CeilingNet's
     if net.exact_features:
-        feats = _exact_features(net, demos)
+        feats = _per_demo(net, demos, lambda d: net.features_of([(d.world, s) for s in d.scene_states]))  # type: ignore[operator]
+    elif not any(True for _ in net.cnn.parameters()):  # a hand-set CNN (nothing learned: cnn.ColourDetectorCNN)
+        feats = _per_demo(net, demos, lambda d: net.cnn(render_scenes([(d.world, s) for s in d.scene_states])))
     elif _frozen_windows(net):
         feats = _frozen_window_features(net, demos)
     else:
@@ -95,15 +97,16 @@ def _frozen_window_features(net: SceneNet, demos: list[SceneDemo]) -> torch.Tens
         return net.cnn.mix_cells(torch.cat(cells), torch.cat(index))
 
 
-def _exact_features(net: SceneNet, demos: list[SceneDemo]) -> torch.Tensor:
-    """The features ceiling's features of the demonstrations' arrangements: constants of each
-    demonstration, computed once per training (models.features_ceiling)."""
-    cache = net.__dict__.setdefault("_exact_feature_cache", {})  # id(demo) -> (demo, features)
+def _per_demo(net: SceneNet, demos: list[SceneDemo], features) -> torch.Tensor:
+    """Features that nothing learns (the features ceiling's, a hand-set CNN's): constants of each
+    demonstration, `features(demo)` computed once per training and kept."""
+    cache = net.__dict__.setdefault("_constant_feature_cache", {})  # id(demo) -> (demo, features)
     parts = []
     for d in demos:
         hit = cache.get(id(d))
         if hit is None or hit[0] is not d:
-            hit = cache[id(d)] = (d, net.features_of([(d.world, s) for s in d.scene_states]))  # type: ignore[operator]
+            with torch.no_grad():
+                hit = cache[id(d)] = (d, features(d))
         parts.append(hit[1])
     return torch.cat(parts)
 
