@@ -41,7 +41,8 @@ def add_parser(sub) -> None:
                    help="the scene CNN: patch (4x4 patches, the default), overlap (8x8 windows of stride 4 and a "
                         "max per cell), strided or dense (3x3 detectors from full resolution; slow), sparse (dense "
                         "computed on the view's distinct 14x14 windows only: the same features, a few times "
-                        "the patch CNN's cost; the shipped models')")
+                        "the patch CNN's cost; the shipped models'), colours (a hand-set colour detector, nothing "
+                        "learned: a diagnostic of the colour words)")
     t.add_argument("--word-scene", choices=list(WORD_SCENE), default=cfg.word_scene,
                    help="which words read the scene features themselves: all (default), or leaves (the paper's: a word "
                         "with children sees the scene only through its children's maps)")
