@@ -125,3 +125,44 @@ def test_a_frozen_sparse_backbone_keeps_each_demonstrations_windows_and_gives_th
     assert float((first - full).abs().max()) <= 1e-5 * float(full.abs().max())
     n0 = len(ds[2].scene_states)
     assert torch.allclose(again[:n0], first[-n0:], atol=1e-6)
+
+
+def test_a_labelled_backbones_features_are_its_label_heads_answer_laid_out_as_exact_features(demos, tmp_path):
+    # (issue 43) --cnn sparse-labels: the backbone's label head as the features, in the features
+    # ceiling's channels; its file must hold the head, and it is not exported (no C++ label head).
+    from langrrt.models.cnn import SparseDetectorCNN
+    from langrrt.models.features_ceiling import EXACT_CHANNELS
+    from langrrt.models.frames import render_scenes
+
+    torch.manual_seed(9)
+    cnn, head = SparseDetectorCNN(), LabelHead(32)
+    save_backbone(cnn, str(tmp_path / "b.pt"), {"cnn": "sparse"}, head)
+    save_backbone(cnn, str(tmp_path / "headless.pt"), {"cnn": "sparse"})
+    out = tmp_path / "m"
+    train_scene(demos, out, _config(cnn="sparse-labels", backbone=str(tmp_path / "b.pt"), backbone_lr_scale=0.0),
+                progress=False)
+    from langrrt.models.loading import load_model
+
+    net = load_model(out)
+    world = _core.World(room(obj(0, "ball", 3.2, 2.6, color="blue"), obj(1, "block", 3.0, 1.0)))
+    image = render_scenes([(world, world.initial_state())])
+    with torch.no_grad():
+        f, raw = net.cnn(image)[0], cnn(image)
+        for a, (field, values) in enumerate(LABELLED):
+            p = torch.softmax(head.heads[a](raw), 1)[0]
+            first = EXACT_CHANNELS.index(f"{field}:{values[0]}")
+            assert torch.allclose(f[first:first + len(values)], p[:-1], atol=1e-5), field
+            if a == 0:
+                assert torch.allclose(f[0], 1 - p[-1], atol=1e-5)  # occupied
+    assert not f[len(EXACT_CHANNELS):].any()
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "langrrt", *args], capture_output=True, text=True)
+
+    r = run("export", "--model", str(out))
+    assert r.returncode == 2 and "not one the C++ guide runs yet" in r.stderr
+    r = run("train", "--data", str(demos), "--out", str(tmp_path / "o"), "--cnn", "sparse-labels")
+    assert r.returncode == 2 and "give --backbone FILE" in r.stderr
+    r = run("train", "--data", str(demos), "--out", str(tmp_path / "o"), "--cnn", "sparse-labels",
+            "--backbone", str(tmp_path / "headless.pt"))
+    assert r.returncode == 2 and "holds none" in r.stderr and not (tmp_path / "o").exists()

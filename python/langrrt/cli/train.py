@@ -131,6 +131,12 @@ def run(args) -> int:
             load_backbone(args.backbone, args.cnn)
         except ValueError as e:
             raise UsageError(str(e)) from None
+    from ..models.cnn import CNNS
+
+    base = getattr(CNNS[args.cnn], "BACKBONE", None)
+    if base and not args.backbone and not args.init:
+        raise UsageError(f"--cnn {args.cnn} reads a pretrained label head: give --backbone FILE (a --cnn {base} "
+                         "--pretrain-minutes run's OUT/backbone.pt)")
     if args.ceiling and args.features_ceiling:
         raise UsageError("--ceiling and --features-ceiling: give one (the maps, or the features, from the world)")
     if args.feature_scale <= 0 or args.feature_scale != args.feature_scale:

@@ -195,6 +195,45 @@ class SparseDetectorCNN(DetectorCNN):
         return self.mix_cells(self.window_cells(win, border), inverse.view(b, h // self.cell_px, w // self.cell_px))
 
 
+class LabelledSparseCNN(SparseDetectorCNN):
+    """The sparse CNN whose features are its own pretrained label head's answer, in the form of
+    the features ceiling's (issue 43: words learn on one-hot attributes in an epoch, on a
+    backbone's 32 mixed channels hardly): per cell, 1 - p(nothing), then p(each shape), p(each
+    colour), p(each size) from the label head (models.pretrain.LabelHead: a 1x1 convolution and a
+    softmax per attribute), laid out as features_ceiling.EXACT_CHANNELS, the rest zero. It starts
+    from a backbone file that holds the head (`--cnn sparse-labels --backbone FILE`, a `--cnn
+    sparse --pretrain-minutes` run's OUT/backbone.pt). Python only for now: the C++ guide runs no
+    label head, so the export refuses it."""
+
+    BACKBONE = "sparse"  #: the CNN whose pretrained backbone files it reads
+    EXPORTS = False  #: the C++ guide runs no label head (models.export refuses it)
+
+    def __init__(self):
+        super().__init__()
+        from ..shapes import COLORS, SHAPES, SIZES
+
+        #: the label head's 1x1 read-outs, shape, colour and size (each with "nothing" last)
+        self.labels = nn.ModuleList([nn.Conv2d(C_SCENE, len(v) + 1, 1) for v in (SHAPES, COLORS, SIZES)])
+        self.channels = C_SCENE  #: the features' channels (the answer's 18, then zeros)
+
+    def answer(self, x: Tensor) -> Tensor:
+        """Features (B, C, G, G) -> the label head's probabilities laid out as EXACT_CHANNELS."""
+        parts: list[Tensor] = []
+        for k, head in enumerate(self.labels):
+            p = torch.softmax(head(x), 1)
+            if k == 0:
+                parts.append(1.0 - p[:, -1:])  # occupied: anything but "nothing"
+            parts.append(p[:, :-1])
+        out = torch.cat(parts, 1)
+        b, c, g, w = out.shape
+        return torch.cat([out, out.new_zeros(b, self.channels - c, g, w)], 1)
+
+    @torch.jit.export
+    def mix_cells(self, cells: Tensor, index: Tensor) -> Tensor:
+        grid = cells[index].permute(0, 3, 1, 2)
+        return normalised(self.answer(torch.relu(self.mix(grid))), self.feature_norm)
+
+
 def _first_of_each(inverse: Tensor) -> Tensor:
     """For each group of `inverse` (torch.unique's), the index of its first member."""
     n = inverse.shape[0]
@@ -280,4 +319,4 @@ class ColourDetectorCNN(nn.Module):
 
 #: The scene CNNs by name (benchmarks/feature_probe.py probes any of them).
 CNNS = {"patch": SceneCNN, "overlap": OverlapCNN, "dense": DetectorCNN, "strided": functools.partial(DetectorCNN, 2),
-        "sparse": SparseDetectorCNN, "colours": ColourDetectorCNN}
+        "sparse": SparseDetectorCNN, "sparse-labels": LabelledSparseCNN, "colours": ColourDetectorCNN}

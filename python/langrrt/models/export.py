@@ -116,6 +116,9 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     if net.ceiling:
         raise _core.InputError(f"model: {model} is a ceiling model (its maps come from the oracle): diagnostic "
                                "only, it does not export")
+    if not getattr(type(net.cnn), "EXPORTS", True):
+        raise _core.InputError(f"model: {model}: its CNN ({net.cnn_name}) is not one the C++ guide runs yet; it "
+                               "plans through the Python guide (langrrt plan / eval)")
     if net.exact_features:
         raise _core.InputError(f"model: {model} is a features-ceiling model (its features come from the world): "
                                "diagnostic only, it does not export")

@@ -165,14 +165,19 @@ def pretrain_backbone(cnn: nn.Module, maps: LabelledMaps, minutes: float, head: 
     return head, steps
 
 
-#: What a backbone file holds: {"format", "cnn" (its name in CNNS), "state" (its state_dict), "info"}.
+#: What a backbone file holds: {"format", "cnn" (its name in CNNS), "state" (its state_dict), "info"},
+#: and "head" (the LabelHead's state_dict) where it was pretrained with one.
 BACKBONE_FORMAT = 1
 
 
-def save_backbone(cnn: nn.Module, path: str, info: dict) -> None:
-    """Write a (pretrained) scene CNN's weights, atomically, for `langrrt train --backbone`."""
+def save_backbone(cnn: nn.Module, path: str, info: dict, head: LabelHead | None = None) -> None:
+    """Write a (pretrained) scene CNN's weights, and its label head's, atomically, for `langrrt
+    train --backbone`."""
     buf = io.BytesIO()
-    torch.save({"format": BACKBONE_FORMAT, "cnn": info.get("cnn", ""), "state": cnn.state_dict(), "info": info}, buf)
+    data = {"format": BACKBONE_FORMAT, "cnn": info.get("cnn", ""), "state": cnn.state_dict(), "info": info}
+    if head is not None:
+        data["head"] = head.state_dict()
+    torch.save(data, buf)
     write_atomic(path, buf.getvalue())
 
 
@@ -185,6 +190,24 @@ def load_backbone(path: str, cnn_name: str) -> dict:
     if not isinstance(data, dict) or data.get("format") != BACKBONE_FORMAT:
         raise ValueError(f"--backbone {path}: not a backbone file (write one with feature_probe.py --save-cnn "
                          "or langrrt train --pretrain-minutes)")
-    if data["cnn"] and data["cnn"] != cnn_name:
+    from .cnn import CNNS
+
+    wanted = getattr(CNNS[cnn_name], "BACKBONE", cnn_name)  # (a CNN built on another's backbone names it)
+    if data["cnn"] and data["cnn"] != wanted:
         raise ValueError(f"--backbone {path}: it holds a '{data['cnn']}' CNN, the training's is '{cnn_name}' (--cnn)")
+    if hasattr(CNNS[cnn_name], "BACKBONE") and "head" not in data:
+        raise ValueError(f"--backbone {path}: --cnn {cnn_name} reads the backbone's label head, and this file holds "
+                         "none (a --pretrain-minutes run's OUT/backbone.pt holds one)")
     return data
+
+
+def load_into(cnn: nn.Module, data: dict) -> None:
+    """A backbone file's weights (load_backbone's) into `cnn`, and its label head into a CNN that
+    reads one (cnn.LabelledSparseCNN's `labels`)."""
+    labels = getattr(cnn, "labels", None)
+    if labels is None:
+        cnn.load_state_dict(data["state"])
+        return
+    labels.load_state_dict({k.split(".", 1)[1]: v for k, v in data["head"].items()})
+    missing, unexpected = cnn.load_state_dict(data["state"], strict=False)
+    assert not unexpected and all(k.startswith("labels.") for k in missing), (missing, unexpected)

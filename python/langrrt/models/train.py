@@ -389,14 +389,17 @@ def _backbone(net: SceneNet, cfg: SceneTrainConfig, out: Path, progress: bool, r
     reads instead of pretraining again); returns what the record says of it, with the label
     probe's localisation on held-out test-split maps (what the features hold, for the words'
     object accuracy to be read beside)."""
-    from .pretrain import load_backbone, load_labelled_maps, localisation, pretrain_backbone, save_backbone
+    from .pretrain import load_backbone, load_into, load_labelled_maps, localisation, pretrain_backbone, save_backbone
 
     path = Path(cfg.backbone) if cfg.backbone else out / "backbone.pt"
     if cfg.backbone or path.exists():
         data = load_backbone(str(path), cfg.cnn)
-        net.cnn.load_state_dict(data["state"])
+        load_into(net.cnn, data)
         info = dict(data["info"])
     else:
+        if hasattr(net.cnn, "BACKBONE"):
+            raise ValueError(f"--cnn {cfg.cnn} reads a pretrained label head: give --backbone FILE (a --cnn "
+                             f"{type(net.cnn).BACKBONE} --pretrain-minutes run's OUT/backbone.pt)")
         if ranks.main:  # one rank pretrains; the others receive its weights
             bar = (lambda r: tqdm(r, desc="maps for pretraining", leave=False)) if progress else None
             maps = load_labelled_maps("train", 1, cfg.pretrain_maps, bar)
@@ -405,7 +408,7 @@ def _backbone(net: SceneNet, cfg: SceneTrainConfig, out: Path, progress: bool, r
             info = {"cnn": cfg.cnn, "pretrained_minutes": cfg.pretrain_minutes, "steps": steps,
                     "train_maps": cfg.pretrain_maps, "labels": "dense (shape, colour, size at each object's cell)",
                     "probe": localisation(net.cnn, head, held), "probe_maps": "test split, seed 2, 400 maps"}
-            save_backbone(net.cnn, str(path), info)
+            save_backbone(net.cnn, str(path), info, head)
         ranks.broadcast_parameters(net)
         info = load_backbone(str(path), cfg.cnn)["info"] if not ranks.main else info
     return {"file": str(path), "lr_scale": cfg.backbone_lr_scale, **info}
