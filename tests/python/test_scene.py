@@ -93,11 +93,12 @@ def test_a_push_recomputes_only_the_window_it_reaches_and_gives_the_features_and
     assert torch.allclose(out.mean, ref.mean, atol=1e-5) and torch.allclose(out.logmaps, ref.logmaps, atol=1e-4)
 
 
-@pytest.mark.parametrize("arch,readout", [("compositional", "centroid"), ("bow", "centroid"), ("compositional", "peak"),
-                                          ("bow", "peak")])
-def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch, readout):
+@pytest.mark.parametrize("arch,readout,relation", [
+    ("compositional", "centroid", "none"), ("bow", "centroid", "none"), ("compositional", "peak", "none"),
+    ("bow", "peak", "none"), ("compositional", "peak", "centroid"), ("compositional", "centroid", "peak")])
+def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch, readout, relation):
     torch.manual_seed(1)
-    net = SceneNet(arch, readout=readout)
+    net = SceneNet(arch, readout=readout, relation=relation)
     world = langrrt.World(room(obj(0, "ball", 2.6, 2.0), obj(1, "block", 1.5, 3.0, color="blue")))
     states = [world.initial_state(), world.extend(world.initial_state(), (0.1, 0.05, 0.3))]
     plans = [Plan.of(parse(t).tree) for t in ("push the red ball towards the blue block", "grab the ball",
@@ -128,13 +129,15 @@ def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch, reado
             assert torch.allclose(x, y, atol=1e-4, rtol=1e-3)
 
 
-@pytest.mark.parametrize("arch,readout", [("compositional", "centroid"), ("bow", "centroid"), ("compositional", "peak")])
-def test_a_tree_node_alone_gives_what_the_batch_gives_and_zero_hidden_states_may_be_shared(arch, readout):
+@pytest.mark.parametrize("arch,readout,relation", [
+    ("compositional", "centroid", "none"), ("bow", "centroid", "none"), ("compositional", "peak", "none"),
+    ("compositional", "peak", "centroid"), ("compositional", "centroid", "peak")])
+def test_a_tree_node_alone_gives_what_the_batch_gives_and_zero_hidden_states_may_be_shared(arch, readout, relation):
     # One node at a time (the planner's case: folded projections, stacked GRUs) against a batch
     # of two; and hidden None (frames training: maps once per command and arrangement) against
     # explicit zeros.
     torch.manual_seed(2)
-    net = SceneNet(arch, readout=readout).eval()
+    net = SceneNet(arch, readout=readout, relation=relation).eval()
     world = langrrt.World(room(obj(0, "ball", 2.6, 2.0), obj(1, "block", 1.5, 3.0, color="blue")))
     s0 = world.initial_state()
     s1 = world.extend(s0, (0.1, 0.05, 0.3))

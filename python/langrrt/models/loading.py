@@ -44,17 +44,17 @@ def from_checkpoint(ck: dict) -> SceneNet:
     """A network from a checkpoint's architecture and weights, in eval mode."""
     args = (ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", DEFAULT_CNN), bool(ck.get("fovea", False)),
             ck.get("readout", "centroid"))
-    norm = ck.get("feature_norm", "none")  # (a model from before the choice: none)
+    kw = {"feature_norm": ck.get("feature_norm", "none"), "relation": ck.get("relation", "none")}  # (older: none)
     if ck.get("ceiling"):
         from .ceiling import CeilingNet
 
-        net: SceneNet = CeilingNet(*args, feature_norm=norm)
+        net: SceneNet = CeilingNet(*args, **kw)
     elif ck.get("features_ceiling"):
         from .features_ceiling import FeaturesCeilingNet
 
-        net = FeaturesCeilingNet(*args, feature_norm=norm, feature_scale=float(ck.get("feature_scale", 1.0)))
+        net = FeaturesCeilingNet(*args, **kw, feature_scale=float(ck.get("feature_scale", 1.0)))
     else:
-        net = SceneNet(*args, feature_norm=norm)
+        net = SceneNet(*args, **kw)
     net.load_state_dict(ck["model"])
     return net.eval()
 

@@ -21,7 +21,7 @@ from .basics import WORD_ARITIES, Plan, module_key
 from .cnn import CNNS, FEATURE_NORMS, FoveaCNN
 from .head import CentroidHead
 from .view import C_FOVEA, CELL_OFFSETS, COORD_SCALE, HIDDEN, robot_frame
-from .word import SoftWord
+from .word import RELATIONS, RelationWord, SoftWord
 
 
 @dataclass
@@ -138,7 +138,7 @@ class SceneNet(nn.Module):
     one_frame_path = True  #: whether one frame takes _forward_one (a tree node's cost), not the batched path
 
     def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = DEFAULT_CNN, fovea: bool = False,
-                 readout: str = "centroid", feature_norm: str = "none"):
+                 readout: str = "centroid", feature_norm: str = "none", relation: str = "none"):
         super().__init__()
         if word_scene not in WORD_SCENE:
             raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
@@ -149,6 +149,8 @@ class SceneNet(nn.Module):
         if feature_norm not in FEATURE_NORMS:
             raise ValueError(f"feature norm: expected one of {', '.join(FEATURE_NORMS)}, not {feature_norm!r}")
         self.feature_norm = feature_norm  #: how the CNN's features are normalised for the words (cnn.FEATURE_NORMS)
+        #: what a word with children reads of where its children attend (word.RELATIONS; BoW: none)
+        self.relation = relation if arch == "compositional" else "none"
         self.cnn = CNNS[cnn]()
         self.cnn.feature_norm = feature_norm
         #: the fovea's own small CNN (None: no fovea); its features reach the proposal heads alone
@@ -156,7 +158,12 @@ class SceneNet(nn.Module):
         nf = C_FOVEA if fovea else 0
         if arch == "compositional":
             sees = word_scene == "all"
-            self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): SoftWord(a, sees) for w, a in WORD_ARITIES})
+            if relation not in RELATIONS:
+                raise ValueError(f"relation: expected one of {', '.join(RELATIONS)}, not {relation!r}")
+
+            def word(a: int) -> SoftWord:
+                return RelationWord(a, sees, relation) if a > 0 and relation != "none" else SoftWord(a, sees)
+            self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): word(a) for w, a in WORD_ARITIES})
             self.head = CentroidHead(nf, readout)
         elif arch == "bow":
             words = sorted({w for w, _ in WORD_ARITIES})

@@ -73,6 +73,7 @@ class SceneTrainConfig:
     feature_scale: float = 1.0  #: the features ceiling's features multiplied by this (a diagnostic of scale)
     readout: str = "centroid"  #: what the proposal heads read of the root's map (models.head.HEADS)
     feature_norm: str = "none"  #: how the scene features are normalised for the words (models.cnn.FEATURE_NORMS)
+    relation: str = "none"  #: what a word with children reads of where they attend (models.word.RELATIONS)
     exclude_words: tuple = ()  #: leave out every demonstration whose command uses one of these words
     new_word: str = ""  #: few-shot: train only this word's modules from init_model, on its demonstrations
 
@@ -328,7 +329,8 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
                                  "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "ceiling": cfg.ceiling,
                                  "features_ceiling": cfg.features_ceiling, "feature_scale": cfg.feature_scale,
-                                 "readout": cfg.readout, "feature_norm": cfg.feature_norm, "model": net.state_dict()})
+                                 "readout": cfg.readout, "feature_norm": cfg.feature_norm,
+                                 "relation": cfg.relation, "model": net.state_dict()})
         write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
         if val or val_episodes:
             learning_curves(record, out / "curves.png")
@@ -344,12 +346,13 @@ def build_network(cfg: SceneTrainConfig) -> SceneNet:
     if cfg.ceiling:
         from .ceiling import CeilingNet
 
-        return CeilingNet(*args, feature_norm=cfg.feature_norm)
+        return CeilingNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation)
     if cfg.features_ceiling:
         from .features_ceiling import FeaturesCeilingNet
 
-        return FeaturesCeilingNet(*args, feature_norm=cfg.feature_norm, feature_scale=cfg.feature_scale)
-    return SceneNet(*args, feature_norm=cfg.feature_norm)
+        return FeaturesCeilingNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation,
+                                  feature_scale=cfg.feature_scale)
+    return SceneNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation)
 
 
 def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
@@ -359,6 +362,8 @@ def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
         return "a ceiling model and a network that learns its maps do not share weights this way"
     if other.exact_features != cfg.features_ceiling:
         return "a features-ceiling model and a network with a scene CNN do not share weights this way"
+    if other.relation != cfg.relation:
+        return f"its words read --relation {other.relation}, this training's {cfg.relation}"
     if (other.arch, other.word_scene, other.cnn_name, other.uses_fovea) == (cfg.arch, cfg.word_scene, cfg.cnn, cfg.fovea):
         return None  # (another head's readout is fine: the head starts afresh, the rest from the model)
     return (f"a {other.arch} / --word-scene {other.word_scene} / --cnn {other.cnn_name} model"

@@ -17,7 +17,17 @@ from typing import List, Optional
 import torch
 from torch import Tensor, nn
 
-from .view import ATTENTION, C_F, C_SCENE, GRID, HIDDEN
+from .view import ATTENTION, C_F, C_SCENE, CELL_OFFSETS, GRID, HIDDEN
+
+#: What a word with children reads of where each cell lies relative to each child's map (issue 44:
+#: a 1x1 attention sees at a cell what is there and how much each child attends to it, not where
+#: the child's attention lies, which is what "left of", "near" or "at the bottom of" mean): none;
+#: "centroid", the offset (x, y) from the child map's centroid to the cell and its length; "peak",
+#: the same from the map's soft peak (a softmax of the log-map at a learned temperature: one
+#: place, where a two-peaked map's centroid falls between its peaks). In units of the grid's
+#: half-width, through a learned 3 -> A projection per child added to the attention
+#: (RelationWord).
+RELATIONS = ("none", "centroid", "peak")
 
 
 class SoftWord(nn.Module):
@@ -119,6 +129,47 @@ class SoftWord(nn.Module):
             logits = logits + child_logmaps[0]
         return torch.log_softmax(logits, 1)
 
+
+
+class RelationWord(SoftWord):
+    """SoftWord with the relation inputs (RELATIONS): at every cell, for each child, the offset
+    from the child's place to the cell and its length, through a learned projection, added to the
+    attention's pre-activation. What it reads of a child is computed from the child's map alone.
+    Python only for now (the export refuses it: the C++ guide's loops do not compute it yet)."""
+
+    def __init__(self, arity: int, sees_scene: bool = True, relation: str = "centroid"):
+        super().__init__(arity, sees_scene)
+        if relation not in RELATIONS[1:]:
+            raise ValueError(f"relation: expected one of {', '.join(RELATIONS[1:])}, not {relation!r}")
+        self.relation = relation  #: RELATIONS: the child's place it measures from
+        #: per child, the (dx, dy, length) of each cell from the child's place -> the attention
+        self.where = nn.Linear(3, ATTENTION * arity, bias=False)
+        #: the cells' places in units of the grid's half-width
+        self.register_buffer("places", CELL_OFFSETS / float(CELL_OFFSETS[:, 0].abs().max()), persistent=False)
+        if relation == "peak":
+            self.log_temperature = nn.Parameter(torch.tensor(1.3862944))  # T = 4, the peak head's start
+
+    def where_term(self, child_logmaps: List[Tensor]) -> Tensor:
+        """The relation inputs' part of the attention (B, A, G*G)."""
+        out = torch.zeros(())
+        for i in range(self.arity):
+            lm = child_logmaps[i]
+            w = torch.softmax(lm * self.log_temperature.exp(), 1) if self.relation == "peak" else lm.exp()
+            d = self.places.unsqueeze(0) - (w @ self.places).unsqueeze(1)  # (B, G*G, 2)
+            r = torch.cat([d, d.norm(dim=2, keepdim=True)], 2)  # (B, G*G, 3)
+            out = out + torch.matmul(self.where.weight[self.att * i:self.att * (i + 1)], r.transpose(1, 2))
+        return out
+
+    def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:
+        # (the scene's own rows enter the pre-activation as a sum: the relation term joins them)
+        a = self.att
+        return super().attend(torch.cat([projected[:, :a] + self.where_term(child_logmaps), projected[:, a:]], 1),
+                              child_logmaps, h)
+
+    def attend_one(self, folded: tuple, child_maps: List[Tensor], child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
+        base, kids, out_w, w_h, ones = folded
+        return super().attend_one((base + self.where_term(child_logmaps)[0], kids, out_w, w_h, ones), child_maps,
+                                  child_logmaps, h)
 
 
 def paste(full: Tensor, part: Tensor, window, grid: int = GRID) -> Tensor:
