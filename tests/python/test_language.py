@@ -79,8 +79,9 @@ def test_cli_refusal_is_one_line_with_the_near_miss():
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "nearest considered: black" in r.stderr
 
 
-WORDS = {"verb": ["shove", "seize", "pick_up", "depart", "slide", "poke", "eat", "pushes", "hit", "uncover"],
-         "noun": ["sphere", "balls", "cubes", "hut", "dog", "building", "home", "trolley", "mice", "boxes"],
+WORDS = {"verb": ["shove", "seize", "pick_up", "depart", "slide", "poke", "eat", "pushes", "hit", "uncover",
+                  "contact", "take", "hold", "convey", "crowd"],
+         "noun": ["sphere", "balls", "cubes", "hut", "dog", "building", "home", "trolley", "mice", "boxes", "stop"],
          "color": ["crimson", "golden", "grey", "navy", "dark", "tangerine", "lilac", "reddish", "white"],
          "size": ["huge", "tiny", "large", "little", "giant", "red"]}
 
@@ -92,6 +93,56 @@ def test_the_index_answers_as_wordnet_does():
     for cls, words in WORDS.items():
         for w in words:
             assert ix.match(w, cls) == best_match(w, cls), (w, cls)
+
+
+def _shared_lemmas():
+    """(word, class) for every WordNet lemma of a synset that holds a lexicon word, as the class
+    reads the lexicon word (a verb's verb senses, a colour's noun and adjective senses, ...)."""
+    from langrrt.language.lexicon import CLASSES, LEXICON
+    from langrrt.language.wordnet import wordnet
+
+    pos = {"verb": "v", "noun": "n", "color": "nas", "size": "as"}
+    out = set()
+    for cls, tags in pos.items():
+        for lex in CLASSES[cls]:
+            for tag in tags:
+                out |= {(lemma, cls) for s in wordnet().synsets(lex, tag) for lemma in s.lemma_names()
+                        if lemma.lower() == lemma and lemma not in LEXICON}
+    return sorted(out)
+
+
+def test_a_lexicon_word_that_shares_a_synset_with_a_word_wins_over_a_similarity_score():
+    """Issue 46: WordNet lists the word as the lexicon word's synonym in that sense. Every such word
+    is a match; where the shared sense is the word's first, no neighbour can beat it; every synonym
+    is among what the grammar may take (the index knows them all)."""
+    from langrrt.language.similarity import scores, shared_senses
+
+    ix = index_module.index()
+    checked = first = 0
+    for word, cls in _shared_lemmas():
+        shared = shared_senses(word, cls)
+        if not shared:
+            continue  # outside the class's domains (hold.v.11 "have within", a verb.stative, holds carry)
+        checked += 1
+        taken = [m.word for m in ix.matches(word, cls)]
+        assert taken and set(shared) <= set(taken), (word, cls, shared, taken)
+        assert taken[0] == scores(word, cls)[0][2], (word, cls)
+        if min(rank for rank, _ in shared.values()) == 0:
+            first += 1
+            assert shared.get(taken[0], (None,))[0] == 0, (word, cls, shared, taken)
+    assert checked >= 90 and first >= 50, (checked, first)  # 94 and 57 with WordNet 3.0
+
+
+@pytest.mark.parametrize("text, tree", [
+    ("contact the ball", "(touch ball)"),  # touch.v.05 holds contact; by similarity it was grab
+    ("meet the cup", "(touch cup)"),  # the same synset, meet's eighth sense, still above grab's 0.33
+    ("take the ball to the house", "(carry ball (towards house))"),  # carry.v.02 holds take: where grab cannot be
+    ("take the ball", "(grab ball)"),  # take.v.04, grab's own sense, comes first
+    ("hold the ball", "(grab ball)"),  # hold.v.02 "have in one's hands" before hold.v.14, which holds carry
+    ("convey the cup to the hut", "(carry cup (towards house))"),  # impart.v.03 holds carry (refused before)
+])
+def test_synonyms_in_wordnet_parse_to_their_lexicon_word(text, tree):
+    assert str(parse(text).tree) == tree
 
 
 def test_a_parse_with_unknown_words_does_not_load_wordnet():

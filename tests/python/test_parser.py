@@ -65,16 +65,16 @@ def test_sampler_is_seeded():
     assert len(set(a)) == 1
 
 
-def test_rewordings_are_parsed_at_least_95_percent_exactly():
+def test_rewordings_are_parsed_at_least_98_percent_exactly():
     rows = rewordings()
-    assert len(rows) >= 150
+    assert len(rows) >= 170
     right = 0
     for text, gold in rows:
         try:
             right += str(parse(text).tree) == gold
         except ParseError:
             pass
-    assert right / len(rows) >= 0.95, right
+    assert right / len(rows) >= 0.98, right  # issue 46's target for the project's own set
 
 
 WORDNET_SUBSTITUTIONS = [

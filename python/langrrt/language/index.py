@@ -6,11 +6,13 @@ word of a class (similarity.scores), whether a verb is a motion verb, whether tw
 phrasal verb. Every word whose answer can be a match is enumerable in advance: a match needs a
 path similarity of at least a class's threshold to an anchor sense, which no sense further than
 two links from an anchor reaches (1 / (1 + 3) is under every threshold), and the other routes
-(colour kinds, adjective clusters, phrasal glosses) have their own small closures. So the index
-scores, with similarity.scores itself, every lemma of every synset within two links of an anchor
-(through a virtual root for verbs, as NLTK's path similarity has it), every colour and size
-neighbour, and every phrasal verb whose gloss the gloss rule reads; a word outside it has no
-match. The near misses among them are kept too, for the refusal's message.
+(colour kinds, adjective clusters, phrasal glosses, synsets shared with a lexicon word) have
+their own small closures. So the index scores, with similarity.scores itself, every lemma of every
+synset within two links of an anchor (through a virtual root for verbs, as NLTK's path similarity
+has it), every colour and size neighbour, every phrasal verb whose gloss the gloss rule reads, and
+every lemma of a synset that holds a lexicon word; a word outside it has no match. The near misses
+among them are kept too, for the refusal's message, and a match's other synonyms in the lexicon
+(similarity.synonyms), for the grammar to take where the match does not fit.
 
 The file is keyed by a digest of the WordNet files and of the modules that define the answers
 (the lexicon, the anchors and thresholds, this builder), so a change of either builds a new one.
@@ -30,7 +32,7 @@ from ..io import write_atomic
 from . import lexicon, similarity, wordnet as wordnet_module
 
 #: Bump when the file's layout changes (the digest also covers this module's source).
-FORMAT = 1
+FORMAT = 2
 #: The classes a word outside the lexicon may take (relations and prepositions are fixed phrases).
 CLASSES = ("verb", "noun", "color", "size")
 _POS = {"verb": "v", "noun": "n", "color": "n", "size": "a"}
@@ -108,7 +110,12 @@ def _candidates(wn) -> dict[str, set[str]]:
     for lemma in list(out["color"]):  # adjectives sharing a synset with a colour noun (golden, gold)
         for s in wn.synsets(lemma, "a") + wn.synsets(lemma, "s"):
             out["color"].update(s.lemma_names())
-    sizes = set()
+    # Words that share a synset with a lexicon word (similarity.shared_senses decides what counts).
+    for cls, pos in (("verb", ("v",)), ("noun", ("n",)), ("color", ("n", "a", "s")), ("size", ("a", "s"))):
+        for lex in lexicon.CLASSES[cls]:
+            for p in pos:
+                out.setdefault(cls, set()).update(lemma for s in wn.synsets(lex, p) for lemma in s.lemma_names())
+    sizes = out["size"]
     for names in anchors["size"].values():
         for n in names:
             a = wn.synset(n)
@@ -140,7 +147,8 @@ def build() -> dict:
                 continue
             score, via, lex, ok = ranked[0]
             if ok or score >= NEAR_MISS:
-                rows[word] = [lex, score, via, ok]
+                also = [[other, s, v] for s, v, other in similarity.synonyms(word, cls) if other != lex]
+                rows[word] = [lex, score, via, ok] + ([also] if ok and also else [])
         table[cls] = rows
     travel = wn.synset("travel.v.01")
     moving = set(travel.closure(lambda x: x.hyponyms())) | {travel}
@@ -158,6 +166,7 @@ class Entry:
     score: float
     via: str  #: the WordNet sense
     accepted: bool  #: a match (else a near miss)
+    also: tuple = ()  #: (lexicon word, score, sense) of the match's other synonyms in the lexicon, in order
 
 
 class Index:
@@ -185,14 +194,22 @@ class Index:
         rows = self._table.get(word_class, {})
         for form in self._forms(word, _POS[word_class]):
             if form in rows:
-                lex, score, via, ok = rows[form]
-                return Entry(lex, score, via, ok)
+                lex, score, via, ok, *rest = rows[form]
+                return Entry(lex, score, via, ok, tuple(tuple(x) for x in rest[0]) if rest else ())
         return None
 
     def match(self, word: str, word_class: str) -> similarity.Match | None:
         """What similarity.best_match(word, word_class) answers, without WordNet."""
         e = self.entry(word, word_class)
         return similarity.Match(e.word, e.score, e.via) if e is not None and e.accepted else None
+
+    def matches(self, word: str, word_class: str) -> list[similarity.Match]:
+        """The match, then the lexicon words it is also a synonym of, for the grammar to choose
+        from where the match does not fit ([] where there is no match)."""
+        e = self.entry(word, word_class)
+        if e is None or not e.accepted:
+            return []
+        return [similarity.Match(e.word, e.score, e.via)] + [similarity.Match(w, s, v) for w, s, v in e.also]
 
     def near_misses(self, word: str) -> list[tuple[str, str, float]]:
         """(class, lexicon word, score) of the word's refused neighbours, the closest first."""

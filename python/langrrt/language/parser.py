@@ -205,6 +205,11 @@ def _drop_from(tokens: list[_Token]) -> list[_Token]:
     return [t for t in tokens if t.text != "from"]
 
 
+#: The extra cost of a word's k-th other synonym in the lexicon over its match, so that it is taken
+#: only where the match does not parse (its own score is lower already, but not by much).
+_SYNONYM_COST = 1.0
+
+
 def _candidates(tok: _Token) -> list[tuple[str, str, Substitution | None, float]]:
     """(preterminal, lexicon word, substitution, cost) for one token."""
     if tok.word is not None:
@@ -214,10 +219,12 @@ def _candidates(tok: _Token) -> list[tuple[str, str, Substitution | None, float]
 
     out = []
     for cls in ("verb", "noun", "color", "size"):
-        m = index().match(_lookup(tok.text), cls)
-        if m is not None:
+        # The match, then its other synonyms in the lexicon, dearer: where the match does not fit
+        # ("take the ball to the house": grab has no destination), the grammar takes the next.
+        for k, m in enumerate(index().matches(_lookup(tok.text), cls)):
             sub = Substitution(tok.text.replace("_", " "), m.word, "wordnet", m.score, m.via)
-            out += [(p, m.word, sub, 1.0 - m.score + 0.1) for p in class_preterminals(cls, m.word)]
+            cost = 1.0 - m.score + 0.1 + k * _SYNONYM_COST
+            out += [(p, m.word, sub, cost) for p in class_preterminals(cls, m.word)]
     return out
 
 

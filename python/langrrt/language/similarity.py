@@ -16,6 +16,13 @@ on leave, "huge" on yellow), so the method is more careful:
 - a phrasal verb, whose place in the verb hierarchy is often shallow, counts as close to an anchor
   when its gloss starts with the anchor's own verb ("pick up: take and lift upward"), since the
   gloss is WordNet's own paraphrase;
+- a word that shares a synset with a lexicon word is that word's synonym in that sense, as WordNet
+  itself says: the shared sense counts as one of the lexicon word's anchors (similarity 1 at its
+  rank), and always as a match, so it wins over every neighbour's similarity from the same or a
+  later sense ("contact" shares touch.v.05 "be in direct physical contact with" with touch; by
+  path similarity it was grab). A neighbour through an earlier sense can still be closer after
+  the rank weights: hold.v.02 "have in one's hands" (grab, one link) comes well before hold.v.14
+  "support in a certain manner", which holds carry. See shared_senses;
 - a best score under the class's threshold is no match: the caller reports the word, it never guesses.
 """
 
@@ -73,6 +80,12 @@ GLOSS_VERBS = {
 }
 
 _POS = {"verb": "v", "noun": "n"}
+
+#: WordNet's domains (its lexicographer files) in which a synset a word shares with a lexicon word
+#: makes them synonyms here: the lexicon's verbs are motions and contacts, its nouns things and
+#: shapes. Outside them a shared sense is another meaning of the word: carry shares hold.v.11
+#: "contain or hold; have within" (verb.stative) with hold, and "hold the block" is no carrying.
+SHARED_DOMAINS = {"verb": ("verb.motion", "verb.contact"), "noun": ("noun.artifact", "noun.shape")}
 
 
 @dataclass(frozen=True)
@@ -174,6 +187,47 @@ def path_similarity(s, a) -> float:
     return 0.0 if d is None or d < 0 else 1.0 / (d + 1)
 
 
+def _speaks_of_colour(s) -> bool:
+    """A colour sense: a noun that is a kind of colour, or an adjective whose gloss says colour
+    (black.s.03, which holds dark, is "evil": no colour)."""
+    if s.pos() == "n":
+        return _anchor("color.n.01") in s.closure(lambda x: x.hypernyms())
+    return bool(re.search(r"\bcolou?r", s.definition()))
+
+
+def _is_size(s) -> bool:
+    """A size sense: an anchor of big or small, or in one's adjective cluster (big.s.04 "conspicuous
+    in importance" holds big and prominent: no size)."""
+    anchors = [_anchor(n) for names in ANCHORS["size"].values() for n in names]
+    return any(a in [s] + s.similar_tos() for a in anchors)
+
+
+def _class_senses(word: str, word_class: str) -> list:
+    """The word's senses as the class reads them, in rank order: a verb's that take an object, a
+    noun's, a colour's noun and adjective senses that are colours, a size's adjective senses."""
+    wn = wordnet()
+    if word_class in _POS:
+        return _senses(word, _POS[word_class])
+    adjectives = wn.synsets(word, "a") + wn.synsets(word, "s")
+    if word_class == "color":
+        return [s for s in wn.synsets(word, "n") + adjectives if _speaks_of_colour(s)]
+    return [s for s in adjectives if _is_size(s)]
+
+
+def shared_senses(word: str, word_class: str) -> dict[str, tuple[int, str]]:
+    """{lexicon word: (rank, sense)} for each lexicon word of the class that `word` is a synonym of
+    in WordNet: its earliest sense (as the class reads it) that holds the lexicon word itself, in the
+    class's domains (SHARED_DOMAINS), or is one of its anchors (the senses it has in this world)."""
+    out: dict[str, tuple[int, str]] = {}
+    for rank, s in enumerate(_class_senses(word, word_class)):
+        lemmas = {name.lower() for name in s.lemma_names()}
+        in_domain = word_class not in SHARED_DOMAINS or s.lexname() in SHARED_DOMAINS[word_class]
+        for lex, names in ANCHORS[word_class].items():
+            if lex not in out and (s.name() in names or (in_domain and lex in lemmas)):
+                out[lex] = (rank, s.name())
+    return out
+
+
 def _score_graph(senses, anchors) -> tuple[float, str]:
     best, via = 0.0, ""
     for rank, s in enumerate(senses):
@@ -202,9 +256,12 @@ def _score_size(word: str, anchors) -> tuple[float, str]:
 
 def scores(word: str, word_class: str) -> list[tuple[float, str, str, bool]]:
     """(score, WordNet sense, lexicon word, accepted) for every lexicon word of `word_class`, the
-    closest first (ties in lexicon order). `word` uses underscores for multi-word expressions."""
+    closest first (ties in lexicon order). `word` uses underscores for multi-word expressions.
+    A lexicon word `word` shares a synset with (shared_senses) is accepted, scored as a sense equal
+    to an anchor is (1, weighted by the shared sense's rank) where that is above its similarity."""
     if word_class not in ANCHORS:
         return []
+    shared = shared_senses(word, word_class)
     out = []
     for lex, names in ANCHORS[word_class].items():
         anchors = [_anchor(n) for n in names]
@@ -223,10 +280,25 @@ def scores(word: str, word_class: str) -> list[tuple[float, str, str, bool]]:
                         score, via = GLOSS_SCORE / (1.0 + RANK_DECAY * rank), s.name()
                         break
             ok = score >= THRESHOLDS[word_class]
+        if lex in shared:
+            rank, sense = shared[lex]
+            same = 1.0 / (1.0 + RANK_DECAY * rank)
+            if same >= score:
+                score, via = same, sense
+            ok = True
         out.append((round(score, 3), via, lex, ok))
     order = {w: i for i, w in enumerate(ANCHORS[word_class])}
     out.sort(key=lambda t: (-t[3], -t[0], order[t[2]]))
     return out
+
+
+def synonyms(word: str, word_class: str) -> list[tuple[float, str, str]]:
+    """(score, sense, lexicon word) of every lexicon word of the class `word` shares a synset with,
+    in the order scores ranks them: the first is the match, the others what the grammar may take
+    where the first does not fit ("take the ball to the house": grab, whose take.v.04 comes first,
+    has no destination; carry shares carry.v.02 with take)."""
+    shared = shared_senses(word, word_class)
+    return [(score, via, lex) for score, via, lex, _ in scores(word, word_class) if lex in shared]
 
 
 @functools.lru_cache(maxsize=4096)
@@ -255,4 +327,5 @@ def is_phrasal_verb(words: tuple[str, ...]) -> bool:
     return bool(wordnet().synsets("_".join(words), "v"))
 
 
-__all__ = ["Match", "best_match", "is_motion_verb", "is_phrasal_verb", "THRESHOLDS", "VERBS", "NOUNS", "SIZES"]
+__all__ = ["Match", "best_match", "is_motion_verb", "is_phrasal_verb", "scores", "shared_senses", "synonyms",
+           "SHARED_DOMAINS", "THRESHOLDS", "VERBS", "NOUNS", "SIZES"]
