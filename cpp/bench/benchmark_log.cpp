@@ -5,6 +5,7 @@
 #include <ompl/tools/benchmark/MachineSpecs.h>
 
 #include <chrono>
+#include <cmath>
 #include <sstream>
 
 #include "world/errors.h"
@@ -29,6 +30,9 @@ std::string benchmarkLog(const LoggedExperiment& e) {
   if (e.name.empty() || e.name.find_first_of(" \t\r\n") != std::string::npos)
     throw InputError("ompl log: the experiment's name must be one word, got '" + e.name + "'");
   if (e.planners.empty()) throw InputError("ompl log: no planners to write");
+  // OMPL's "seconds per run" is the time budget (0: none); a NaN would write a log no reader parses.
+  if (!(std::isfinite(e.max_time) && e.max_time >= 0))
+    throw InputError("ompl log: the time limit must be 0 (none) or a number of seconds above 0");
   for (const LoggedPlanner& p : e.planners)
     if (p.name.empty() || hasBreak(p.name)) throw InputError("ompl log: a planner's name must be one line");
 

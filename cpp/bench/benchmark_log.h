@@ -23,7 +23,7 @@ struct LoggedExperiment {
   std::string setup;                             ///< what was run, several lines
   std::map<std::string, std::string> parameters;  ///< "name TYPE" -> value
   std::uint32_t seed = 0;                        ///< the planner seed
-  double max_time = 0;                           ///< seconds per run (0: none, the budget is nodes)
+  double max_time = 0;                           ///< the time budget each run had, seconds (0: none, nodes alone)
   double max_mem = 0;                            ///< MB per run (0: none)
   unsigned run_count = 0;                        ///< runs per planner
   double total_seconds = 0;                      ///< wall time spent on the experiment

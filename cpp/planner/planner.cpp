@@ -235,7 +235,22 @@ ob::PlannerStatus LangRRT::solve(const ob::PlannerTerminationCondition& ptc) {
   // Iterations are capped too, so that a world where nearly every move is invalid still ends.
   const long max_iterations = 50L * max_nodes_ + 1000;
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  while (!ptc && static_cast<int>(nodes_.size()) < max_nodes_ && iterations_ < max_iterations) {
+  while (true) {
+    // The node budget is asked before the condition: a tree that reaches its budget is the tree
+    // grown without the condition (a time budget that has not run out draws nothing from rng_),
+    // and says so, even where the clock runs out at the same node.
+    if (static_cast<int>(nodes_.size()) >= max_nodes_) {
+      stopped_by_ = Stop::Nodes;
+      break;
+    }
+    if (iterations_ >= max_iterations) {
+      stopped_by_ = Stop::Iterations;
+      break;
+    }
+    if (ptc) {
+      stopped_by_ = Stop::Condition;
+      break;
+    }
     ++iterations_;
     double tx, ty, tt;
     const int from = select(&tx, &ty, &tt);
@@ -251,7 +266,10 @@ ob::PlannerStatus LangRRT::solve(const ob::PlannerTerminationCondition& ptc) {
     evaluate(child, &nodes_[from]);
     const bool done = child.clause == clauses_ - 1 && child.guide.stop >= stop_threshold_;
     addNode(std::move(child));
-    if (done && stop_early_) break;
+    if (done && stop_early_) {
+      stopped_by_ = Stop::Solved;
+      break;
+    }
   }
   const int best = bestNode();
   const Node& n = nodes_[best];

@@ -33,6 +33,9 @@ namespace langrrt {
 /// checked once, by runPlanner.
 constexpr int kDefaultNodes = 500;
 constexpr int kMostNodes = 1000000;
+/// The time budget's largest value in seconds (a day: no plan needs more, and a typo's 1e12 would
+/// overflow OMPL's clock arithmetic). There is no default: without one the node budget alone binds.
+constexpr double kMostSeconds = 86400.0;
 
 /// A configuration: pose and finger opening.
 struct Configuration {
@@ -94,6 +97,11 @@ class LangRRT : public ompl::base::Planner {
   void setExtender(Extender e) { extender_ = std::move(e); }
   /// Iterations of the last solve (attempted extensions, valid or not).
   long iterations() const { return iterations_; }
+  /// What ended a solve: the node budget, the termination condition solve() was given (a time
+  /// budget, say), the last clause completed (with stop_early), or the iteration cap.
+  enum class Stop { Nodes, Condition, Solved, Iterations };
+  /// What ended the last solve.
+  Stop stoppedBy() const { return stopped_by_; }
 
  private:
   int addNode(Node node);
@@ -127,6 +135,7 @@ class LangRRT : public ompl::base::Planner {
   int max_nodes_ = kDefaultNodes;               ///< node budget
   bool stop_early_ = false;                     ///< finish when the last clause completes
   long iterations_ = 0;                         ///< attempted extensions of the last solve
+  Stop stopped_by_ = Stop::Nodes;               ///< what ended the last solve
   Extender extender_;                           ///< how a move is extended (default: the world's)
   bool uniform_q_ = true;                       ///< every node so far has the root's q
   double first_q_ = 1.0;                        ///< the root's q

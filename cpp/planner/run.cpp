@@ -1,16 +1,26 @@
 #include "planner/run.h"
 
 #include <chrono>
+#include <cmath>
 #include <memory>
+#include <sstream>
 
 #include "planner/planner.h"
 #include "world/errors.h"
 
 namespace langrrt {
 
+void checkSeconds(double seconds) {
+  if (std::isfinite(seconds) && seconds > 0 && seconds <= kMostSeconds) return;
+  std::ostringstream os;
+  os << "seconds: expected a time budget above 0 and at most " << kMostSeconds << " s, got " << seconds;
+  throw InputError(os.str());
+}
+
 PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, int clauses, const PlanRequest& request) {
   if (request.nodes < 1 || request.nodes > kMostNodes)
     throw InputError("nodes: expected 1 to " + std::to_string(kMostNodes));
+  if (request.seconds) checkSeconds(*request.seconds);
   const WorldState start = world.initialState();
   LangRRT planner(world, guide, start, clauses, request.seed);
   planner.setMaxNodes(request.nodes);
@@ -22,11 +32,20 @@ PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, i
   }
   planner.setup();
   const auto t0 = std::chrono::steady_clock::now();
-  const auto ptc = request.time_limit > 0 ? ompl::base::timedPlannerTerminationCondition(request.time_limit)
-                                          : ompl::base::PlannerTerminationCondition([] { return false; });
+  // The time budget is OMPL's own timed condition; the node budget is the planner's max_nodes,
+  // which solve() asks first, so that where the nodes bind the tree is the one grown without a
+  // clock: whichever comes first ends the search.
+  const auto ptc = request.seconds ? ompl::base::timedPlannerTerminationCondition(*request.seconds)
+                                   : ompl::base::PlannerTerminationCondition([] { return false; });
   planner.solve(ptc);
   PlanOutcome r;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  switch (planner.stoppedBy()) {
+    case LangRRT::Stop::Nodes: r.stopped_by = "nodes"; break;
+    case LangRRT::Stop::Condition: r.stopped_by = "seconds"; break;  // the only condition given is the clock
+    case LangRRT::Stop::Solved: r.stopped_by = "solved"; break;
+    case LangRRT::Stop::Iterations: r.stopped_by = "iterations"; break;
+  }
   const auto& ns = planner.nodes();
   const int best = planner.bestNode();
   r.nodes = static_cast<int>(ns.size());

@@ -20,7 +20,7 @@ namespace langrrt {
 struct PlanRequest {
   int nodes = kDefaultNodes;       ///< tree size to build
   std::uint64_t seed = 0;          ///< the planner's one seed
-  double time_limit = 0.0;         ///< seconds (0: none)
+  std::optional<double> seconds;   ///< time budget in seconds (none: the node budget alone)
   std::vector<std::pair<std::string, std::string>> params;  ///< OMPL parameters of LangRRT, by name
   std::vector<int> budgets;        ///< node counts for `success_at`
   int selection_draws = 0;         ///< > 0: also report how often selection picks each node
@@ -40,6 +40,7 @@ struct PlanOutcome {
   int nodes = 0;                   ///< tree nodes built
   long iterations = 0;             ///< extensions attempted
   double seconds = 0.0;            ///< time in solve()
+  std::string stopped_by;          ///< what ended the search: "nodes", "seconds", "solved" or "iterations"
   double stop_prob = 0.0;          ///< the returned node's stop probability
   int clause = 0;                  ///< the returned node's clause
   std::vector<WorldState> states;  ///< world states from the root to the returned node
@@ -56,9 +57,13 @@ struct PlanOutcome {
   std::vector<NodeRecord> node_records;  ///< with record_nodes: every node in the order built
 };
 
+/// Throws InputError unless `seconds` is a time budget: finite, above 0, at most kMostSeconds.
+void checkSeconds(double seconds);
+
 /// Plans from the world's initial state with `guide` (the oracle, if any, judges; `clauses` is
-/// the command's clause count). Throws InputError for a node budget out of range, an unknown
-/// parameter or a bad value, and for `max_nodes` among the parameters (the budget is `nodes`).
+/// the command's clause count), until the node budget or the time budget, whichever comes first.
+/// Throws InputError for a node or time budget out of range, an unknown parameter or a bad value,
+/// and for `max_nodes` among the parameters (the budget is `nodes`).
 PlanOutcome runPlanner(const World& world, Guide& guide, const Oracle* oracle, int clauses, const PlanRequest& request);
 
 }  // namespace langrrt

@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include <chrono>
+#include <optional>
 
 #include "python/bind_common.h"
 #include "world/errors.h"
@@ -107,8 +108,25 @@ class PyGuideTrampoline : public PyGuideBase {
 
 py::tuple poseTuple(const Pose2& p) { return py::make_tuple(p.x, p.y, p.theta); }
 
+/// A time budget from Python (None: none), checked by runPlanner's rule. Taken as an object so
+/// that a wrong type is an InputError naming the argument, as a bad value is, not pybind11's list
+/// of signatures; a bool is no number of seconds.
+std::optional<double> secondsArgument(const py::object& seconds) {
+  if (seconds.is_none()) return std::nullopt;
+  double s = 0;
+  try {
+    if (py::isinstance<py::bool_>(seconds)) throw py::cast_error();
+    s = seconds.cast<double>();
+  } catch (const py::cast_error&) {
+    throw InputError("seconds: expected a number of seconds or None, got " +
+                     std::string(py::str(py::type::handle_of(seconds).attr("__name__"))));
+  }
+  checkSeconds(s);
+  return s;
+}
+
 py::dict runPlan(const World& world, const std::string& tree, const py::object& guide_arg, int nodes,
-                 std::uint64_t seed, double time_limit, py::dict params, int selection_draws,
+                 std::uint64_t seed, const py::object& seconds, py::dict params, int selection_draws,
                  const std::vector<int>& budgets, bool record_nodes) {
   std::unique_ptr<Oracle> oracle;
   if (!tree.empty()) oracle = std::make_unique<Oracle>(world, tree, world.initialState());
@@ -136,7 +154,7 @@ py::dict runPlan(const World& world, const std::string& tree, const py::object& 
   PlanRequest request;
   request.nodes = nodes;
   request.seed = seed;
-  request.time_limit = time_limit;
+  request.seconds = secondsArgument(seconds);
   request.budgets = budgets;
   request.selection_draws = selection_draws;
   request.record_nodes = record_nodes;
@@ -161,6 +179,7 @@ py::dict runPlan(const World& world, const std::string& tree, const py::object& 
   r["nodes"] = o.nodes;
   r["iterations"] = o.iterations;
   r["seconds"] = o.seconds;
+  r["stopped_by"] = o.stopped_by;
   r["stop_prob"] = o.stop_prob;
   r["clause"] = o.clause;
   r["path"] = poses;
@@ -207,11 +226,23 @@ void bindPlanner(py::module_& m) {
   // The node budget's default and its largest value (planner/planner.h), for Python to read.
   m.attr("DEFAULT_NODES") = kDefaultNodes;
   m.attr("MOST_NODES") = kMostNodes;
+  m.attr("MOST_SECONDS") = kMostSeconds;  // the time budget's largest value (there is no default)
+  m.def(
+      "check_seconds",
+      [](const py::object& s) {
+        if (s.is_none()) throw InputError("seconds: expected a number of seconds, got NoneType");
+        return *secondsArgument(s);
+      },
+      py::arg("seconds"),
+      "The time budget `seconds` as a float, or InputError: the rule plan() applies, for what does not\n"
+      "reach it (the command line's flags, RNN-Only's drive).");
   m.def("plan", &runPlan, py::arg("world"), py::arg("tree"), py::arg("guide") = "oracle", py::arg("nodes") = kDefaultNodes,
-        py::arg("seed") = 0, py::arg("time_limit") = 0.0, py::arg("params") = py::dict(), py::arg("selection_draws") = 0,
+        py::arg("seed") = 0, py::arg("seconds") = py::none(), py::arg("params") = py::dict(), py::arg("selection_draws") = 0,
         py::arg("budgets") = std::vector<int>{}, py::arg("record_nodes") = false,
         "Runs LangRRT; tree may be '' for plain RRT. Returns a dict (see langrrt.plan); success_at[k] is\n"
-        "whether the path returned from the first budgets[k] nodes would have completed the command.");
+        "whether the path returned from the first budgets[k] nodes would have completed the command.\n"
+        "seconds: a time budget (None: the node budget alone); whichever comes first ends the search,\n"
+        "and stopped_by says which: 'nodes', 'seconds', 'solved' (stop_early) or 'iterations' (the cap).");
   m.def("planner_defaults", []() {
     // Read off a planner, so the documented defaults cannot drift from the code.
     Map empty;

@@ -14,6 +14,7 @@
 #include <iterator>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -40,9 +41,9 @@ namespace {
 constexpr int kEpisodeVersion = 1;  ///< python/langrrt/io.py: EPISODE_VERSION
 
 const std::string kUsage =
-    "usage: langrrt-plan --episode E --model DIR [--nodes N] [--seed S] [--json] [--out R.json] [--render PNG]\n"
-    "       langrrt-plan --episodes DIR --model DIR [--nodes N] [--seed S] [--json]\n"
-    "       langrrt-plan --planner rrt|oracle (--episode E | --episodes DIR) [--nodes N] [--seed S] [--json] ...\n"
+    "usage: langrrt-plan --episode E --model DIR [--nodes N] [--seconds S] [--seed S] [--json] [--out R.json] [--render PNG]\n"
+    "       langrrt-plan --episodes DIR --model DIR [--nodes N] [--seconds S] [--seed S] [--json]\n"
+    "       langrrt-plan --planner rrt|oracle (--episode E | --episodes DIR) [--nodes N] [--seconds S] [--seed S] [--json] ...\n"
     "\n"
     "Plans an episode with an exported lexicon (langrrt export) as the planner's guide, in C++ with\n"
     "libtorch and no Python, and judges the returned path with the oracle. The baselines run the\n"
@@ -57,6 +58,9 @@ const std::string kUsage =
     "                    langrrt export write it), or an export folder itself (manifest.json)\n"
     "  --planner P       model (default: the exported lexicon's, ours or bow), rrt or oracle\n"
     "  --nodes N         tree nodes to build (default " + std::to_string(langrrt::kDefaultNodes) + ")\n"
+    "  --seconds S       also stop the search after S seconds of planning, whichever of N nodes and S\n"
+    "                    seconds comes first (default: no time budget; the result's stopped_by says\n"
+    "                    which ended it: the same tree as without S where the nodes bind)\n"
     "  --seed S          the planner's seed (default 0)\n"
     "  --json            print the result as one JSON line (the fields of langrrt plan --json)\n"
     "  --out R.json      also write the result there (atomically)\n"
@@ -68,6 +72,7 @@ struct Args {
   std::string episode, episodes, model, out, render;
   std::string planner = "model";  ///< model (the lexicon's guide), rrt or oracle
   int nodes = langrrt::kDefaultNodes;
+  std::optional<double> seconds;  ///< the time budget (none: the node budget alone)
   long long seed = 0;
   bool json = false;
 };
@@ -82,6 +87,24 @@ long long parseInt(const std::string& flag, const std::string& v, long long lo, 
   }
   if (used != v.size() || v.empty() || x < lo || x > hi)
     throw InputError(flag + ": expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + v + "'");
+  return x;
+}
+
+/// A time budget in seconds: a number that runPlanner's checkSeconds takes, named by its flag.
+double parseSeconds(const std::string& flag, const std::string& v) {
+  size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != v.size()) throw InputError(flag + ": expected a number of seconds, got '" + v + "'");
+  try {
+    langrrt::checkSeconds(x);
+  } catch (const InputError& e) {
+    throw InputError(flag + ": " + std::string(e.what()).substr(std::string("seconds: ").size()));
+  }
   return x;
 }
 
@@ -108,6 +131,8 @@ Args parseArgs(int argc, char** argv) {
         throw InputError("--planner: expected model, rrt or oracle, got '" + a.planner + "'");
     } else if (f == "--nodes") {
       a.nodes = static_cast<int>(parseInt(f, value(), 1, langrrt::kMostNodes));
+    } else if (f == "--seconds") {
+      a.seconds = parseSeconds(f, value());
     } else if (f == "--seed") {
       a.seed = parseInt(f, value(), 0, (1LL << 62));
     } else if (f == "--json") {
@@ -222,6 +247,15 @@ double peakMemoryMb() {
   return -1.0;
 }
 
+/// What the result line says of a search the node budget did not end (python/langrrt/cli/plan.py:
+/// STOP_NOTES, the same words).
+const char* stopNote(const std::string& stopped_by) {
+  if (stopped_by == "seconds") return " (the time budget ran out first)";
+  if (stopped_by == "iterations") return " (the iteration cap ended it: most moves were invalid)";
+  if (stopped_by == "solved") return " (stopped early: the command completed)";
+  return "";
+}
+
 /// One episode planned with a loaded lexicon (null: a baseline, --planner rrt or oracle): its
 /// result (the fields of langrrt plan --json), and the text line, the --out file and the
 /// --render picture where asked.
@@ -246,6 +280,7 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
   }
   langrrt::PlanRequest req;
   req.nodes = a.nodes;
+  req.seconds = a.seconds;
   req.seed = static_cast<std::uint64_t>(a.seed);
   const langrrt::PlanOutcome o = langrrt::runPlanner(*world, *guide, oracle.get(), oracle->clauseCount(), req);
 
@@ -255,6 +290,7 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
   r["nodes"] = o.nodes;
   r["iterations"] = o.iterations;
   r["seconds"] = std::round(o.seconds * 1e4) / 1e4;
+  r["stopped_by"] = o.stopped_by;
   r["stop_prob"] = o.stop_prob;
   r["path"] = Json::array();
   for (const auto& s : o.states) r["path"].push_back({s.robot.pose.x, s.robot.pose.y, s.robot.pose.theta, s.robot.opening});
@@ -292,8 +328,9 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
     std::cout << r.dump() << "\n";
   } else {
     char text[256];
-    std::snprintf(text, sizeof text, "%s: %s; %d nodes in %.3f s; path of %zu moves; stop probability %.2f", planner.c_str(),
-                  o.success ? "satisfied" : "not satisfied", o.nodes, o.seconds, o.moves.size(), o.stop_prob);
+    std::snprintf(text, sizeof text, "%s: %s; %d nodes in %.3f s%s; path of %zu moves; stop probability %.2f", planner.c_str(),
+                  o.success ? "satisfied" : "not satisfied", o.nodes, o.seconds, stopNote(o.stopped_by), o.moves.size(),
+                  o.stop_prob);
     std::cout << (a.episodes.empty() ? "" : path + ": ") << text << "\n";
     if (!o.success && !o.reason.empty()) std::cout << "why: " << o.reason << "\n";
   }

@@ -2,7 +2,11 @@
 
 #include <ompl/base/PlannerData.h>
 
+#include <cmath>
+
 #include "planner/planner.h"
+#include "planner/run.h"
+#include "world/errors.h"
 #include "scenes.h"
 
 using namespace langrrt;
@@ -51,4 +55,50 @@ TEST(LangRRT, OracleGuideFindsAnEasyCommand) {
   std::vector<WorldState> states;
   for (int i : p.pathTo(p.bestNode())) states.push_back(p.nodes()[i].world);
   EXPECT_TRUE(oracle.judge(states).satisfied);
+}
+
+TEST(LangRRT, ATimeBudgetEndsTheSearchAndSaysSo) {
+  // 1e6 nodes would take minutes; 0.05 s ends it long before (counted, not timed: a loaded
+  // machine only grows fewer nodes).
+  const World w = World::fromJson(roomJson("[" + object(0, "block", 2.5, 2.0) + "]"));
+  NullGuide guide;
+  PlanRequest req;
+  req.nodes = kMostNodes;
+  req.seconds = 0.05;
+  const PlanOutcome o = runPlanner(w, guide, nullptr, 1, req);
+  EXPECT_EQ(o.stopped_by, "seconds");
+  EXPECT_GE(o.nodes, 1);
+  EXPECT_LT(o.nodes, kMostNodes);
+}
+
+TEST(LangRRT, ANodeBudgetReachedFirstGivesTheTreeGrownWithoutAClock) {
+  const World w = World::fromJson(roomJson("[" + object(0, "block", 2.5, 2.0) + "]"));
+  NullGuide guide;
+  PlanRequest plain;
+  plain.nodes = 150;
+  plain.seed = 3;
+  PlanRequest timed = plain;
+  timed.seconds = 600.0;
+  const PlanOutcome a = runPlanner(w, guide, nullptr, 1, plain), b = runPlanner(w, guide, nullptr, 1, timed);
+  EXPECT_EQ(a.stopped_by, "nodes");
+  EXPECT_EQ(b.stopped_by, "nodes");
+  EXPECT_EQ(b.nodes, 150);
+  EXPECT_EQ(a.tree, b.tree);
+  EXPECT_EQ(a.states, b.states);
+  EXPECT_EQ(a.iterations, b.iterations);
+}
+
+TEST(LangRRT, ABadTimeBudgetIsAnInputErrorNamingIt) {
+  const World w = World::fromJson(roomJson("[" + object(0, "block", 2.5, 2.0) + "]"));
+  NullGuide guide;
+  for (double bad : {0.0, -1.0, std::nan(""), HUGE_VAL, kMostSeconds * 2}) {
+    PlanRequest req;
+    req.seconds = bad;
+    try {
+      runPlanner(w, guide, nullptr, 1, req);
+      ADD_FAILURE() << "accepted seconds = " << bad;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("seconds: expected a time budget above 0", 0), 0u) << e.what();
+    }
+  }
 }

@@ -42,10 +42,9 @@ def test_same_seed_same_tree_and_path_other_seed_other_tree():
 
 def test_node_budget_and_time_limit_are_honoured():
     r = langrrt.plan(EASY, "rrt", nodes=250, seed=0)
-    assert r.nodes == 250 and r.success is False
-    t0 = time.perf_counter()
-    r = langrrt.plan(EASY, "rrt", nodes=1_000_000, seed=0, time_limit=0.2)
-    assert time.perf_counter() - t0 < 2.0 and r.nodes < 1_000_000
+    assert r.nodes == 250 and r.success is False and r.stopped_by == "nodes"
+    r = langrrt.plan(EASY, "rrt", nodes=1_000_000, seed=0, seconds=0.2)
+    assert r.nodes < 1_000_000 and r.stopped_by == "seconds"
 
 
 def test_rrt_oracle_solves_an_easy_episode_and_the_verdict_agrees_with_judge():
@@ -107,7 +106,7 @@ def test_rrt_oracle_is_honest_on_an_impossible_episode():
 
 def test_with_q_one_selection_follows_the_voronoi_shares():
     ep = {"tree": "", "map": OPEN}
-    r = _core.plan(langrrt.World(OPEN), "", "rrt", 12, 3, 0.0, {}, 20_000)
+    r = _core.plan(langrrt.World(OPEN), "", "rrt", 12, 3, None, {}, 20_000)
     poses = np.array(r["node_poses"])
     counts = np.array(r["selection_counts"])
     shares = voronoi_shares(poses)
@@ -299,10 +298,10 @@ def test_the_time_limit_is_honoured_within_one_guide_call():
             time.sleep(0.02)
             return [_answer(conf=0.0)] * len(queries)
 
-    r = langrrt.plan({"tree": "", "map": OPEN}, guide=Slow(), nodes=100000, time_limit=0.2)
+    r = langrrt.plan({"tree": "", "map": OPEN}, guide=Slow(), nodes=100000, seconds=0.2)
     # Each call sleeps at least 0.02 s, so a planner that checks the limit between calls makes at most
     # 0.2 / 0.02 of them and one more (counted, not timed: a busy machine only makes it fewer).
-    assert r.nodes < 100 and 1 <= Slow.calls <= 11
+    assert r.nodes < 100 and 1 <= Slow.calls <= 11 and r.stopped_by == "seconds"
 
 
 def test_cli_plan_json_agrees_with_judge(tmp_path):
@@ -335,7 +334,7 @@ def test_selection_weights_nodes_by_their_likelihood():
             return [(None, 0.0, 3.0 if state.robot_pose[0] > 3.0 else 1.0, 0.0, None) for *_, state in queries]
 
     world = langrrt.World(OPEN)
-    r = _core.plan(world, "", EastHeavy(), 40, 2, 0.0, {"voronoi_samples": 32}, 40_000)
+    r = _core.plan(world, "", EastHeavy(), 40, 2, None, {"voronoi_samples": 32}, 40_000)
     poses = np.array(r["node_poses"])
     counts = np.array(r["selection_counts"], float)
     v = voronoi_shares(poses, 100_000, 1)

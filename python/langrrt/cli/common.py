@@ -34,6 +34,20 @@ VERDICTS = {True: "satisfied", False: "not satisfied", None: "no command"}
 positive = int_at_least(1, "a count")
 seed_number = int_at_least(0, "a seed")
 
+
+def seconds_budget(value: str) -> float:
+    """--seconds: a time budget, by the rule the planner applies (_core.check_seconds)."""
+    from .. import _core
+
+    try:
+        x = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {value!r}") from None
+    try:
+        return _core.check_seconds(x)
+    except _core.InputError as e:
+        raise argparse.ArgumentTypeError(str(e).removeprefix("seconds: ")) from None
+
 #: The repository's docs/ folder (make tables writes there), wherever langrrt runs from.
 DOCS = Path(__file__).resolve().parents[3] / "docs"
 

@@ -6,7 +6,7 @@ import json
 import os
 from pathlib import Path
 
-from .common import backend_flags, DOCS, model_folder, positive, seed_number, UsageError
+from .common import backend_flags, DOCS, model_folder, positive, seconds_budget, seed_number, UsageError
 
 
 def add_parser(sub) -> None:
@@ -26,6 +26,10 @@ def add_parser(sub) -> None:
                     help=f"planners separated by commas, any of {', '.join(PLANNERS)} (default: the paper's tables')")
     ev.add_argument("--nodes", type=positive, help="planner budget (default: the experiment's, " +
                     " or ".join(sorted({str(e["nodes"]) for e in EXPERIMENTS.values()})) + ")")
+    ev.add_argument("--seconds", type=seconds_budget, metavar="S",
+                    help="also stop each plan after S seconds of planning, whichever of the node budget and S comes "
+                         "first (each run records which: stopped_by; the table gives the share the time ended; "
+                         "default: no time budget, the node budget alone)")
     ev.add_argument("--count", type=positive, default=200, help="episodes per column")
     ev.add_argument("--seed", type=seed_number, default=3000)
     ev.add_argument("--workers", type=positive, default=1)
@@ -51,9 +55,9 @@ def run(args) -> int:
     model_folder(args.bow_model, "bow-model")
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
     if args.all:
-        if args.budgets or args.plot or args.budget_plot or args.ompl_log:
+        if args.budgets or args.plot or args.budget_plot or args.ompl_log or args.seconds:
             raise UsageError("--all: runs every experiment (or the one --experiment names) with every planner and "
-                             "its own budgets and figures (no --budgets, --plot, --budget-plot or --ompl-log)")
+                             "its own budgets and figures (no --budgets, --seconds, --plot, --budget-plot or --ompl-log)")
         res = run_all(args.count, args.seed, args.workers, models, args.results or "out/eval", args.docs,
                       progress=not args.json, backend=args.backend, ray_address=args.ray_address,
                       experiments=[args.experiment] if args.experiment else None)
@@ -78,7 +82,7 @@ def run(args) -> int:
     try:
         res = run_eval(args.experiment, planners, args.nodes, args.count, args.seed, args.workers, models,
                        progress=not args.json, budgets=budgets, results_dir=args.results, backend=args.backend,
-                       ray_address=args.ray_address, ompl_log=args.ompl_log)
+                       ray_address=args.ray_address, ompl_log=args.ompl_log, seconds=args.seconds)
     except ValueError as e:
         raise UsageError(str(e)) from None
     if args.plot:

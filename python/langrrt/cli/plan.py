@@ -5,7 +5,12 @@ from __future__ import annotations
 import json
 
 from .. import _core
-from .common import VERDICTS, model_folder, positive, seed_number, UsageError
+from .common import VERDICTS, model_folder, positive, seconds_budget, seed_number, UsageError
+
+#: What the result line adds where the node budget did not end the search (langrrt-plan: stopNote, the same words).
+STOP_NOTES = {"seconds": " (the time budget ran out first)",
+              "iterations": " (the iteration cap ended it: most moves were invalid)",
+              "solved": " (stopped early: the command completed)"}
 
 
 def add_parser(sub) -> None:
@@ -16,6 +21,10 @@ def add_parser(sub) -> None:
     pl.add_argument("--planner", choices=list(PLANNERS), default="oracle")
     pl.add_argument("--model", help="a folder written by langrrt train (default: the shipped model)")
     pl.add_argument("--nodes", type=positive, default=DEFAULT_NODES)
+    pl.add_argument("--seconds", type=seconds_budget, metavar="S",
+                    help="also stop the search after S seconds of planning: whichever of --nodes and --seconds comes "
+                         "first ends it, and the result's stopped_by says which (where the nodes bind, the tree is the "
+                         "one grown without --seconds; default: no time budget)")
     pl.add_argument("--seed", type=seed_number, default=0)
     pl.add_argument("--guide", choices=list(GUIDE_PATHS), default="auto",
                     help="ours, bow: the C++ TorchScript guide (needs an export: langrrt export --model M), the Python "
@@ -35,7 +44,8 @@ def run(args) -> int:
     if args.planner != "rrt" and not ep.get("tree"):
         raise UsageError(f"{args.episode}: tree: the {args.planner} planner needs an episode with a command")
     try:
-        result = plan(ep, args.planner, nodes=args.nodes, seed=args.seed, world=world, model=args.model,
+        result = plan(ep, args.planner, nodes=args.nodes, seed=args.seed, seconds=args.seconds, world=world,
+                      model=args.model,
                       guide_path=args.guide)
     except _core.InputError as e:
         raise UsageError(f"{args.episode}: {e}") from None
@@ -54,6 +64,7 @@ def run(args) -> int:
 
 def format_plan(planner: str, result) -> str:
     """A plan's outcome as plan prints it (langrrt-plan prints the same first line)."""
-    line = (f"{planner}: {VERDICTS[result.success]}; {result.nodes} nodes in {result.seconds:.3f} s; "
+    line = (f"{planner}: {VERDICTS[result.success]}; {result.nodes} nodes in {result.seconds:.3f} s"
+            f"{STOP_NOTES.get(result.stopped_by, '')}; "
             f"path of {len(result.moves)} moves; stop probability {result.stop_prob:.2f}")
     return line + (f"\nwhy: {result.reason}" if result.reason else "")

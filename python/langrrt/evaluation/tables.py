@@ -72,7 +72,7 @@ def reworded(tree: str, seed: int, index: int) -> dict:
 
 
 def _job(args):
-    split, seed, index, planners, nodes, models, budgets, para = args
+    split, seed, index, planners, nodes, models, budgets, para, seconds = args
     from .. import _core
     from ..episodes.verify import verified_episode
     from ..language.tree import parse_sexpr
@@ -95,7 +95,7 @@ def _job(args):
             target = dict(ep, tree=rw["parsed"])
         # With budgets, one run at the largest; the smaller ones (the table's included) from its bookkeeping.
         r = plan(target, p, nodes=max(budgets) if budgets else nodes, seed=EVAL_PLAN_SEED, world=world,
-                 model=models.get(p), budgets=budgets, record_nodes=record)
+                 model=models.get(p), budgets=budgets, record_nodes=record, seconds=seconds)
         success = dict(zip(budgets, r.success_at))[nodes] if budgets else r.success
         first = r.first_success_nodes if r.first_success_nodes is not None and r.first_success_nodes <= nodes else None
         # RNN-Only builds no tree: its path is all it has.
@@ -103,7 +103,7 @@ def _job(args):
                   # What an OMPL benchmark log records of a run (--ompl-log); never in the summary,
                   # which stays the same bytes on any machine and backend.
                   "seconds": round(r.seconds, 6), "nodes": r.nodes, "iterations": r.iterations,
-                  "path_length": round(r.path_length, 6)}
+                  "path_length": round(r.path_length, 6), "stopped_by": r.stopped_by}
         if budgets:
             out[p]["success_at"] = [bool(v) for v in r.success_at]
         if record:  # the tree of the table's budget: its first `nodes` nodes (it grows the same way)
@@ -175,14 +175,16 @@ def summarise_column(runs: list[dict], planners: list[str]) -> dict:
 def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int, seed: int, workers: int = 1,
              models: dict | None = None, progress: bool = True, budgets: list[int] | None = None,
              results_dir: str | Path | None = None, backend: str = "local", ray_address: str | None = None,
-             ompl_log: str | Path | None = None) -> dict:
+             ompl_log: str | Path | None = None, seconds: float | None = None) -> dict:
     """Every planner on the same `count` episodes per column. With `budgets`, each plan runs once
     at the largest and the success it would have had at every budget is recorded as well
     (`budget_curve` per column), the table's budget among them. With `results_dir`, each
     episode's outcome is written there as it finishes (atomically), and a rerun with the same
     settings reads the finished ones instead of planning them again: a killed run resumes.
     `backend`: where the episodes run (langrrt.parallel: "local", `workers` processes, or "ray");
-    the result is the same. `ompl_log`: also write the runs as OMPL benchmark logs (ompl_log.py)."""
+    the result is the same. `ompl_log`: also write the runs as OMPL benchmark logs (ompl_log.py).
+    `seconds`: a time budget for every plan beside the node budget, whichever comes first (each
+    run records which, and each entry the share of runs the time ended: `stopped_by_seconds`)."""
     import time
 
     from tqdm import tqdm
@@ -203,6 +205,12 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
         raise ValueError("budgets: node budgets must be at least 1")
     if budgets and spec.get("paraphrase"):
         raise ValueError("budgets: not for paraphrases (the path at each budget would need judging against the true tree)")
+    if seconds is not None:
+        from .. import _core
+
+        seconds = _core.check_seconds(seconds)
+        if budgets:  # the smaller budgets are read off one tree, which the clock may have cut short of them
+            raise ValueError("budgets: not with seconds (a time budget stops trees short of the budgets they are read at)")
     para = bool(spec.get("paraphrase"))
     folder = None
     if results_dir is not None:
@@ -211,8 +219,11 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
         from ..planning.plan import default_model
 
         digests = {p: model_digest(models.get(p) or default_model(p))[:12] for p in planners if p in LEARNED}
-        setting = json.dumps({"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED,
-                              "budgets": budgets, "models": digests}, sort_keys=True)
+        fields: dict = {"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED,
+                        "budgets": budgets, "models": digests}
+        if seconds is not None:  # (absent without one: the folders of runs without a time budget keep their names)
+            fields["seconds"] = seconds
+        setting = json.dumps(fields, sort_keys=True)
         import hashlib
 
         folder = Path(results_dir) / f"{experiment}-seed{seed}-{hashlib.sha256(setting.encode()).hexdigest()[:10]}"
@@ -229,7 +240,7 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
             else:
                 todo.append(i)
         bar = tqdm(total=count, initial=count - len(todo), desc=f"{experiment} {column}", disable=not progress, leave=False)
-        jobs = [(split, seed, i, planners, nodes, models, budgets, para) for i in todo]
+        jobs = [(split, seed, i, planners, nodes, models, budgets, para, seconds) for i in todo]
 
         def finished(k, r):
             runs[todo[k]] = r
@@ -244,9 +255,11 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
             from .ompl_log import column_log, column_log_path
 
             text = column_log(experiment, column, split, runs, {p: NAMES[p] for p in planners}, nodes, seed,
-                              EVAL_PLAN_SEED, column_started, time.time() - column_started)
+                              EVAL_PLAN_SEED, column_started, time.time() - column_started, seconds)
             write_atomic(column_log_path(ompl_log, column, list(spec["columns"])), text.encode())
         for p, entry in summarise_column(runs, planners).items():
+            if seconds is not None:
+                entry["stopped_by_seconds"] = round(sum(r[p].get("stopped_by") == "seconds" for r in runs) / len(runs), 3)
             if budgets:
                 entry["budget_curve"] = {"budgets": budgets, "success_rate": [
                     round(sum(r[p]["success_at"][k] for r in runs) / len(runs), 3) for k in range(len(budgets))]}
@@ -260,6 +273,8 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
                 "examples": [{"text": x["text"], "parsed": x["parsed"]} for x in rw[:5]]}
     parse_stats = results.pop("_parse", None)
     out = {"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED, "results": results}
+    if seconds is not None:
+        out["seconds"] = seconds
     if budgets:
         out["budgets"] = budgets
     if parse_stats:
@@ -312,7 +327,8 @@ def format_table(res: dict) -> str:
     columns = list(EXPERIMENTS[res["experiment"]]["columns"])
     paper = PAPER[res["experiment"]]
     n = {c: next(iter(res["results"].values()))[c]["n"] for c in columns}
-    lines = [f"{res['experiment']}: {res['nodes']} nodes, episode seed {res['seed']}, plan seed {res['plan_seed']}, "
+    budget = f"{res['nodes']} nodes" + (f" or {res['seconds']:g} s, whichever first" if "seconds" in res else "")
+    lines = [f"{res['experiment']}: {budget}, episode seed {res['seed']}, plan seed {res['plan_seed']}, "
              f"n = {', '.join(f'{n[c]} ({c})' for c in columns)}",
              "success of the returned path [95% Wilson interval] (the paper's figure)",
              f"{'planner':<12s}" + "".join(f"{c:>28s}" for c in columns)]
@@ -327,6 +343,10 @@ def format_table(res: dict) -> str:
         cells = "".join((f"{cols[c]['tree_success_rate']:.3f} / " + (f"{cols[c]['median_nodes_to_success']:.0f}"
                          if cols[c]["median_nodes_to_success"] is not None else "-")).rjust(28) for c in columns)
         lines.append(f"{NAMES[p]:<12s}" + cells)
+    if "seconds" in res:
+        lines.append(f"the share of plans the time budget ended ({res['seconds']:g} s before {res['nodes']} nodes)")
+        for p, cols in res["results"].items():
+            lines.append(f"{NAMES[p]:<12s}" + "".join(f"{cols[c]['stopped_by_seconds']:.3f}".rjust(28) for c in columns))
     learned = [p for p, cols in res["results"].items() if "tree_stop_auc" in cols[columns[0]]]
     if learned:
         lines.append("how the stop probability ranks the tree's nodes: completing over the rest (AUC; 0.5 is chance)")

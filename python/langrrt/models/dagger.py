@@ -69,7 +69,7 @@ def model_states(net, episode: dict, world: _core.World, rng: np.random.Generato
     many from the nodes of a `nodes`-node tree it guides (the start state excluded)."""
     rollout = greedy_rollout(net, episode, world)["states"][1:]
     rec = _Recorder(SceneModelGuide(net, episode["tree"], world))
-    _core.plan(world, episode["tree"], rec, nodes, int(rng.integers(1 << 30)), 0.0, {}, budgets=[], record_nodes=False)
+    _core.plan(world, episode["tree"], rec, nodes, int(rng.integers(1 << 30)), None, {}, budgets=[], record_nodes=False)
     tree = rec.states[1:]
     out = []
     for source, states in (("rollout", rollout), ("tree", tree)):

@@ -29,6 +29,10 @@ class PlanResult:
     states: list = field(repr=False)  #: world states along the path
     tree: list = field(repr=False)  #: edges (x0, y0, x1, y1) of the search tree, for drawing
     reason: str = ""  #: why the oracle is not satisfied, if it is not
+    #: what ended the search: "nodes" (the budget), "seconds" (the time budget ran out first), "solved"
+    #: (stop_early), "iterations" (the cap: most moves invalid); RNN-Only: "solved", "seconds", "steps"
+    #: (its step limit) or "blocked" (a move the world refused)
+    stopped_by: str = "nodes"
     first_success_nodes: int | None = None  #: nodes built when the tree first held a node completing the command (None: never, or no command)
     success_at: list = field(default_factory=list)  #: per budget asked for: would the path returned from the first b nodes have succeeded
     guide: str = ""  #: how the network guided: "torchscript" or "python" ("" without a network)
@@ -46,7 +50,7 @@ class PlanResult:
 
     def to_json(self, world: _core.World) -> dict:
         return {"success": self.success, "nodes": self.nodes, "iterations": self.iterations,
-                "seconds": round(self.seconds, 4), "stop_prob": self.stop_prob,
+                "seconds": round(self.seconds, 4), "stopped_by": self.stopped_by, "stop_prob": self.stop_prob,
                 "path": [list(p) for p in self.path], "moves": [list(m) for m in self.moves],
                 "final_state": world.state_to_json(self.final_state), "reason": self.reason,
                 "first_success_nodes": self.first_success_nodes, "guide": self.guide or None}
@@ -65,9 +69,11 @@ def load_cached(folder: str):
 
 
 def plan(episode: dict, planner: str = "oracle", nodes: int = DEFAULT_NODES, seed: int = 0, guide: _core.Guide | None = None,
-         world: _core.World | None = None, time_limit: float = 0.0, model: str | None = None,
+         world: _core.World | None = None, seconds: float | None = None, model: str | None = None,
          budgets: tuple = (), guide_path: str = "auto", record_nodes: bool = False, **params) -> PlanResult:
-    """Plans for `episode` (a dict with "map" and "tree"). `params` set the planner's tunables
+    """Plans for `episode` (a dict with "map" and "tree"), until `nodes` nodes or `seconds` seconds
+    of planning (None: no time budget), whichever comes first: `stopped_by` says which, and where
+    the nodes bind the tree is the one grown without a time budget. `params` set the planner's tunables
     (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early;
     the budget is `nodes`, and `max_nodes` among them is refused).
     `budgets` (node counts): `success_at` says for each whether the path the planner would have
@@ -97,15 +103,15 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = DEFAULT_NODES, see
             if planner != "rnn":
                 fast = _torch_guide(folder, episode["tree"], world, guide_path)
                 if fast is not None:
-                    r = _run(world, episode["tree"], fast, nodes, seed, time_limit, params, budgets, record_nodes)
+                    r = _run(world, episode["tree"], fast, nodes, seed, seconds, params, budgets, record_nodes)
                     r.guide = "torchscript"
                     return r
-            return _plan_with_model(episode, planner, nodes, seed, world, time_limit, load_cached(folder), params,
+            return _plan_with_model(episode, planner, nodes, seed, world, seconds, load_cached(folder), params,
                                     budgets, record_nodes)
         finally:
             torch.set_num_threads(threads)
     how = guide if guide is not None else planner
-    return _run(world, tree, how, nodes, seed, time_limit, params, budgets, record_nodes)
+    return _run(world, tree, how, nodes, seed, seconds, params, budgets, record_nodes)
 
 
 _LEXICONS: dict = {}
@@ -142,32 +148,35 @@ def _torch_guide(folder: str, tree: str, world, guide_path: str):
     return _torch.TorchGuide(_LEXICONS[key], world, tree)
 
 
-def _plan_with_model(episode, planner, nodes, seed, world, time_limit, net, params, budgets=(),
+def _plan_with_model(episode, planner, nodes, seed, world, seconds, net, params, budgets=(),
                      record_nodes=False) -> PlanResult:
     if planner == "rnn":
         from ..models.rollout import greedy_rollout
 
-        r = greedy_rollout(net, episode, world)
+        # No tree: the node budget changes nothing, the time budget ends the drive (checked as the planner checks it).
+        r = greedy_rollout(net, episode, world, seconds=None if seconds is None else _core.check_seconds(seconds))
         path = [s.robot_pose + (s.opening,) for s in r["states"]]
         return PlanResult(success=r["success"], nodes=len(r["states"]), iterations=len(r["moves"]),
-                          seconds=r["seconds"], stop_prob=r["stop_prob"], path=path, moves=r["moves"],
+                          seconds=r["seconds"], stopped_by=r["stopped_by"], stop_prob=r["stop_prob"], path=path,
+                          moves=r["moves"],
                           states=r["states"], tree=[], reason=r["reason"],
                           success_at=[r["success"]] * len(budgets))  # no tree: the budget changes nothing
     from ..models.guide import SceneModelGuide
 
     guide = SceneModelGuide(net, episode["tree"], world)
-    r = _run(world, episode["tree"], guide, nodes, seed, time_limit, params, budgets, record_nodes)
+    r = _run(world, episode["tree"], guide, nodes, seed, seconds, params, budgets, record_nodes)
     r.guide = "python"
     return r
 
 
-def _run(world, tree, how, nodes, seed, time_limit, params, budgets=(), record_nodes=False) -> PlanResult:
-    r = _core.plan(world, tree, how, int(nodes), int(seed), float(time_limit),
+def _run(world, tree, how, nodes, seed, seconds, params, budgets=(), record_nodes=False) -> PlanResult:
+    r = _core.plan(world, tree, how, int(nodes), int(seed), seconds,  # (checked there: one rule for every caller)
                    {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in params.items()},
                    budgets=[int(b) for b in budgets], record_nodes=record_nodes)
     recs = r.get("node_outputs", [])
     return PlanResult(success=r["success"], nodes=r["nodes"], iterations=r["iterations"], seconds=r["seconds"],
-                      stop_prob=r["stop_prob"], path=r["path"], moves=r["moves"], states=r["states"],
+                      stopped_by=r["stopped_by"], stop_prob=r["stop_prob"], path=r["path"], moves=r["moves"],
+                      states=r["states"],
                       tree=r["tree"], reason=r["reason"] if r["success"] is not None else "",
                       first_success_nodes=r["first_success_nodes"], success_at=list(r["success_at"]),
                       node_stops=[n[1] for n in recs], node_completes=[n[8] for n in recs])
