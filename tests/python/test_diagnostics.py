@@ -55,7 +55,8 @@ def test_words_refer_to_what_the_oracle_and_their_attribute_say():
     # post-order: ball, red, block, cup, left_of, towards, push
     assert refs[0] == {"noun": {0, 2}}
     assert refs[1] == {"patient_phrase": {0}, "colour": {0, 1, 3}}
-    assert refs[4] == {"relation": {1}} and refs[5] == {} and refs[6] == {"clause_root": {0}}
+    assert refs[4] == {"relation": {1}, "word:left_of": {1}} and refs[6] == {"clause_root": {0}}
+    assert refs[5] == {"word:towards": {1}}  # a preposition: its landmark
     scores = ObjectScores()
     cells = _scene(world)
     maps = [np.where(np.hypot(cells[:, 0] - 3.0, cells[:, 1] - 1.0) <= 0.3, 1.0, 0.0) for _ in refs]
@@ -65,6 +66,10 @@ def test_words_refer_to_what_the_oracle_and_their_attribute_say():
     assert s["object_accuracy"]["patient_phrase"] == 1.0 and s["object_share"]["clause_root"] == 1.0
     assert s["object_accuracy"]["relation"] == 0.0 and s["object_chance"]["colour"] == 0.75
     assert s["object_frames"]["noun"] == 3  # ball, block, cup
+    # each relation and preposition alone, beside its chance (the maps are all on the red ball)
+    assert s["relation_words"] == {"left_of": {"accuracy": 0.0, "share": 0.0, "chance": 0.25, "n": 1},
+                                   "towards": {"accuracy": 0.0, "share": 0.0, "chance": 0.25, "n": 1}}
+    assert "word:left_of" not in s["object_accuracy"]
 
 
 def test_a_constant_forward_predictor_agrees_as_much_as_the_baseline():

@@ -10,6 +10,10 @@ Per word of a clause, by its class:
 - `noun`, `colour`, `size` refer to every object with the word's attribute;
 - `relation` refers to what its phrase resolves to (the located object).
 
+Each relation and preposition is also scored alone (`word:<word>`, summarised as `relation_words`):
+a relation against what its phrase resolves to, a preposition (*towards*, *away from*: where push
+and carry take the patient) against its landmark, what its object phrase resolves to.
+
 A map's *accuracy* on a word: its peak cell lies nearest one of the referents (among the
 objects in view: an object inside a cup is not drawn). Its *share*: its mass within `NEAR` of a
 referent's outline over its mass within `NEAR` of any object's. Chance: the referents' share of
@@ -50,7 +54,9 @@ def word_referents(world: _core.World, clause: Node, objects: list) -> list[dict
             field = _ATTRIBUTE[kind]
             refs[kind] = {i for i, o in enumerate(objects) if o[field] == node.word}
         elif kind == "relation":
-            refs[kind] = set(oracle.resolve(str(node)))
+            refs[kind] = refs[f"word:{node.word}"] = set(oracle.resolve(str(node)))
+        elif kind == "preposition" and node.children:
+            refs[f"word:{node.word}"] = set(oracle.resolve(str(node.children[0])))
         out.append(refs)
     return out
 
@@ -96,16 +102,22 @@ class ObjectScores:
             for kind, referents in node_refs.items():
                 s = score_map(probs, cells, poses, radii, candidates, referents)
                 if s is not None:
-                    self.rows[kind].append(s)
+                    self.rows.setdefault(kind, []).append(s)
 
     def summary(self) -> dict:
         acc, share, chance, n = {}, {}, {}, {}
+        words: dict[str, dict] = {}
         for kind, rows in self.rows.items():
             if rows:
                 a, s, c = (np.array(v, dtype=float) for v in zip(*rows))
-                acc[kind], share[kind], chance[kind] = round(a.mean(), 4), round(s.mean(), 4), round(c.mean(), 4)
+                fig = (round(a.mean(), 4), round(s.mean(), 4), round(c.mean(), 4))
+                if kind.startswith("word:"):
+                    words[kind[5:]] = {"accuracy": fig[0], "share": fig[1], "chance": fig[2], "n": len(rows)}
+                    continue
+                acc[kind], share[kind], chance[kind] = fig
                 n[kind] = len(rows)
-        return {"object_accuracy": acc, "object_share": share, "object_chance": chance, "object_frames": n}
+        return {"object_accuracy": acc, "object_share": share, "object_chance": chance, "object_frames": n,
+                "relation_words": dict(sorted(words.items()))}
 
 
 __all__ = ["NEAR", "ObjectScores", "WORD_CLASSES", "post_order", "radii_of", "score_map", "visible", "word_referents"]
