@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ from PIL import Image
 
 from langrrt.cli import main
 from langrrt.render import encode_png
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def decode_png(data: bytes) -> np.ndarray:
@@ -259,3 +262,33 @@ def test_the_end_of_a_path_is_drawn_faint_over_its_start():
     assert (np.abs(faint - at_end[ends]).max(axis=1) > 10).mean() > 0.3  # faint: much of it not as drawn at the end
     assert np.array_equal(both[~ends & (np.abs(at_end - at_start).max(axis=2) == 0)],
                           at_start[~ends & (np.abs(at_end - at_start).max(axis=2) == 0)])  # the rest is the start
+
+
+def test_train_quiet_prints_no_epoch_lines(tmp_path):
+    from conftest import demo_folder
+
+    demos = demo_folder(tmp_path / "d", 4, 45)
+    out = tmp_path / "m"
+    r = run("train", "--data", str(demos), "--out", str(out), "--epochs-frames", "1", "--epochs-recurrent", "1",
+            "--epochs2", "1", "--batch", "2", "--threads", "1", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == f"wrote {out}/model.pt and {out}/training.json\n" and r.stderr == ""
+    assert len(json.loads((out / "training.json").read_text())["epochs"]) == 3  # they are recorded, not printed
+
+
+def test_eval_names_a_model_that_is_not_the_shipped_one_by_its_folder(tmp_path):
+    from langrrt.evaluation.tables import format_table, planner_name
+
+    model = tmp_path / "my-model"
+    model.mkdir()
+    (model / "model.pt").write_bytes((ROOT / "export" / "default" / "model.pt").read_bytes())
+    r = run("eval", "--experiment", "concepts", "--planners", "oracle,ours", "--count", "1", "--model", str(model),
+            "--json")
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res["models"] == {"ours": str(model)}
+    assert planner_name(res, "ours") == f"Ours ({model})" and planner_name(res, "oracle") == "RRT+Oracle"
+    rows = [line.split("  ")[0] for line in format_table(res).splitlines()[3:5]]
+    assert rows == ["RRT+Oracle", f"Ours ({model})"]
+    del res["models"]  # the shipped models: as the paper's tables name them
+    assert planner_name(res, "ours") == "Ours"

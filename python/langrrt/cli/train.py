@@ -20,12 +20,15 @@ def add_parser(sub) -> None:
     cfg = SceneTrainConfig()  # the defaults: the Python API's and the command's are one
     t = sub.add_parser("train", help="train a network from demonstrations (two phases)")
     t.add_argument("--data", required=True, help="a folder written by langrrt demos")
-    t.add_argument("--arch", choices=list(ARCHITECTURES), default=cfg.arch)
-    t.add_argument("--out", required=True)
+    t.add_argument("--arch", choices=list(ARCHITECTURES), default=cfg.arch,
+                   help="compositional: the word networks linked like the command's tree (Ours); bow: one "
+                        "independent network per word, a product of experts (the BoW baseline)")
+    t.add_argument("--out", required=True, metavar="DIR", help="the model folder to write (model.pt, training.json, "
+                                                               "checkpoints; made if missing)")
     t.add_argument("--epochs2", type=positive, default=cfg.epochs_stop, help="phase 2 epochs (stop probability)")
     t.add_argument("--batch", type=positive, default=cfg.batch, help="demonstrations per batch")
     t.add_argument("--lr", type=float, default=cfg.lr, help="phase 1's learning rate")
-    t.add_argument("--seed", type=seed_number, default=cfg.seed)
+    t.add_argument("--seed", type=seed_number, default=cfg.seed, help="the seed of the initial weights and the batches")
     t.add_argument("--limit", type=positive, help="use only the first N demonstrations")
     t.add_argument("--threads", type=positive, default=cfg.threads,
                    help="torch threads (training is bound by many small operations: 1 thread does nearly as well)")
@@ -102,7 +105,7 @@ def add_parser(sub) -> None:
     t.add_argument("--val-data", help="held-out demonstrations: diagnostics after every epoch, and curves.png")
     t.add_argument("--minutes", type=float, default=cfg.minutes, help="time budget of the whole run (0: none)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    t.add_argument("--quiet", action="store_true")
+    t.add_argument("--quiet", action="store_true", help="no progress bar and no epoch lines: only where the model went")
     t.set_defaults(func=run)
 
 
@@ -208,7 +211,7 @@ def run(args) -> int:
         ranks.close()
     if not ranks.main:
         return 0  # rank 0 reports (and wrote everything)
-    for epoch in record["epochs"]:
+    for epoch in [] if args.quiet else record["epochs"]:  # (training.json holds them all)
         d = epoch.get("diagnostics", {})
         extra = ""
         if "direction_agreement" in d:

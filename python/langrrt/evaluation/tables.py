@@ -273,6 +273,9 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
                 "examples": [{"text": x["text"], "parsed": x["parsed"]} for x in rw[:5]]}
     parse_stats = results.pop("_parse", None)
     out = {"experiment": experiment, "nodes": nodes, "seed": seed, "plan_seed": EVAL_PLAN_SEED, "results": results}
+    named = {p: str(models[p]) for p in planners if p in LEARNED and models.get(p)}
+    if named:  # a model other than the shipped one: the tables and figures name its folder (planner_name)
+        out["models"] = named
     if seconds is not None:
         out["seconds"] = seconds
     if budgets:
@@ -282,6 +285,13 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
     if folder is not None:
         out["results_dir"] = str(folder)
     return out
+
+
+def planner_name(res: dict, planner: str) -> str:
+    """How a result's tables and figures name a planner: as NAMES does, and where it ran a model
+    other than the shipped one (langrrt eval --model, --bow-model), with that model's folder."""
+    model = (res.get("models") or {}).get(planner)
+    return f"{NAMES[planner]} ({model})" if model else NAMES[planner]
 
 
 def budget_plot(res: dict, path: str) -> None:
@@ -302,7 +312,7 @@ def budget_plot(res: dict, path: str) -> None:
             n = cols[c]["n"]
             rates = np.array(curve["success_rate"])
             lo, hi = zip(*(wilson(int(round(r * n)), n) for r in rates))
-            ax.plot(curve["budgets"], rates, "o-", color=f"C{k}", label=NAMES[p], markersize=3)
+            ax.plot(curve["budgets"], rates, "o-", color=f"C{k}", label=planner_name(res, p), markersize=3)
             ax.fill_between(curve["budgets"], lo, hi, color=f"C{k}", alpha=0.15)
         ax.set_xscale("log")
         ax.set_xlabel("node budget")
@@ -328,31 +338,32 @@ def format_table(res: dict) -> str:
     paper = PAPER[res["experiment"]]
     n = {c: next(iter(res["results"].values()))[c]["n"] for c in columns}
     budget = f"{res['nodes']} nodes" + (f" or {res['seconds']:g} s, whichever first" if "seconds" in res else "")
+    width = max([12] + [len(planner_name(res, p)) + 1 for p in res["results"]])  # a model's folder can be long
     lines = [f"{res['experiment']}: {budget}, episode seed {res['seed']}, plan seed {res['plan_seed']}, "
              f"n = {', '.join(f'{n[c]} ({c})' for c in columns)}",
              "success of the returned path [95% Wilson interval] (the paper's figure)",
-             f"{'planner':<12s}" + "".join(f"{c:>28s}" for c in columns)]
+             f"{'planner':<{width}s}" + "".join(f"{c:>28s}" for c in columns)]
     for p, cols in res["results"].items():
         cells = "".join(f"{cols[c]['success_rate']:.3f} [{cols[c]['ci95'][0]:.2f}, {cols[c]['ci95'][1]:.2f}] "
                         f"({_paper_figure(paper, p, c)})".rjust(28) for c in columns)
-        lines.append(f"{NAMES[p]:<12s}" + cells)
+        lines.append(f"{planner_name(res, p):<{width}s}" + cells)
     lines.append("the tree holds a completing node / median nodes to the first (episodes Ours and RRT+Oracle both solve)")
     for p, cols in res["results"].items():
         if "tree_success_rate" not in cols[columns[0]]:
             continue
         cells = "".join((f"{cols[c]['tree_success_rate']:.3f} / " + (f"{cols[c]['median_nodes_to_success']:.0f}"
                          if cols[c]["median_nodes_to_success"] is not None else "-")).rjust(28) for c in columns)
-        lines.append(f"{NAMES[p]:<12s}" + cells)
+        lines.append(f"{planner_name(res, p):<{width}s}" + cells)
     if "seconds" in res:
         lines.append(f"the share of plans the time budget ended ({res['seconds']:g} s before {res['nodes']} nodes)")
         for p, cols in res["results"].items():
-            lines.append(f"{NAMES[p]:<12s}" + "".join(f"{cols[c]['stopped_by_seconds']:.3f}".rjust(28) for c in columns))
+            lines.append(f"{planner_name(res, p):<{width}s}" + "".join(f"{cols[c]['stopped_by_seconds']:.3f}".rjust(28) for c in columns))
     learned = [p for p, cols in res["results"].items() if "tree_stop_auc" in cols[columns[0]]]
     if learned:
         lines.append("how the stop probability ranks the tree's nodes: completing over the rest (AUC; 0.5 is chance)")
         for p in learned:
             cols = res["results"][p]
-            lines.append(f"{NAMES[p]:<12s}" + "".join(f"{cols[c].get('tree_stop_auc', float('nan')):.3f} "
+            lines.append(f"{planner_name(res, p):<{width}s}" + "".join(f"{cols[c].get('tree_stop_auc', float('nan')):.3f} "
                                                       f"(over {cols[c].get('tree_stop_auc_over', 0)})".rjust(28)
                                                       for c in columns))
     for c, st in (res.get("parse") or {}).items():
@@ -376,14 +387,14 @@ def markdown_table(res: dict, command: str = "") -> str:
             e = cols[c]
             cells.append(f"{e['success_rate']:.3f} [{e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}] ({_paper_figure(paper, p, c)})")
             cells.append(f"{e['tree_success_rate']:.3f}" if "tree_success_rate" in e else "–")
-        lines.append(f"| {NAMES[p]} | " + " | ".join(cells) + " |")
+        lines.append(f"| {planner_name(res, p)} | " + " | ".join(cells) + " |")
     n = next(iter(res["results"].values()))[columns[0]]["n"]
     notes = [f"K = {n} episodes per column, episode seed {res['seed']}, plan seed {res['plan_seed']}, "
              f"{res['nodes']} nodes" + (f"; `{command}`" if command else "") + "."]
     learned = [p for p, cols in res["results"].items() if "tree_stop_auc" in cols[columns[0]]]
     if learned:
         notes.append("Stop AUC within the tree (completing nodes ranked over the rest; 0.5 is chance): " + "; ".join(
-            f"{NAMES[p]} " + ", ".join(f"{c} {res['results'][p][c]['tree_stop_auc']:.2f}" for c in columns
+            f"{planner_name(res, p)} " + ", ".join(f"{c} {res['results'][p][c]['tree_stop_auc']:.2f}" for c in columns
                                         if "tree_stop_auc" in res["results"][p][c]) for p in learned) + ".")
     for c, st in (res.get("parse") or {}).items():
         notes.append(f"Rewordings ({c}): {st['parse_accuracy']:.3f} parse back to the true tree, {st['parse_equivalent']:.3f} "
@@ -465,7 +476,7 @@ def bar_plot(res: dict, path: str) -> None:
         cols = [res["results"][p][c] for c in columns]
         rate = np.array([c["success_rate"] for c in cols])
         err = np.array([[r - c["ci95"][0], c["ci95"][1] - r] for r, c in zip(rate, cols)]).T
-        ax.bar(xs, rate, width * 0.92, yerr=err, capsize=3, label=NAMES[p], color=f"C{k}")
+        ax.bar(xs, rate, width * 0.92, yerr=err, capsize=3, label=planner_name(res, p), color=f"C{k}")
         if p in PAPER[res["experiment"]]:  # plain RRT has no figure in the paper
             ax.plot(xs, [PAPER[res["experiment"]][p][c] for c in columns], "k_", markersize=12, markeredgewidth=2,
                     label="the paper" if k == 0 else None)
