@@ -187,7 +187,7 @@ class Campaign:
 
             parse(_mutate_text(ep.get("command") or "grab the ball", rng, self.words))
         elif kind == "plan":
-            bad = mutate(ep, rng) if rng.random() < 0.7 else dict(ep, tree=_mutate_text(ep["tree"], rng, self.words))
+            bad = mutate(ep, rng) if rng.random() < 0.7 else dict(ep, command=None, tree=_mutate_text(ep["tree"], rng, self.words))
             if not isinstance(bad, dict):
                 bad = {"map": bad}
             self.langrrt.plan(bad, "oracle" if bad.get("tree") else "rrt", nodes=int(rng.integers(1, 60)),

@@ -41,7 +41,8 @@ namespace {
 constexpr int kEpisodeVersion = 1;  ///< python/langrrt/io.py: EPISODE_VERSION
 
 const std::string kUsage =
-    "usage: langrrt-plan --episode E --model DIR [--nodes N] [--seconds S] [--seed S] [--json] [--out R.json] [--render PNG]\n"
+    "usage: langrrt-plan --episode E --model DIR [--tree T] [--nodes N] [--seconds S] [--seed S] [--json] [--out R.json]\n"
+    "                    [--render PNG]\n"
     "       langrrt-plan --episodes DIR --model DIR [--nodes N] [--seconds S] [--seed S] [--json]\n"
     "       langrrt-plan --planner rrt|oracle (--episode E | --episodes DIR) [--nodes N] [--seconds S] [--seed S] [--json] ...\n"
     "\n"
@@ -49,33 +50,53 @@ const std::string kUsage =
     "libtorch and no Python, and judges the returned path with the oracle. The baselines run the\n"
     "same way, without a model: plain RRT, and RRT+Oracle (the oracle's verdict as the stop).\n"
     "\n"
-    "The episode must hold its command as a tree (its \"tree\" field, an s-expression such as\n"
-    "(grab (red ball))): parsing English stays in Python (langrrt parse, langrrt maps).\n"
+    "What is planned is a command's tree, an s-expression such as (grab (red ball)): the episode's\n"
+    "(its \"tree\" field), or --tree's; parsing English stays in Python: `langrrt parse \"TEXT\"` prints\n"
+    "a sentence's tree for --tree (or plan the sentence itself: langrrt plan --command TEXT). So this\n"
+    "tool cannot check an episode's command against its tree (langrrt plan does, and refuses a file\n"
+    "whose command was edited and whose tree was not): it prints the tree it planned.\n"
     "\n"
     "  --episode E       episode JSON (langrrt maps writes them)\n"
     "  --episodes DIR    every episode JSON in DIR (by name), the export loaded once: one result line each\n"
     "  --model DIR       a model folder (model.pt, with its export in DIR/torchscript, as make setup and\n"
     "                    langrrt export write it), or an export folder itself (manifest.json)\n"
     "  --planner P       model (default: the exported lexicon's, ours or bow), rrt or oracle\n"
+    "  --tree T          plan this tree on the episode's map (each episode's, with --episodes) instead of\n"
+    "                    the episode's own (default: the episode's \"tree\"; the JSON's command is then null)\n"
     "  --nodes N         tree nodes to build (default " + std::to_string(langrrt::kDefaultNodes) + ")\n"
     "  --seconds S       also stop the search after S seconds of planning, whichever of N nodes and S\n"
     "                    seconds comes first (default: no time budget; the result's stopped_by says\n"
     "                    which ended it: the same tree as without S where the nodes bind)\n"
     "  --seed S          the planner's seed (default 0)\n"
     "  --json            print the result as one JSON line (the fields of langrrt plan --json)\n"
-    "  --out R.json      also write the result there (atomically)\n"
-    "  --render PNG      draw the map, the search tree and the path\n"
+    "  --out R.json      also write the result there (atomically); its folder must exist\n"
+    "  --render PNG      draw the bare map, the search tree and the path; its folder must exist (langrrt\n"
+    "                    render --episode E --path R.json --out X.png draws the plan with a title, the\n"
+    "                    command's referents outlined, the start and end marked and a legend)\n"
     "\n"
     "Exit status: 0 planned (whatever the verdict), 2 bad input.\n";
 
 struct Args {
   std::string episode, episodes, model, out, render;
+  std::string tree;  ///< --tree: planned instead of the episode's (empty: the episode's)
   std::string planner = "model";  ///< model (the lexicon's guide), rrt or oracle
   int nodes = langrrt::kDefaultNodes;
   std::optional<double> seconds;  ///< the time budget (none: the node budget alone)
   long long seed = 0;
   bool json = false;
 };
+
+/// An output file's folder must exist (python/langrrt/cli/common.py: output_file, the same words):
+/// a mistyped path would otherwise fail after the planning, or name a folder nobody meant.
+void checkOutput(const std::string& path, const std::string& flag) {
+  if (path.empty()) return;
+  const fs::path p(path);
+  if (fs::is_directory(p)) throw InputError(flag + ": " + path + " is a folder, expected a file name");
+  const fs::path folder = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  if (!fs::is_directory(folder))
+    throw InputError(flag + ": " + path + ": " + folder.string() + ": " +
+                     (fs::exists(folder) ? "not a folder" : "no such folder") + " (make it first)");
+}
 
 long long parseInt(const std::string& flag, const std::string& v, long long lo, long long hi) {
   size_t used = 0;
@@ -141,6 +162,9 @@ Args parseArgs(int argc, char** argv) {
       a.out = value();
     } else if (f == "--render") {
       a.render = value();
+    } else if (f == "--tree") {
+      a.tree = value();
+      if (a.tree.empty()) throw InputError("--tree: expected an s-expression such as (grab (red ball)) (langrrt parse)");
     } else {
       throw InputError("unknown argument '" + f + "' (see --help)");
     }
@@ -151,6 +175,8 @@ Args parseArgs(int argc, char** argv) {
   if (a.planner == "model" && a.model.empty())
     throw InputError("--model: required (a model folder, or an export folder: langrrt export)");
   if (a.planner != "model" && !a.model.empty()) throw InputError("--model: --planner " + a.planner + " takes no model");
+  checkOutput(a.out, "--out");  // before anything is read or planned: nothing is written when one fails
+  checkOutput(a.render, "--render");
   return a;
 }
 
@@ -181,14 +207,14 @@ void writePng(const std::string& path, const langrrt::Image& im) {
   });
 }
 
-Json loadEpisode(const std::string& path) {
+Json loadEpisode(const std::string& path, bool needs_tree) {
   const Json ep = langrrt::readJsonFile(path, "cannot read the episode file");
   if (!ep.is_object()) throw InputError(path + ": expected a JSON object at the top level");
   if (!ep.contains("map")) throw InputError(path + ": map: missing field");
   if (ep.contains("version") && ep["version"] != kEpisodeVersion)
     throw InputError(path + ": version: unsupported episode version " + ep["version"].dump());
-  if (!ep.contains("tree") || !ep["tree"].is_string() || ep["tree"].get<std::string>().empty())
-    throw InputError(path + ": tree: the planner needs an episode with a command tree");
+  if (needs_tree && (!ep.contains("tree") || !ep["tree"].is_string() || ep["tree"].get<std::string>().empty()))
+    throw InputError(path + ": tree: the planner needs an episode with a command tree, or --tree");
   return ep;
 }
 
@@ -263,12 +289,17 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
                  const std::shared_ptr<langrrt::Lexicon>& lexicon) {
   std::unique_ptr<langrrt::World> world;
   std::unique_ptr<langrrt::Oracle> oracle;
-  const std::string tree = ep["tree"].get<std::string>();
+  const std::string tree = a.tree.empty() ? ep["tree"].get<std::string>() : a.tree;
+  const std::string where = a.tree.empty() ? path : "--tree";  // whose tree a bad one is
   try {
     world = std::make_unique<langrrt::World>(langrrt::World::fromJson(ep["map"], "map"));
-    oracle = std::make_unique<langrrt::Oracle>(*world, tree, world->initialState());
   } catch (const InputError& e) {
     throw InputError(path + ": " + e.what());
+  }
+  try {
+    oracle = std::make_unique<langrrt::Oracle>(*world, tree, world->initialState());
+  } catch (const InputError& e) {
+    throw InputError(where + ": " + e.what());
   }
   std::unique_ptr<langrrt::Guide> guide;
   try {
@@ -305,34 +336,53 @@ void planEpisode(const Args& a, const std::string& path, const Json& ep,
   const std::string planner = !lexicon ? a.planner : lexicon->compositional() ? "ours" : "bow";
   r["planner"] = planner;
   r["seed"] = a.seed;
-  r["command"] = ep.contains("command") ? ep["command"] : Json(nullptr);
+  // What was planned: the episode's command and tree, or --tree's tree (no command: none was parsed).
+  r["command"] = a.tree.empty() && ep.contains("command") ? ep["command"] : Json(nullptr);
+  r["tree"] = tree;
   r["guide"] = lexicon ? Json("torchscript") : Json(nullptr);
   if (lexicon) r["model"] = a.model;  // (the baselines' lines have none, as langrrt plan's)
   r["peak_memory_mb"] = peakMemoryMb();  // (langrrt-plan's own: the process, loading included)
 
-  if (!a.out.empty())
-    writeAtomic(a.out, [&](const std::string& tmp) {
-      std::ofstream f(tmp);
-      f << r.dump(1) << "\n";
-      if (!f) throw InputError(a.out + ": cannot write");
-    });
+  std::string rendered;  // the picture's size, where one is drawn
   if (!a.render.empty()) {
     std::vector<langrrt::Overlay> overlays;
     for (const auto& e : o.tree) overlays.push_back({{{e[0], e[1]}, {e[2], e[3]}}, {120, 160, 200}, 0.012});
     langrrt::Overlay line{{}, {20, 20, 160}, 0.03};
     for (const auto& s : o.states) line.points.push_back({s.robot.pose.x, s.robot.pose.y});
     overlays.push_back(line);
-    writePng(a.render, langrrt::renderMap(*world, world->initialState(), 80.0, overlays));
+    langrrt::Image image = langrrt::renderMap(*world, world->initialState(), 80.0, overlays);
+    writePng(a.render, image);
+    r["render"] = a.render;
+    rendered = std::to_string(image.width) + "x" + std::to_string(image.height);
   }
+  if (!a.out.empty())
+    writeAtomic(a.out, [&](const std::string& tmp) {
+      std::ofstream f(tmp);
+      f << r.dump(1) << "\n";
+      if (!f) throw InputError(a.out + ": cannot write");
+    });
   if (a.json) {
     std::cout << r.dump() << "\n";
   } else {
-    char text[256];
-    std::snprintf(text, sizeof text, "%s: %s; %d nodes in %.3f s%s; path of %zu moves; stop probability %.2f", planner.c_str(),
-                  o.success ? "satisfied" : "not satisfied", o.nodes, o.seconds, stopNote(o.stopped_by), o.moves.size(),
-                  o.stop_prob);
-    std::cout << (a.episodes.empty() ? "" : path + ": ") << text << "\n";
+    // The same lines as langrrt plan's (python/langrrt/cli/plan.py: format_plan, command_lines).
+    const size_t n = o.moves.size();
+    const std::string moves = std::to_string(n) + (n == 1 ? " move" : " moves");
+    char head[192], stop[32];
+    std::snprintf(head, sizeof head, "%s: %s; %d nodes in %.3f s%s; ", planner.c_str(),
+                  o.success ? "satisfied" : "not satisfied", o.nodes, o.seconds, stopNote(o.stopped_by));
+    std::snprintf(stop, sizeof stop, "%.2f", o.stop_prob);
+    // Plain RRT has no stop probability: it returns the path to the first node it built.
+    const std::string text = std::string(head) + (a.planner == "rrt" ? "plain RRT has no stop, so the path to its first node: " + moves
+                                                                     : "path of " + moves + "; stop probability " + stop);
+    if (a.episodes.empty()) {
+      if (r["command"].is_string()) std::cout << "command: " << r["command"].get<std::string>() << " \u2192 " << tree << "\n";
+      else std::cout << "tree: " << tree << (a.tree.empty() ? " (the episode's, with no command)" : " (given by --tree)") << "\n";
+      std::cout << text << "\n";
+    } else {
+      std::cout << path << " " << tree << ": " << text << "\n";
+    }
     if (!o.success && !o.reason.empty()) std::cout << "why: " << o.reason << "\n";
+    if (!rendered.empty()) std::cout << "wrote " << a.render << " (" << rendered << ")\n";
   }
   std::cout.flush();
 }
@@ -352,14 +402,14 @@ int run(const Args& a) {
   const std::string exported = a.planner == "model" ? exportFolder(a.model) : "";  // the model's faults first
   const std::vector<std::string> files = a.episodes.empty() ? std::vector<std::string>{a.episode} : episodeFiles(a.episodes);
   std::vector<Json> episodes;  // every file read and checked before anything is planned
-  for (const std::string& f : files) episodes.push_back(loadEpisode(f));
+  for (const std::string& f : files) episodes.push_back(loadEpisode(f, a.tree.empty()));
   std::shared_ptr<langrrt::Lexicon> lexicon;  // loaded once for them all
   if (!exported.empty()) lexicon = std::make_shared<langrrt::Lexicon>(exported);
   if (lexicon && files.size() > 1)  // every command composed (its word modules loaded) before anything is planned
     for (size_t i = 0; i < files.size(); ++i) {
       try {
         const langrrt::World world = langrrt::World::fromJson(episodes[i]["map"], "map");
-        langrrt::TorchGuide check(lexicon, world, episodes[i]["tree"].get<std::string>());
+        langrrt::TorchGuide check(lexicon, world, a.tree.empty() ? episodes[i]["tree"].get<std::string>() : a.tree);
       } catch (const InputError& e) {
         throw InputError(files[i] + ": " + e.what());
       }

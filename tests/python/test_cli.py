@@ -34,9 +34,9 @@ def episode(tmp_path):
     return path
 
 
-def test_render_writes_a_png_of_the_map(episode, tmp_path):
+def test_render_plain_writes_a_png_of_the_bare_map(episode, tmp_path):
     out = tmp_path / "r.png"
-    r = run("render", "--episode", str(episode), "--out", str(out), "--px-per-m", "50")
+    r = run("render", "--episode", str(episode), "--out", str(out), "--px-per-m", "50", "--plain")
     assert r.returncode == 0, r.stderr
     img = decode_png(out.read_bytes())
     assert img.shape == (200, 200, 3)
@@ -48,7 +48,7 @@ def test_render_draws_a_path(episode, tmp_path):
     path.write_text(json.dumps([[0.5, 0.505, 0], [3.5, 0.505, 0]]))
     out = tmp_path / "r.png"
     assert run("render", "--episode", str(episode), "--out", str(out), "--path", str(path),
-               "--px-per-m", "100").returncode == 0
+               "--px-per-m", "100", "--plain").returncode == 0
     img = decode_png(out.read_bytes())
     assert tuple(img[349, 200]) == (20, 20, 160)  # the path along y = 0.505 (row 349.5)
     assert tuple(img[340, 200]) != (20, 20, 160)
@@ -262,6 +262,88 @@ def test_the_end_of_a_path_is_drawn_faint_over_its_start():
     assert (np.abs(faint - at_end[ends]).max(axis=1) > 10).mean() > 0.3  # faint: much of it not as drawn at the end
     assert np.array_equal(both[~ends & (np.abs(at_end - at_start).max(axis=2) == 0)],
                           at_start[~ends & (np.abs(at_end - at_start).max(axis=2) == 0)])  # the rest is the start
+
+
+def _subparsers():
+    import argparse
+
+    from langrrt.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return parser, sub.choices
+
+
+def test_every_option_of_every_command_is_described_with_its_default():
+    """--help describes every option (and argument) and shows each default, the way langrrt-plan
+    --help does: a bare option fails here, naming it."""
+    import argparse
+
+    parser, commands = _subparsers()
+    assert len(commands) >= 13
+    bare, undefaulted = [], []
+    for name, sub in [("langrrt", parser), *commands.items()]:
+        text = " ".join(sub.format_help().split())
+        for action in sub._actions:
+            if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+                continue
+            flag = (action.option_strings or [action.dest])[-1]
+            if not (action.help or "").strip():
+                bare.append(f"{name} {flag}")
+            elif (action.option_strings and not action.required
+                  and action.default not in (None, False, argparse.SUPPRESS)):
+                shown = sub._get_formatter()._get_help_string(action) % {"default": action.default}
+                if "default" not in shown.lower() or " ".join(shown.split()) not in text:
+                    undefaulted.append(f"{name} {flag}")
+    assert not bare, f"options with no help: {bare}"
+    assert not undefaulted, f"options whose default --help does not show: {undefaulted}"
+    plan_help = " ".join(commands["plan"].format_help().split())
+    assert "(default: oracle)" in plan_help and "(default: 500)" in plan_help  # what plan quietly used
+
+
+@pytest.mark.parametrize("args, flag, name", [
+    (["render", "--episode", "{ep}"], "--out", "x.png"),
+    (["render", "--episode", "{ep}", "--plain"], "--out", "x.png"),
+    (["plan", "--episode", "{ep}"], "--out", "r.json"),
+    (["plan", "--episode", "{ep}"], "--render", "r.png"),
+    (["explain", "--episode", "{ep}"], "--out", "x.png"),
+    (["eval", "--experiment", "concepts", "--count", "1"], "--plot", "bars.png"),
+    (["eval", "--experiment", "concepts", "--count", "1", "--budgets", "5"], "--budget-plot", "b.png"),
+    (["eval", "--experiment", "concepts", "--count", "1"], "--ompl-log", "runs.log"),
+    (["demo"], "--out", "demo.png"),
+])
+def test_an_output_file_in_a_missing_folder_is_an_error_and_nothing_is_written(args, flag, name, commanded, tmp_path,
+                                                                                 capsys, monkeypatch):
+    """A mistyped --out once made folders wherever it pointed (the file system's root included)."""
+    ep, _ = commanded
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)  # (the demo makes a missing folder under the working directory: this one is not)
+    missing = tmp_path / "no" / "such"
+    assert main([a.format(ep=ep) for a in args] + [flag, f"{missing}/{name}"]) == 2
+    err = capsys.readouterr().err
+    assert err == f"error: {flag}: {missing}/{name}: {missing}: no such folder (make it first)\n", err
+    assert not (tmp_path / "no").exists() and not list(work.iterdir())
+
+
+def test_the_demo_makes_a_missing_folder_under_the_working_directory_and_says_so(tmp_path, monkeypatch, capsys):
+    from langrrt.cli import demo
+
+    monkeypatch.chdir(tmp_path)
+    said = []
+    monkeypatch.setattr("langrrt.evaluation.demo.run_demo", lambda out, seed, made: said.append(made) or 0)
+    assert main(["demo", "--out", "pictures/demo.png"]) == 0
+    assert said == ["pictures/"] and (tmp_path / "pictures").is_dir()  # (the demo's wrote line says it)
+    assert main(["demo", "--out", "pictures/demo.png"]) == 0 and said[-1] is None
+    assert demo.run
+
+
+def test_plain_rrt_says_it_has_no_stop_probability(commanded, capsys):
+    ep, _ = commanded
+    assert main(["plan", "--episode", str(ep), "--planner", "rrt", "--nodes", "50"]) == 0
+    line = capsys.readouterr().out.splitlines()[1]
+    assert line.startswith("rrt: not satisfied; 50 nodes in ") and "stop probability" not in line
+    assert line.endswith("; plain RRT has no stop, so the path to its first node: 1 move"), line
 
 
 def test_train_quiet_prints_no_epoch_lines(tmp_path):

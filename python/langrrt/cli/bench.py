@@ -7,7 +7,7 @@ import json
 
 def add_parser(sub) -> None:
     b = sub.add_parser("bench", help="speed of the core against its Python baselines")
-    b.add_argument("--json", action="store_true")
+    b.add_argument("--json", action="store_true", help="print every figure as JSON")
     b.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
     b.add_argument("--quick", action="store_true", help="short measurements (for smoke tests)")
     b.set_defaults(func=run)

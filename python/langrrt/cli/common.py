@@ -11,7 +11,23 @@ class UsageError(Exception):
     """Bad input detected by the command line itself."""
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """--help with each option's default, where it has one and its help does not say it already
+    (argparse's ArgumentDefaultsHelpFormatter would also print "default: None" and "False")."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if ("%(default)" in text or "default" in text.lower() or not action.option_strings or action.required
+                or action.default in (None, False, argparse.SUPPRESS)):
+            return text
+        return text + " (default: %(default)s)"
+
+
 class Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # one line, exit 2, like every other bad input
         raise UsageError(f"{self.prog}: {message}")
 
@@ -52,6 +68,37 @@ def seconds_budget(value: str) -> float:
 DOCS = Path(__file__).resolve().parents[3] / "docs"
 
 
+def output_file(path: str | None, flag: str = "--out") -> str | None:
+    """An output file named on the command line, checked before anything is done: its folder
+    must exist (a mistyped path would otherwise make folders wherever it points, the file system's
+    root included) and it must not be a folder itself. Nothing is written when it fails."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{flag}: {path} is a folder, expected a file name")
+    folder = p.parent
+    if not folder.is_dir():
+        what = "no such folder" if not folder.exists() else "not a folder"
+        raise UsageError(f"{flag}: {path}: {folder}: {what} (make it first)")
+    return path
+
+
+def command_lines(command: str | None, tree: str, substitutions=()) -> list[str]:
+    """What a plan carried out, as plan, explain, the demo and langrrt-plan print it: the command
+    and the tree planned on one line, then each substitution the parse made (nothing without a
+    tree)."""
+    if not tree:
+        return []
+    lines = [f"command: {command} \u2192 {tree}" if command else f"tree: {tree} (the episode's, with no command)"]
+    return lines + [format_substitution(sub) for sub in substitutions]
+
+
+def format_substitution(sub) -> str:
+    """A parse's substitution as parse and plan print it: what was typed, the lexicon word, and why."""
+    return f"substitution: {sub}" + (f" (WordNet {sub.via}, {sub.score:.2f})" if sub.kind == "wordnet" else "")
+
+
 def model_folder(folder: str | None, flag: str = "model") -> str | None:
     """A model folder named on the command line, checked before anything else is read, so that
     the error names it first ("model: DIR: no model.pt"), not the episode it was to plan."""
@@ -66,9 +113,11 @@ def model_folder(folder: str | None, flag: str = "model") -> str | None:
 
 def generation_flags(p) -> None:
     """What maps and demos take alike: how many from which seed, where, and how to run them."""
-    p.add_argument("--count", required=True, type=positive)
-    p.add_argument("--seed", required=True, type=seed_number)
-    p.add_argument("--out", required=True)
+    p.add_argument("--count", required=True, type=positive, help="how many to write")
+    p.add_argument("--seed", required=True, type=seed_number,
+                   help="the seed they are drawn from: the same seed and index, the same file on any machine")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="the folder to write them in (made if missing; files already there are kept)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--workers", type=positive, default=1, help="processes")
     backend_flags(p)

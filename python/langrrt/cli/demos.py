@@ -10,9 +10,11 @@ def add_parser(sub) -> None:
     from ..episodes.verify import VERIFY_NODES
 
     de = sub.add_parser("demos", help="demonstrations: verified, shortened expert paths")
-    de.add_argument("--split", default="train", choices=list(EPISODE_SPLITS))
+    de.add_argument("--split", default="train", choices=list(EPISODE_SPLITS),
+                    help="the episodes the demonstrations start from (a split of langrrt maps)")
     generation_flags(de)
-    de.add_argument("--verify-nodes", type=positive, default=VERIFY_NODES)
+    de.add_argument("--verify-nodes", type=positive, default=VERIFY_NODES,
+                    help="the expert's move budget: a demonstration it cannot finish in this many moves is dropped")
     de.add_argument("--from-model", help="a model folder: the expert from states this model reaches (its greedy rollout "
                                          "and its search tree), the same commands (DAgger-style)")
     de.add_argument("--states-per-source", type=positive, default=1,

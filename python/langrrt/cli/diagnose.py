@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
     dg.add_argument("--limit", type=positive, help="only the first N demonstrations")
     dg.add_argument("--episodes", help="held-out episodes (langrrt maps): maps at their start states, closed-loop reach")
     dg.add_argument("--episode-limit", type=positive, help="only the first N episodes")
-    dg.add_argument("--json", action="store_true")
+    dg.add_argument("--json", action="store_true", help="print every figure as one JSON line")
     dg.set_defaults(func=run)
 
 

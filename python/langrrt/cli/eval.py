@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import cast
 
-from .common import backend_flags, DOCS, model_folder, positive, seconds_budget, seed_number, UsageError
+from .common import backend_flags, DOCS, model_folder, output_file, positive, seconds_budget, seed_number, UsageError
 
 
 def add_parser(sub) -> None:
@@ -14,7 +15,10 @@ def add_parser(sub) -> None:
     from ..planning.defaults import PLANNERS
 
     ev = sub.add_parser("eval", help="the paper's experiments: every planner on the same fresh episodes")
-    ev.add_argument("--experiment", choices=list(EXPERIMENTS))
+    ev.add_argument("--experiment", choices=list(EXPERIMENTS),
+                    help="which of the paper's experiments: " + "; ".join(
+                        f"{name}: {', '.join(cast(dict, spec['columns']).values())}" for name, spec in EXPERIMENTS.items()) +
+                         " (required unless --all)")
     ev.add_argument("--all", action="store_true",
                     help="every experiment and planner: JSON under --results; the figures, and the tables between their "
                          "markers in experiments.md, under --docs (what make tables runs)")
@@ -31,19 +35,21 @@ def add_parser(sub) -> None:
                          "first (each run records which: stopped_by; the table gives the share the time ended; "
                          "default: no time budget, the node budget alone)")
     ev.add_argument("--count", type=positive, default=200, help="episodes per column")
-    ev.add_argument("--seed", type=seed_number, default=3000)
-    ev.add_argument("--workers", type=positive, default=1)
+    ev.add_argument("--seed", type=seed_number, default=3000, help="the episode seed: every planner plans the same "
+                                                                  "episodes")
+    ev.add_argument("--workers", type=positive, default=1, help="processes (or Ray CPUs) planning episodes at once")
     backend_flags(ev)
     ev.add_argument("--model", help="model folder for ours and rnn (default: export/default)")
     ev.add_argument("--bow-model", help="model folder for bow (default: export/default-bow)")
-    ev.add_argument("--plot", help="write a bar chart PNG here")
+    ev.add_argument("--plot", metavar="PNG", help="write a bar chart PNG here; its folder must exist")
     ev.add_argument("--budgets", help="node budgets, e.g. 50,100,200,500,1000,2000: one run at the largest, the success "
                                       "at each recorded (the table's budget among them)")
-    ev.add_argument("--budget-plot", help="write the success-against-budget PNG here (needs --budgets)")
+    ev.add_argument("--budget-plot", metavar="PNG",
+                    help="write the success-against-budget PNG here (needs --budgets); its folder must exist")
     ev.add_argument("--ompl-log", help="also write the runs in OMPL's benchmark log format: one file per column "
                     "(FILE with the column's name before its suffix where there are several), for "
-                    "ompl_benchmark_statistics.py and Planner Arena")
-    ev.add_argument("--json", action="store_true")
+                    "ompl_benchmark_statistics.py and Planner Arena; its folder must exist")
+    ev.add_argument("--json", action="store_true", help="print the results as one JSON line")
     ev.set_defaults(func=run)
 
 
@@ -53,6 +59,12 @@ def run(args) -> int:
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     model_folder(args.model)
     model_folder(args.bow_model, "bow-model")
+    # Every output checked before the evaluation, not after its first column.
+    log_folder = Path(args.ompl_log or ".").resolve().parent
+    if args.ompl_log and (Path(args.ompl_log).is_dir() or log_folder.is_dir() and not os.access(log_folder, os.W_OK)):
+        raise UsageError(f"--ompl-log: cannot write {args.ompl_log}")
+    for flag, path in (("--plot", args.plot), ("--budget-plot", args.budget_plot), ("--ompl-log", args.ompl_log)):
+        output_file(path, flag)
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
     if args.all:
         if args.budgets or args.plot or args.budget_plot or args.ompl_log or args.seconds:
@@ -73,12 +85,6 @@ def run(args) -> int:
             raise UsageError(f"--budgets: expected node counts separated by commas, got {args.budgets!r}") from None
     if args.budget_plot and not budgets:
         raise UsageError("--budget-plot: needs --budgets")
-    if args.ompl_log:  # found out before the evaluation, not after its first column
-        folder = Path(args.ompl_log).resolve().parent
-        while not folder.exists():
-            folder = folder.parent
-        if not os.access(folder, os.W_OK) or Path(args.ompl_log).is_dir():
-            raise UsageError(f"--ompl-log: cannot write {args.ompl_log}")
     try:
         res = run_eval(args.experiment, planners, args.nodes, args.count, args.seed, args.workers, models,
                        progress=not args.json, budgets=budgets, results_dir=args.results, backend=args.backend,

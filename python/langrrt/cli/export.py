@@ -13,7 +13,7 @@ def add_parser(sub) -> None:
     xe.add_argument("--model", required=True, help="a scene-view model folder (model.pt)")
     xe.add_argument("--out", help="the export folder to write (replaced whole, atomically; default MODEL/torchscript, "
                                   "where langrrt plan and eval find it)")
-    xe.add_argument("--json", action="store_true")
+    xe.add_argument("--json", action="store_true", help="print the manifest as one JSON line")
     xe.set_defaults(func=run)
 
 

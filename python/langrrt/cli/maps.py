@@ -10,7 +10,9 @@ def add_parser(sub) -> None:
     from ..episodes.verify import VERIFY_NODES
 
     m = sub.add_parser("maps", help="generate episodes, one JSON file each")
-    m.add_argument("--split", required=True, choices=list(EPISODE_SPLITS))
+    m.add_argument("--split", required=True, choices=list(EPISODE_SPLITS),
+                   help="which distribution of maps and commands: train, the test splits (test-2, test-56: "
+                        "2 or 5-6 concepts), obstacles, cuplid, door, seq-1..3 (1-3 sentences)")
     generation_flags(m)
     m.add_argument("--verify-nodes", type=seed_number, default=VERIFY_NODES,
                    help=f"keep only episodes the expert carries out in this many moves (default {VERIFY_NODES}; 0: no check)")

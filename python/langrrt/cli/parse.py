@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 
-from .common import UsageError
+from .common import format_substitution, UsageError
 
 
 def add_parser(sub) -> None:
     pa = sub.add_parser("parse", help="parse a command: tree, concepts, substitutions")
-    pa.add_argument("text")
-    pa.add_argument("--json", action="store_true")
+    pa.add_argument("text", help="the command, in quotes (\"grab the red ball\")")
+    pa.add_argument("--json", action="store_true", help="print the parse as one JSON line")
     pa.set_defaults(func=run)
 
 
@@ -27,7 +27,5 @@ def run(args) -> int:
 
 def format_parse(result) -> str:
     """A parse as parse prints it: the tree, the concepts, each substitution and why."""
-    lines = [str(result.tree), f"concepts: {result.concepts}"]
-    for sub in result.substitutions:
-        lines.append(f"substitution: {sub}" + (f" (WordNet {sub.via}, {sub.score:.2f})" if sub.kind == "wordnet" else ""))
-    return "\n".join(lines)
+    return "\n".join([str(result.tree), f"concepts: {result.concepts}"] +
+                     [format_substitution(sub) for sub in result.substitutions])

@@ -263,7 +263,8 @@ def bench_scene(seconds: float = 1.0, quick: bool = False) -> dict:
         patch_frames = rate(lambda b: frames_loss(patch_net, b, 1.0), sb)  # the same batches
         torch.set_num_threads(1)
         tree = "(grab (below (orange ball) (black triangle)))"
-        ep = dict(generate_episode("test-56", 11, 0), tree=tree)
+        ep = generate_episode("test-56", 11, 0)
+        ep.update(command=None, tree=tree)  # this tree on that map (not its command's)
         w = _core.World(ep["map"])
         nodes = 100 if quick else 500
         with torch.no_grad():

@@ -22,10 +22,11 @@ def _verdict(r) -> str:
     return "satisfied" if r.success else f"not satisfied ({r.reason})" if r.reason else "not satisfied"
 
 
-def figure(world: _core.World, episode: dict, plans: list, path: str | Path) -> None:
-    """The demo's picture: the command above, one panel a planner, each titled with the planner
-    and its verdict, the tree and the returned path over the map at the start, the robot and the
-    objects at the path's end drawn faint, the start and the end marked, a legend."""
+def figure(world: _core.World, episode: dict, plans: list, path: str | Path):
+    """The demo's picture: the command above, one panel a plan in `plans` ((name, PlanResult)),
+    each titled with the planner and its verdict, the tree and the returned path over the map at
+    the start, the robot and the objects at the path's end drawn faint, the start and the end
+    marked, the objects the command refers to outlined, a legend. Writes it; returns the figure."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -44,6 +45,7 @@ def figure(world: _core.World, episode: dict, plans: list, path: str | Path) -> 
     fig.suptitle(f"\u201c{episode['command']}\u201d   {episode['tree']}", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     save_figure(fig, path, dpi=90)
+    return fig
 
 
 def _summary(name: str, r) -> str:
@@ -71,11 +73,13 @@ def _standalone(ep: dict, model: str, nodes: int, out: Path) -> None:
     write_atomic(episode, (json.dumps(ep) + "\n").encode())
     r = subprocess.run([exe, "--episode", str(episode), "--model", str(export), "--nodes", str(nodes), "--seed", "0"],
                        capture_output=True, text=True)
-    line = (r.stdout or r.stderr).strip().splitlines()
+    # Its result line: what it prints after the command and the tree it planned.
+    line = [t for t in (r.stdout or r.stderr).strip().splitlines() if not t.startswith("command:")]
     print(f"langrrt-plan (C++ and libtorch, no Python): {line[0] if line else 'exit ' + str(r.returncode)}")
 
 
-def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) -> int:
+def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500, made: str | None = None) -> int:
+    """Plans and draws the demo's episode into `out`; `made`: the folder made for it (said)."""
     for index in range(200):
         ep = generate_episode("test-2", seed, index)
         if ep["tree"].split()[0].strip("(") not in ("push", "carry", "grab", "open"):
@@ -85,8 +89,7 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) 
         if not oracle.success:
             continue
         print(f"episode: test-2, seed {seed}, index {index}: {len(ep['map']['objects'])} objects")
-        print(f"command: {ep['command']}")
-        print(f"tree:    {ep['tree']}")
+        print(f"command: {ep['command']} \u2192 {ep['tree']}")  # (as langrrt plan prints it)
         print(_summary("RRT+Oracle", oracle))
         plans = [("RRT+Oracle", oracle)]
         try:
@@ -100,8 +103,10 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500) 
             plans.append((f"Ours ({ours.guide} guide)", ours))
             _standalone(ep, model, nodes, Path(out))
         figure(world, ep, plans, out)
-        print(f"wrote {out} (each planner's search tree and returned path, the robot and objects at its end "
-              "drawn faint: " + ", then ".join(name for name, _ in plans) + ")")
+        drawn = ", then ".join(name for name, _ in plans)
+        print(f"wrote {out}" + (f" ({made} made for it)" if made else "") + f": {len(plans)} panel{'s' if len(plans) > 1 else ''}, {drawn}: each its search tree and "
+              "returned path, the robot's start and end, what the command refers to outlined" +
+              ("; langrrt-plan's plan (the same network in C++) is printed, not drawn" if model else ""))
         return 0
     print(f"error: no test-2 episode of seed {seed} was solved in {nodes} nodes")
     return 1

@@ -76,80 +76,127 @@ def tree_layout(plan: Plan) -> list[tuple[float, int]]:
     return [(c, d) for c, d in zip(col, depth)]
 
 
+def legend_text(cells: int) -> str:
+    """What the figure's labels mean, written under its map (the figure explains itself), for
+    attention maps of `cells` cells."""
+    return ("Each word's attention map over the scene the network sees (bright: where the word looks), "
+            "laid out like the command's tree, each word above what it modifies. "
+            f"\u201cpeak N\u00d7 uniform\u201d: the map's brightest cell holds N times the attention a uniform map "
+            f"gives a cell (1/{cells} of it): 1\u00d7 is no preference, {cells}\u00d7 all on one cell. "
+            "The stop probability: how sure the network is that the command is done there.")
+
+
+#: The explain figure's resolution (dots an inch).
+DPI = 80
+
+
 def figure(world: _core.World, result, snapshots: list[Snapshot], title: str, path: str | Path) -> dict:
-    """Draw and write the PNG; returns its size and panel count."""
+    """Draw (draw_figure) and write the PNG; returns its size and panel count."""
+    from ..render import save_figure
+
+    fig, panels = draw_figure(world, result, snapshots, title)
+    width, height = fig.get_size_inches()
+    save_figure(fig, path, DPI)
+    return {"width": int(round(width * DPI)), "height": int(round(height * DPI)), "panels": panels}
+
+
+def draw_figure(world: _core.World, result, snapshots: list[Snapshot], title: str):
+    """The figure and its panel count. Three columns, sized to what they hold: the map (the tree,
+    the path, the referents, the legend and what the labels mean), then for the start and the
+    returned node each the scene view the network saw there with, under it, each word's map laid
+    out like the tree."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from ..models.view import SCENE_PPM, SCENE_SIZE
-    from ..render import draw_plan, save_figure
+    from ..render import draw_plan
 
     shown = [snapshots[0], snapshots[-1]] if len(snapshots) > 1 else [snapshots[0]]
+    clauses = len(parse_sexpr(result.command_tree).clauses)
     scenes = [world.observe_scene(s.state, SCENE_SIZE, SCENE_PPM) for s in shown]  # what the network saw there
     layouts = [tree_layout(s.plan) for s in shown]
-    cols = [int(max(c for c, _ in lay)) + 1 for lay in layouts]
-    rows = [max(r for _, r in lay) + 1 for lay in layouts]
-    panel = 1.5  # inches a word panel
-    width = max(3 * 3.2, sum(c * panel for c in cols) + 0.4 * len(shown))
-    height = 3.4 + max(rows) * (panel + 0.25) + 0.4
-    fig = plt.figure(figsize=(width, height))
-    top = 3.4 / height
     half = SCENE_SIZE / 2 / SCENE_PPM
     cx, cy = world.scene_centre(SCENE_SIZE, SCENE_PPM)
     extent = (cx - half, cx + half, cy - half, cy + half)
     xmin, ymin, xmax, ymax = world.bounds
+    # The map and a margin: the view's dark surround says nothing.
+    view = (max(extent[0], xmin - 0.6), min(extent[1], xmax + 0.6),
+            max(extent[2], ymin - 0.6), min(extent[3], ymax + 0.6))
+    aspect = (view[3] - view[2]) / (view[1] - view[0])
+    # Sizes in inches.
+    pad, label = 0.15, 0.28  # between panels; a panel's title
+    word, scene, plan_w = 1.3, 2.3, 3.0  # a word's map; a scene view; the map
+    blocks = [max(scene, (int(max(c for c, _ in lay)) + 1) * word) for lay in layouts]
+    rows = [max(r for _, r in lay) + 1 for lay in layouts]
+    width = pad + plan_w + sum(2 * pad + w for w in blocks) + pad
+    heads = textwrap.wrap(title, int(width * 11))
+    top = 0.22 * len(heads) + 0.15
+    column = [2 * label + scene * aspect + label + r * (label + word * aspect) for r in rows]
+    notes = textwrap.wrap(legend_text(int(snapshots[0].maps[0].size)), int(plan_w * 15))
+    left = label + plan_w * aspect + 0.75 + 0.14 * len(notes)  # the map, its legend, the notes
+    height = top + max(column + [left]) + pad
+    fig = plt.figure(figsize=(width, height))
 
-    def crop(ax):  # the map and a margin: the view's dark surround says nothing
-        ax.set_xlim(max(extent[0], xmin - 0.6), min(extent[1], xmax + 0.6))
-        ax.set_ylim(max(extent[2], ymin - 0.6), min(extent[3], ymax + 0.6))
+    def axes(x: float, y: float, w: float, h: float):  # inches from the top left corner
+        return fig.add_axes((x / width, 1 - (y + h) / height, w / width, h / height))
+
+    def crop(ax):
+        ax.set_xlim(view[0], view[1])
+        ax.set_ylim(view[2], view[3])
         ax.axis("off")
-    # Row 1: the map with the tree and the path; the scene view at the start and at the end.
-    ax = fig.add_axes((0.02, 1 - top + 0.06, 0.3, top - 0.14))
-    draw_plan(ax, world, result, f"tree ({result.nodes} nodes) and path ({len(result.moves)} moves)", px_per_m=40.0)
+
+    ax = axes(pad, top + label, plan_w, plan_w * aspect)
+    draw_plan(ax, world, result, f"search tree ({result.nodes} nodes) and path ({len(result.moves)} moves)",
+              px_per_m=40.0)
     ax.title.set_fontsize(8)
+    fig.text(pad / width, 1 - (top + label + plan_w * aspect + 0.75) / height, "\n".join(notes), fontsize=6.5,
+             va="top", ha="left", color="0.25")
     panels = 1
-    for k, (s, scene) in enumerate(zip(shown, scenes)):
-        ax = fig.add_axes((0.35 + 0.33 * k, 1 - top + 0.02, 0.3, top - 0.1))
-        ax.imshow(scene, extent=extent)
+    x0 = pad + plan_w + 2 * pad
+    for s, scene_img, lay, block, r in zip(shown, scenes, layouts, blocks, rows):
+        where = "at the start" if s.step == 0 else f"at the returned node (move {s.step})"
+        ax = axes(x0 + (block - scene) / 2, top + 2 * label, scene, scene * aspect)
+        ax.imshow(scene_img, extent=extent)
         x, y, th = s.state.robot_pose
         ax.plot([x], [y], "o", color="k", markersize=4)
         ax.arrow(x, y, 0.4 * np.cos(th), 0.4 * np.sin(th), color="k", width=0.03)
-        ax.set_title(("start" if s.step == 0 else f"returned node (step {s.step})") + f": stop {s.stop:.2f}", fontsize=8)
+        ax.set_title(f"{where}\nstop probability {s.stop:.2f}", fontsize=8)
         crop(ax)
         panels += 1
-    # Below: each word's map over the scene, laid out like the tree.
-    x0 = 0.01
-    for s, scene, lay, c in zip(shown, scenes, layouts, cols):
-        block_w = c * panel / width
-        fig.text(x0, 1 - top - 0.01, ("at the start" if s.step == 0 else "at the returned node")
-                 + f", clause {s.clause + 1}", fontsize=9, va="top")
-        for j, (word, amap) in enumerate(zip(s.words, s.maps)):
-            col, row = lay[j]
-            pw, ph = panel / width, panel / height
-            ax = fig.add_axes((x0 + col * pw, 1 - top - 0.03 - (row + 1) * (ph + 0.25 / height), pw * 0.95, ph * 0.95))
-            ax.imshow(scene, extent=extent)
+        y_words = top + 2 * label + scene * aspect + label
+        fig.text(x0 / width, 1 - (y_words - 0.05) / height, "each word's map there" +
+                 (f" (clause {s.clause + 1} of {clauses})" if clauses > 1 else ""), fontsize=8, va="bottom")
+        span = (int(max(c for c, _ in lay)) + 1) * word
+        for (col, row), name, amap in zip(lay, s.words, s.maps):
+            ax = axes(x0 + (block - span) / 2 + col * word, y_words + label + row * (label + word * aspect),
+                      word * 0.95, word * aspect * 0.95)
+            ax.imshow(scene_img, extent=extent)
             ax.imshow(amap, extent=extent, cmap="magma", alpha=0.65, interpolation="nearest")
-            ax.set_title(f"{word}  (peak {amap.max() * amap.size:.0f}x uniform)", fontsize=7)
+            ax.set_title(f"{name}: peak {amap.max() * amap.size:.0f}\u00d7 uniform", fontsize=7)
             crop(ax)
             panels += 1
-        x0 += block_w + 0.4 / width
-    fig.suptitle(title, fontsize=9, y=0.995)
-    dpi = 80
-    save_figure(fig, path, dpi)
-    return {"width": int(round(width * dpi)), "height": int(round(height * dpi)), "panels": panels}
+        x0 += block + 2 * pad
+    fig.suptitle("\n".join(heads), fontsize=10, y=1 - 0.08 / height, va="top")
+    return fig, panels
 
 
 def explain(episode: dict, out: str | Path, model: str | None = None, nodes: int = 500, seed: int = 1,
-            progress=None) -> dict:
-    """Plan `episode` with the learned planner and draw its attention maps; returns what was drawn.
-    `progress` (a callable taking a line), once the inputs are checked: what it is doing."""
+            progress=None, command: str | None = None) -> dict:
+    """Plan `episode`'s command (or `command`, words, on its map: planning.plan.resolve_command) with
+    the learned planner and draw its attention maps; returns what was drawn. `progress` (a callable
+    taking a line), once the inputs are checked: what it is doing."""
     say = progress or (lambda line: None)
-    from ..planning.plan import DEFAULTS, default_model, load_cached, plan
+    from ..planning.plan import DEFAULTS, default_model, load_cached, plan, resolve_command
+    from ..render import verdict_text
 
-    if not episode.get("tree"):
+    cmd = resolve_command(episode, command)
+    if not cmd.tree:
         raise _core.InputError("tree: explain needs an episode with a command")
+    episode = dict(episode, command=cmd.text, tree=cmd.tree)
     world = _core.World(episode["map"])
     folder = model or default_model("ours")
     net = load_cached(folder)
@@ -160,12 +207,14 @@ def explain(episode: dict, out: str | Path, model: str | None = None, nodes: int
     result = plan(episode, "ours", nodes=nodes, seed=seed, world=world, model=folder)
     say(f"the word maps along the returned path ({len(result.moves)} moves), then the figure")
     snaps = along_path(net, episode, world, result.states, float(DEFAULTS.get("stop_threshold", 0.5)))
-    verdict = {True: "success", False: "failure", None: "no verdict"}[result.success]
-    title = f"{episode.get('command') or episode['tree']}  —  {verdict}" + (f": {result.reason}" if result.reason else "")
+    what = f"\u201c{cmd.text}\u201d  {cmd.tree}" if cmd.text else cmd.tree
+    title = f"{what}  \u2014  Ours: {verdict_text(result.success, result.reason)}"
     drawn = figure(world, result, snaps, title, out)
     drawn.update({"success": result.success, "nodes": result.nodes, "steps": len(result.moves),
-                  "words": [s.words for s in (snaps[0], snaps[-1])]})
+                  "words": [s.words for s in (snaps[0], snaps[-1])], "command": cmd.text, "tree": cmd.tree,
+                  "substitutions": [s.to_json() for s in cmd.substitutions]})
+    drawn["parse"] = cmd  # (the CLI prints it; popped before the JSON)
     return drawn
 
 
-__all__ = ["Snapshot", "along_path", "explain", "figure", "tree_layout"]
+__all__ = ["Snapshot", "along_path", "draw_figure", "explain", "figure", "legend_text", "tree_layout"]

@@ -113,14 +113,15 @@ def _digest(rows) -> str:
 
 
 def outcome(result: dict) -> dict:
-    """The golden fields of a `langrrt plan --json`-shaped result (and TREE_FIELD where it has a tree)."""
+    """The golden fields of a `langrrt plan --json`-shaped result (and TREE_FIELD where it carries
+    the search tree's edges as "search_tree": the JSON's "tree" is the command's)."""
     from ..planning.plan import path_length
 
     out = {"success": result["success"], "nodes": result["nodes"], "path_moves": len(result["moves"]),
            "path_length_m": round(path_length(result["path"]), 6), "path_sha": _digest(result["path"]),
            "stop_prob": round(float(result["stop_prob"]), 6), "reason": result.get("reason", "")}
-    if result.get("tree"):
-        out[TREE_FIELD] = _digest(result["tree"])
+    if result.get("search_tree"):
+        out[TREE_FIELD] = _digest(result["search_tree"])
     return out
 
 
@@ -182,7 +183,7 @@ def run_suite(names: list[str] | None = None, planners: tuple = RUNS, params: di
                 res = plan(ep, name, nodes=nodes, seed=seed, world=world, **kw, **params)
                 row[p] = outcome({"success": res.success, "nodes": res.nodes, "path": res.path, "moves": res.moves,
                                   "stop_prob": res.stop_prob, "reason": res.reason,
-                                  "tree": res.tree if p in EXACT else None})
+                                  "search_tree": res.tree if p in EXACT else None})
         out[f.stem] = row
     return out
 

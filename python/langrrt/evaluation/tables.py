@@ -92,7 +92,7 @@ def _job(args):
             if rw["parsed"] is None:
                 out[p] = {"success": False, "first_success_nodes": None, "guide": "", "parsed": False}
                 continue
-            target = dict(ep, tree=rw["parsed"])
+            target = dict(ep, command=rw["text"], tree=rw["parsed"])  # the rewording and its parse
         # With budgets, one run at the largest; the smaller ones (the table's included) from its bookkeeping.
         r = plan(target, p, nodes=max(budgets) if budgets else nodes, seed=EVAL_PLAN_SEED, world=world,
                  model=models.get(p), budgets=budgets, record_nodes=record, seconds=seconds)

@@ -41,6 +41,9 @@ class Substitution:
     def __str__(self) -> str:
         return f"{self.source} → {self.target.replace('_', ' ')}"
 
+    def to_json(self) -> dict:
+        return {"from": self.source, "to": self.target, "kind": self.kind, "score": self.score, "via": self.via}
+
 
 @dataclass
 class Parse:
@@ -50,8 +53,7 @@ class Parse:
 
     def to_json(self) -> dict:
         return {"tree": str(self.tree), "concepts": self.concepts,
-                "substitutions": [{"from": s.source, "to": s.target, "kind": s.kind, "score": s.score,
-                                   "via": s.via} for s in self.substitutions]}
+                "substitutions": [s.to_json() for s in self.substitutions]}
 
 
 # Multi-word entries, as written in generated text (no substitution), longest first.

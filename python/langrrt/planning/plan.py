@@ -6,10 +6,15 @@ probability), ``ours`` (the compositional network as guide), ``bow`` (the BoW ba
 :class:`langrrt.Guide` passed as ``guide`` (a Python object whose batch ``evaluate`` steers the
 C++ planner). ``model`` is a folder written by ``langrrt train`` (default: the shipped model). Success is the oracle's verdict on the returned path
 replayed from the start.
+
+What is planned is the episode's command (``command``, parsed here, to plan a sentence of one's own on
+the episode's map; else the episode's own): see :func:`resolve_command`. An episode whose command
+and tree disagree is refused, never planned by its stale tree.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -38,6 +43,10 @@ class PlanResult:
     guide: str = ""  #: how the network guided: "torchscript" or "python" ("" without a network)
     node_stops: list = field(default_factory=list, repr=False)  #: with record_nodes: every node's stop probability, in the order built
     node_completes: list = field(default_factory=list, repr=False)  #: with record_nodes: whether the oracle says each node completes the command
+    command: str | None = None  #: the command planned, in words (None: a tree alone, or no command)
+    command_tree: str = ""  #: the tree planned (an s-expression; "" without a command)
+    substitutions: list = field(default_factory=list)  #: the parse's substitutions (langrrt.language.Substitution)
+    parsed: bool = False  #: whether the tree was parsed from the command here (command=, or an episode with no tree)
 
     @property
     def path_length(self) -> float:
@@ -53,7 +62,78 @@ class PlanResult:
                 "seconds": round(self.seconds, 4), "stopped_by": self.stopped_by, "stop_prob": self.stop_prob,
                 "path": [list(p) for p in self.path], "moves": [list(m) for m in self.moves],
                 "final_state": world.state_to_json(self.final_state), "reason": self.reason,
-                "first_success_nodes": self.first_success_nodes, "guide": self.guide or None}
+                "first_success_nodes": self.first_success_nodes, "guide": self.guide or None,
+                "command": self.command, "tree": self.command_tree or None} | (
+                    # How the words were read, where they were read here (langrrt-plan reads none).
+                    {"substitutions": [s.to_json() for s in self.substitutions]} if self.parsed else {})
+
+
+@dataclass(frozen=True)
+class Command:
+    """What a plan carries out: the command in words (None: a tree alone, or none), the tree
+    planned ("" for none), the parse's substitutions, and whether the tree was parsed from the
+    words here (a command given, or an episode with a command and no tree) or read from the episode."""
+
+    text: str | None
+    tree: str
+    substitutions: tuple = ()
+    parsed: bool = False
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse(text: str):
+    """The parse of a command (cached: eval plans each episode's command once per planner)."""
+    from ..language.parser import parse
+
+    return parse(text)
+
+
+def _canonical_tree(tree: str) -> str:
+    """A tree as the parser writes it, so that spacing alone is no disagreement."""
+    from ..language.tree import parse_sexpr
+
+    try:
+        return str(parse_sexpr(tree))
+    except ValueError:
+        return " ".join(tree.split())  # (a malformed tree: the oracle names what is wrong with it)
+
+
+def resolve_command(episode: dict, command: str | None = None) -> Command:
+    """The command to plan on `episode`'s map. `command` (words): parsed, and the episode's own
+    command and tree set aside. Else the episode's: its command parsed and its tree checked
+    against the parse (a file whose command was edited and whose tree was not is refused, naming
+    both: planning the old tree would report a wrong answer as right); a command with no tree is
+    parsed; a tree with no command is planned as it is. InputError naming what is wrong."""
+    from ..language.parser import ParseError
+
+    if command is not None:
+        if not isinstance(command, str):
+            raise _core.InputError(f"command: expected text, got {type(command).__name__}")
+        try:
+            p = _parse(command)
+        except ParseError as e:
+            raise _core.InputError(f"command: {str(e).removeprefix('command: ')}") from None
+        return Command(command, str(p.tree), tuple(p.substitutions), parsed=True)
+    text, tree = episode.get("command"), episode.get("tree") or ""
+    if not isinstance(tree, str):
+        raise _core.InputError(f"tree: expected an s-expression, got {type(tree).__name__}")
+    if text is None or text == "":
+        return Command(None, tree)
+    if not isinstance(text, str):
+        raise _core.InputError(f"command: expected text, got {type(text).__name__}")
+    try:
+        p = _parse(text)
+    except ParseError as e:
+        why = str(e).removeprefix("command: ")
+        raise _core.InputError(f"command: {text!r} does not parse ({why}), so its tree cannot be checked against it: "
+                               "correct the command, or plan another command") from None
+    parsed = str(p.tree)
+    if not tree:
+        return Command(text, parsed, tuple(p.substitutions), parsed=True)
+    if _canonical_tree(tree) != parsed:
+        raise _core.InputError(f"command and tree disagree: {text!r} parses to {parsed}, the tree is {tree} "
+                               "(correct one of them, drop the tree to plan the command, or plan another command)")
+    return Command(text, parsed, tuple(p.substitutions))
 
 
 def path_length(path) -> float:
@@ -70,10 +150,12 @@ def load_cached(folder: str):
 
 def plan(episode: dict, planner: str = "oracle", nodes: int = DEFAULT_NODES, seed: int = 0, guide: _core.Guide | None = None,
          world: _core.World | None = None, seconds: float | None = None, model: str | None = None,
-         budgets: tuple = (), guide_path: str = "auto", record_nodes: bool = False, **params) -> PlanResult:
-    """Plans for `episode` (a dict with "map" and "tree"), until `nodes` nodes or `seconds` seconds
-    of planning (None: no time budget), whichever comes first: `stopped_by` says which, and where
-    the nodes bind the tree is the one grown without a time budget. `params` set the planner's tunables
+         budgets: tuple = (), guide_path: str = "auto", record_nodes: bool = False, command: str | None = None,
+         **params) -> PlanResult:
+    """Plans for `episode` (a dict with "map" and a "command", a "tree" or both; see
+    resolve_command), or for `command` (words, parsed) on its map, until `nodes` nodes or `seconds`
+    seconds of planning (None: no time budget), whichever comes first: `stopped_by` says which, and
+    where the nodes bind the tree is the one grown without a time budget. `params` set the planner's tunables
     (step_size, voronoi_samples, gripper_toggle_probability, stop_threshold, tempering, stop_early;
     the budget is `nodes`, and `max_nodes` among them is refused).
     `budgets` (node counts): `success_at` says for each whether the path the planner would have
@@ -83,13 +165,21 @@ def plan(episode: dict, planner: str = "oracle", nodes: int = DEFAULT_NODES, see
     if not isinstance(episode, dict) or "map" not in episode:
         raise _core.InputError("episode: expected an object with a map")
     world = world or _core.World(episode["map"])
-    tree = episode.get("tree") or ""
-    if not isinstance(tree, str):
-        raise _core.InputError(f"tree: expected an s-expression, got {type(tree).__name__}")
+    cmd = resolve_command(episode, command)
+    if cmd.tree != (episode.get("tree") or ""):  # what the learned planners read: the tree planned
+        episode = dict(episode, command=cmd.text, tree=cmd.tree)
+    r = _plan(episode, cmd.tree, planner, nodes, seed, guide, world, seconds, model, budgets, guide_path,
+              record_nodes, params)
+    r.command, r.command_tree, r.substitutions, r.parsed = cmd.text, cmd.tree, list(cmd.substitutions), cmd.parsed
+    return r
+
+
+def _plan(episode, tree, planner, nodes, seed, guide, world, seconds, model, budgets, guide_path, record_nodes,
+          params) -> PlanResult:
     if guide is None and planner not in PLANNERS:
         raise _core.InputError(f"planner: unknown planner {planner!r} (expected {', '.join(PLANNERS)}, or a guide)")
     if guide is None and planner != "rrt" and not tree:
-        raise _core.InputError(f"planner: the {planner} planner needs an episode with a command (tree)")
+        raise _core.InputError(f"planner: the {planner} planner needs an episode with a command, or command=TEXT")
     if guide_path not in GUIDE_PATHS:
         raise _core.InputError(f"guide: unknown path {guide_path!r} (expected {', '.join(GUIDE_PATHS)})")
     if guide is None and planner in LEARNED:
