@@ -116,13 +116,22 @@ def test_every_command_shown_runs_and_prints_what_the_document_shows(doc, env, t
     assert ran >= 5, f"{doc}: only {ran} commands run"
 
 
-def test_the_readme_is_a_front_door_with_the_results_on_its_first_screen():
-    lines = (ROOT / "README.md").read_text().split("\n")
+#: The project's own words, which a newcomer's first screen does without (issue 47).
+JARGON = ("five_six", "patient phrase", "peak head", "floor", "ceiling", "the default before")
+
+
+def test_the_readme_is_a_front_door_in_a_newcomers_order():
+    text = (ROOT / "README.md").read_text()
+    lines = text.split("\n")
     assert len(lines) <= 300
     assert lines[3:5] == ["make demo    # set everything up, then run the main job on the bundled defaults",
                           "make test    # set everything up, then run the tests (pytest + ctest)"]
     first_screen = "\n".join(lines[:60])
-    assert "<!-- copy:table:concepts -->" in first_screen and "(paper)" in first_screen
+    assert "|---" not in first_screen, "a results table on the README's first screen"
+    assert not [w for w in JARGON if w.lower() in first_screen.lower()], "jargon on the README's first screen"
+    heads = [h for h in lines if h.startswith("## ")]
+    assert heads[0] == "## Your own command" and heads.index("## How good it is") > heads.index("## A five-minute tour")
+    assert "<!-- copy:table:concepts -->" in text and "(paper)" in text
 
 
 def test_the_readmes_results_table_is_the_one_make_tables_writes_into_docs():
