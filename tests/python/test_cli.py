@@ -120,6 +120,11 @@ def test_demo_plans_a_bundled_episode(tmp_path):
     assert "RRT+Oracle: satisfied" in r.stdout and "command:" in r.stdout and "ours" in r.stdout
     img = decode_png(out.read_bytes())
     assert img.ndim == 3 and img.shape[1] > img.shape[0]  # before | after
+    # and an episode where the network's verdict is the other one, drawn beside (or none found, said)
+    other = [line for line in r.stdout.splitlines() if line.startswith("where ours ")]
+    first = "): satisfied;" in next(line for line in r.stdout.splitlines() if line.startswith("ours ("))
+    assert len(other) == 1 and other[0].startswith("where ours fails" if first else "where ours succeeds")
+    assert ("wrote" in other[0]) == (tmp_path / "demo-other.png").exists()
 
 
 def test_png_round_trip_and_bad_images():

@@ -4,7 +4,10 @@ by the compositional network (ours), with renders of their searches.
 The picture (`figure`) draws each plan as `langrrt explain` draws its map panel
 (render.draw_plan). The episode is the first test-2 episode of seed 0 that moves something (push, carry, grab, open)
 and that RRT+Oracle carries out within 500 nodes (a deterministic choice: the same episode, trees
-and paths on every machine).
+and paths on every machine). Then, so that the demo shows the network both succeeding and failing,
+the first later episode of the same kind on which Ours's verdict is the other one (which episode
+that is depends on the CPU: a learned tree depends on the arithmetic's last bits), drawn beside
+(`OUT-other.png`), or a line saying none was found among the next `CONTRAST_TRIES`.
 """
 
 from __future__ import annotations
@@ -16,6 +19,9 @@ import textwrap
 from .. import _core
 from ..episodes.scenario import generate_episode
 from ..planning.plan import default_model, plan
+
+MOVING = ("push", "carry", "grab", "open")  #: the verbs whose episodes the demo plans (they move something)
+CONTRAST_TRIES = 12  #: later episodes searched for Ours's other verdict
 
 
 def _verdict(r) -> str:
@@ -78,11 +84,29 @@ def _standalone(ep: dict, model: str, nodes: int, out: Path) -> None:
     print(f"langrrt-plan (C++ and libtorch, no Python): {line[0] if line else 'exit ' + str(r.returncode)}")
 
 
+def _contrast(seed: int, after: int, nodes: int, model: str, succeeded: bool, out: Path) -> None:
+    """The first episode after `after` (of the demo's kind) where Ours's verdict is not
+    `succeeded`, planned and drawn into OUT-other.png, and said; or a line saying none was found."""
+    want = "fails" if succeeded else "succeeds"
+    for index in range(after + 1, after + 1 + CONTRAST_TRIES):
+        ep = generate_episode("test-2", seed, index)
+        if ep["tree"].split()[0].strip("(") not in MOVING:
+            continue
+        world = _core.World(ep["map"])
+        r = plan(ep, "ours", nodes=nodes, seed=0, world=world, model=model)
+        if r.success != succeeded:
+            other = out.with_name(out.stem + "-other" + out.suffix)
+            figure(world, ep, [(f"Ours ({r.guide} guide)", r)], other)
+            print(f"where ours {want}: index {index}, {ep['command']} \u2192 {ep['tree']}: {_verdict(r)}; wrote {other}")
+            return
+    print(f"where ours {want}: none among the next {CONTRAST_TRIES} episodes")
+
+
 def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500, made: str | None = None) -> int:
     """Plans and draws the demo's episode into `out`; `made`: the folder made for it (said)."""
     for index in range(200):
         ep = generate_episode("test-2", seed, index)
-        if ep["tree"].split()[0].strip("(") not in ("push", "carry", "grab", "open"):
+        if ep["tree"].split()[0].strip("(") not in MOVING:
             continue
         world = _core.World(ep["map"])
         oracle = plan(ep, "oracle", nodes=nodes, seed=0, world=world)
@@ -102,6 +126,7 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500, 
             print(_summary(f"ours (the compositional network as guide, {ours.guide} guide)", ours))
             plans.append((f"Ours ({ours.guide} guide)", ours))
             _standalone(ep, model, nodes, Path(out))
+            _contrast(seed, index, nodes, model, ours.success, Path(out))
         figure(world, ep, plans, out)
         drawn = ", then ".join(name for name, _ in plans)
         print(f"wrote {out}" + (f" ({made} made for it)" if made else "") + f": {len(plans)} panel{'s' if len(plans) > 1 else ''}, {drawn}: each its search tree and "
