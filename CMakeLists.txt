@@ -103,11 +103,15 @@ if(LANGRRT_WITH_TORCH)
   get_filename_component(TORCH_LIB_DIR "${TORCH_LIBRARY}" DIRECTORY)
   add_library(langrrt_torchscript STATIC
     cpp/torchscript/direct_modules.cpp
+    cpp/torchscript/export_probes.cpp
     cpp/torchscript/lexicon.cpp
     cpp/torchscript/node_kernels.cpp
     cpp/torchscript/torch_guide.cpp
   )
-  target_link_libraries(langrrt_torchscript PUBLIC langrrt_planner langrrt_features ${TORCH_LIBRARIES})
+  # OpenSSL's SHA-256 (Debian's libssl-dev): the export's digests, of its weights (langrrt-plan) and
+  # of its code (export_probes.cpp), checked at start-up.
+  find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+  target_link_libraries(langrrt_torchscript PUBLIC langrrt_planner langrrt_features ${TORCH_LIBRARIES} OpenSSL::Crypto)
   target_compile_options(langrrt_torchscript PRIVATE -Wall -O2)
   # The per-node loops: -O3 vectorises them (at the baseline flags: SSE2, no FMA, one result on every x86-64 CPU).
   set_source_files_properties(cpp/torchscript/node_kernels.cpp PROPERTIES COMPILE_OPTIONS "-O3")
@@ -118,8 +122,6 @@ if(LANGRRT_WITH_TORCH)
   # where its live data peaked at 140 MB; with jemalloc 252 MB, and faster). --no-as-needed: the
   # executable names it, so its malloc is the one libtorch gets too.
   find_library(JEMALLOC_LIBRARY NAMES jemalloc REQUIRED)
-  # OpenSSL's SHA-256 (Debian's libssl-dev): the export's digest of its weights, checked at start-up.
-  find_package(OpenSSL REQUIRED COMPONENTS Crypto)
   target_link_libraries(langrrt-plan PRIVATE langrrt_torchscript PNG::PNG OpenSSL::Crypto "-Wl,--no-as-needed" ${JEMALLOC_LIBRARY})
   # An RPATH into the wheel's lib/: no separate libtorch, no LD_LIBRARY_PATH.
   set_target_properties(langrrt-plan PROPERTIES BUILD_RPATH "${TORCH_LIB_DIR}" INSTALL_RPATH "${TORCH_LIB_DIR}")

@@ -1,5 +1,6 @@
 #include "torchscript/direct_modules.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -32,9 +33,6 @@ std::string shapeOf(const at::Tensor& t) {
   return os.str();
 }
 
-/// Fixed, unremarkable probe values (1, n): no two alike, of both signs.
-at::Tensor probe(int64_t n, double scale) { return at::linspace(-scale, 1.3 * scale, n, at::kFloat).view({1, n}); }
-
 /// CentroidHead._bearing: a place in the robot frame -> its unit direction, its distance and its
 /// bearing (4 floats).
 void bearing(const float* point, double step, double coord_scale, float* out) {
@@ -53,7 +51,15 @@ bool near(const at::Tensor& a, const at::Tensor& b, double tol) {
 
 }  // namespace
 
-HeadLayers HeadLayers::of(torch::jit::Module& head, const std::string& file) {
+const Probe& storedProbe(const StoredProbe& p, const std::string& file, const std::string& method,
+                         const std::string& differs) {
+  if (!p.probe) throw InputError(file + ": no stored probe of its " + method + " (re-export with this version's langrrt export)");
+  if (!p.code_same) throw InputError(file + ": " + differs + " (its code is not the code its stored probe was computed from)");
+  return *p.probe;
+}
+
+HeadLayers HeadLayers::of(const torch::jit::Module& head, const std::string& file, const StoredProbe& forward_probe,
+                          const StoredProbe& peak_probe) {
   const std::string what = "a proposal head";
   HeadLayers l;
   const at::Tensor weight = layer(head, "linear", "weight", file, what).contiguous();
@@ -72,35 +78,29 @@ HeadLayers HeadLayers::of(torch::jit::Module& head, const std::string& file) {
     throw InputError(file + ": not " + what + " (linear.weight too narrow)");
   l.linear = kernels::Affine(weight.data_ptr<float>(), bias.data_ptr<float>(), static_cast<int>(weight.size(0)),
                              static_cast<int>(weight.size(1)));
-  // Its scripted forward's answers on a probe, or this build does not run it.
-  c10::InferenceMode guard;
-  const at::Tensor h = probe(l.hidden, 0.7), centroid = probe(2, 1.5), proprio = probe(2, 0.4);
-  const at::Tensor fovea = l.fovea > 0 ? probe(l.fovea, 0.9) : at::Tensor(), peak = l.reads_peak ? probe(2, 2.1) : at::Tensor();
-  std::vector<c10::IValue> in{h, centroid, proprio, fovea.defined() ? c10::IValue(fovea) : c10::IValue()};
-  if (peak.defined()) in.emplace_back(peak);
-  bool same = true;
-  try {
-    const auto scripted = head.forward(in).toTuple();
-    float out[10];
-    l.forward(h.data_ptr<float>(), centroid.data_ptr<float>(), proprio.data_ptr<float>(),
-              fovea.defined() ? fovea.data_ptr<float>() : nullptr, peak.defined() ? peak.data_ptr<float>() : nullptr, out);
-    const at::Tensor mine = at::from_blob(out, {10}, at::kFloat);
-    const auto& e = scripted->elements();
-    const at::Tensor theirs = at::cat({e[0].toTensor().view({3}), e[1].toTensor().view({3}), e[2].toTensor().view({3}),
-                                       e[3].toTensor().view({1})});
-    same = near(mine, theirs, 1e-4);
-    if (l.reads_peak) {
-      const at::Tensor logmap = at::log_softmax(probe(16, 3.0), 1), offsets = probe(32, 4.0).view({16, 2});
-      const at::Tensor xs = offsets.select(1, 0).contiguous(), ys = offsets.select(1, 1).contiguous();
-      float tmp[16], pk[2];
-      l.peak(logmap.data_ptr<float>(), xs.data_ptr<float>(), ys.data_ptr<float>(), 16, tmp, pk);
-      same = same && near(at::from_blob(pk, {1, 2}, at::kFloat), head.get_method("peak")({logmap, offsets}).toTensor(), 1e-4);
-    }
-  } catch (const std::exception& e) {
-    const std::string msg = e.what();
-    throw InputError(file + ": fails on a probe (" + msg.substr(0, msg.find('\n')) + ")");
+  // Its scripted forward's answers on the stored probe, or this build does not run it.
+  const std::string differs = "its forward is not the proposal head this build runs";
+  const Probe& p = storedProbe(forward_probe, file, "forward", differs);
+  const at::Tensor h = p.input(0, at::kFloat, {1, l.hidden}), centroid = p.input(1, at::kFloat, {1, 2}),
+                   proprio = p.input(2, at::kFloat, {1, 2});
+  const at::Tensor fovea = l.fovea > 0 ? p.input(3, at::kFloat, {1, l.fovea}) : at::Tensor();
+  const at::Tensor peak = l.reads_peak ? p.input(4, at::kFloat, {1, 2}) : at::Tensor();
+  float out[10];
+  l.forward(h.data_ptr<float>(), centroid.data_ptr<float>(), proprio.data_ptr<float>(),
+            fovea.defined() ? fovea.data_ptr<float>() : nullptr, peak.defined() ? peak.data_ptr<float>() : nullptr, out);
+  bool same = near(at::from_blob(out, {10}, at::kFloat), p.output, 1e-4);
+  if (l.reads_peak) {
+    const Probe& q = storedProbe(peak_probe, file, "peak", differs);
+    const at::Tensor logmap = q.input(0, at::kFloat, {1, -1});
+    const int cells = static_cast<int>(logmap.size(1));
+    const at::Tensor offsets = q.input(1, at::kFloat, {cells, 2});
+    const at::Tensor xs = offsets.select(1, 0).contiguous(), ys = offsets.select(1, 1).contiguous();
+    std::vector<float> tmp(cells);
+    float pk[2];
+    l.peak(logmap.data_ptr<float>(), xs.data_ptr<float>(), ys.data_ptr<float>(), cells, tmp.data(), pk);
+    same = same && near(at::from_blob(pk, {1, 2}, at::kFloat), q.output, 1e-4);
   }
-  if (!same) throw InputError(file + ": its forward is not the proposal head this build runs (a probe differs)");
+  if (!same) throw InputError(file + ": " + differs + " (a probe differs)");
   return l;
 }
 
@@ -126,7 +126,8 @@ void HeadLayers::forward(const float* h, const float* centroid, const float* pro
   for (int k = 6; k < 10; ++k) out[k] = y[k];
 }
 
-FoveaLayers FoveaLayers::of(torch::jit::Module& fovea, int size, const std::string& file) {
+FoveaLayers FoveaLayers::of(const torch::jit::Module& fovea, int size, const std::string& file,
+                            const StoredProbe& forward_probe) {
   const std::string what = "the fovea CNN";
   FoveaLayers l;
   auto affine = [&](const char* sub, std::vector<int64_t> shape) {
@@ -145,20 +146,14 @@ FoveaLayers FoveaLayers::of(torch::jit::Module& fovea, int size, const std::stri
   l.down = affine("down", {-1, l.patch.out, 3, 3});
   l.down2 = affine("down2", {-1, l.down.out, 3, 3});
   l.out = affine("out", {-1, static_cast<int64_t>(l.down2.out) * l.low * l.low});
-  c10::InferenceMode guard;
-  // A probe with some of everything in it: its bytes vary across the view and the channels.
-  const at::Tensor image = at::arange(size * size * 3, at::kLong).mul_(37).remainder_(256).to(at::kByte).view({1, size, size, 3});
-  bool same = false;
-  try {
-    FoveaRunner runner(l);
-    at::Tensor mine = at::empty({1, l.out.out}, at::kFloat);
-    runner.run(image.data_ptr<uint8_t>(), mine.data_ptr<float>());
-    same = near(mine, fovea.forward({image}).toTensor(), 1e-4);
-  } catch (const std::exception& e) {
-    const std::string msg = e.what();
-    throw InputError(file + ": fails on a " + std::to_string(size) + " px fovea (" + msg.substr(0, msg.find('\n')) + ")");
-  }
-  if (!same) throw InputError(file + ": its forward is not the fovea CNN this build runs (a probe differs)");
+  // Its scripted forward's features on the stored probe image, or this build does not run it.
+  const std::string differs = "its forward is not the fovea CNN this build runs";
+  const Probe& p = storedProbe(forward_probe, file, "forward", differs);
+  const at::Tensor image = p.input(0, at::kByte, {1, size, size, 3});
+  FoveaRunner runner(l);
+  at::Tensor mine = at::empty({1, l.out.out}, at::kFloat);
+  runner.run(image.data_ptr<uint8_t>(), mine.data_ptr<float>());
+  if (!near(mine, p.output, 1e-4)) throw InputError(file + ": " + differs + " (a probe differs)");
   return l;
 }
 
@@ -193,7 +188,8 @@ void FoveaRunner::layer(const kernels::Affine& conv, const std::vector<int32_t>&
     }
 }
 
-WindowLayers WindowLayers::of(torch::jit::Module& cnn, int cell_px, const std::string& file) {
+WindowLayers WindowLayers::of(const torch::jit::Module& cnn, int cell_px, const std::string& file,
+                              const StoredProbe& window_cells) {
   const std::string what = "a 'windows' CNN";
   WindowLayers l;
   l.cell_px = cell_px;
@@ -206,22 +202,20 @@ WindowLayers WindowLayers::of(torch::jit::Module& cnn, int cell_px, const std::s
   l.c1 = conv("c1", 3);
   l.c2 = conv("c2", l.c1.out);
   l.c3 = conv("c3", l.c2.out);
-  // Probe windows: varied bytes, one of each border class.
-  c10::InferenceMode guard;
+  // Its scripted window_cells on the stored probe windows (varied bytes, every border class).
+  const std::string differs = "its window_cells is not the window CNN this build runs";
+  const Probe& p = storedProbe(window_cells, file, "window_cells", differs);
   const int side = cell_px + 6;
-  const at::Tensor win = at::arange(9 * 3 * side * side, at::kLong).mul_(29).remainder_(251).to(at::kByte).view({9, 3, side, side});
-  const at::Tensor border = at::arange(9, at::kLong);
-  bool same = false;
-  try {
-    WindowRunner runner(l);
-    at::Tensor mine = at::empty({9, l.c3.out}, at::kFloat);
-    for (int r = 0; r < 9; ++r) runner.run(win[r].data_ptr<uint8_t>(), r, mine[r].data_ptr<float>());
-    same = near(mine, cnn.get_method("window_cells")({win, border}).toTensor(), 1e-4);
-  } catch (const std::exception& e) {
-    const std::string msg = e.what();
-    throw InputError(file + ": window_cells fails on a probe (" + msg.substr(0, msg.find('\n')) + ")");
-  }
-  if (!same) throw InputError(file + ": its window_cells is not the window CNN this build runs (a probe differs)");
+  const at::Tensor win = p.input(0, at::kByte, {-1, 3, side, side});
+  const int64_t n = win.size(0);
+  const at::Tensor border = p.input(1, at::kLong, {n});
+  const int64_t* bp = border.data_ptr<int64_t>();
+  if (!std::all_of(bp, bp + n, [](int64_t b) { return b >= 0 && b < 9; }))
+    throw InputError(p.where + ": input 1: border classes are 0 to 8 (re-export)");
+  WindowRunner runner(l);
+  at::Tensor mine = at::empty({n, l.c3.out}, at::kFloat);
+  for (int64_t r = 0; r < n; ++r) runner.run(win[r].data_ptr<uint8_t>(), static_cast<int>(bp[r]), mine[r].data_ptr<float>());
+  if (!near(mine, p.output, 1e-4)) throw InputError(file + ": " + differs + " (a probe differs)");
   return l;
 }
 

@@ -2,7 +2,8 @@
 // guide in plain loops (node_kernels.h) on their exported weights: the operations of their
 // scripted forward (python/langrrt/models/head.py: CentroidHead; models/cnn.py: FoveaCNN,
 // SparseDetectorCNN.window_cells) without libtorch. Each is read from its exported module and
-// checked against its scripted method on a probe when the lexicon loads (to float rounding).
+// checked when the lexicon loads against its scripted method's answer on a probe, which the
+// export computed and stored (export_probes.h), to float rounding.
 #pragma once
 
 #include <array>
@@ -12,6 +13,7 @@
 
 #include <torch/script.h>
 
+#include "torchscript/export_probes.h"
 #include "torchscript/node_kernels.h"
 
 namespace langrrt {
@@ -28,8 +30,10 @@ struct HeadLayers {
   bool reads_peak = false;       ///< whether it reads its map's peak
 
   /// The layers of `head` (an exported CentroidHead); InputError naming `file` if it is not one,
-  /// or if these loops do not give its scripted forward's answers (to 1e-4) on a probe.
-  static HeadLayers of(torch::jit::Module& head, const std::string& file);
+  /// or if these loops do not give its scripted forward's (and peak's, where it reads the peak)
+  /// stored answers (to 1e-4) on their probes.
+  static HeadLayers of(const torch::jit::Module& head, const std::string& file, const StoredProbe& forward,
+                       const StoredProbe& peak);
   /// CentroidHead.forward for one node: h (hidden), the centroid and proprioception (2 each), the
   /// fovea's features and the peak (in the robot's frame; null where the head reads none) -> out:
   /// mean (3), log std (3), gripper logits (3), stop logit.
@@ -49,8 +53,9 @@ struct FoveaLayers {
   int patches = 0, mid = 0, low = 0;         ///< the three layers' outputs a side (16, 8, 4 at 64 px)
 
   /// The layers of `fovea` (an exported FoveaCNN) for `size`-pixel views; InputError naming `file`
-  /// if it is not one, or if these loops do not give its scripted forward's features (to 1e-4) on a probe.
-  static FoveaLayers of(torch::jit::Module& fovea, int size, const std::string& file);
+  /// if it is not one, or if these loops do not give its scripted forward's stored features (to
+  /// 1e-4) on its probe.
+  static FoveaLayers of(const torch::jit::Module& fovea, int size, const std::string& file, const StoredProbe& forward);
 };
 
 /// A "windows" scene CNN's per-window layers (SparseDetectorCNN.window_cells: three valid 3x3
@@ -61,9 +66,17 @@ struct WindowLayers {
   int cell_px = 8;             ///< a cell's pixels a side (the window is cell_px + 6)
 
   /// The layers of `cnn` (an exported SparseDetectorCNN); InputError naming `file` if it is not
-  /// one, or if these loops do not give its scripted window_cells (to 1e-4) on probe windows.
-  static WindowLayers of(torch::jit::Module& cnn, int cell_px, const std::string& file);
+  /// one, or if these loops do not give its scripted window_cells' stored answer (to 1e-4) on
+  /// its probe windows.
+  static WindowLayers of(const torch::jit::Module& cnn, int cell_px, const std::string& file,
+                         const StoredProbe& window_cells);
 };
+
+/// The stored probe `p` that `file`'s loops are checked against, or InputError: the export holds
+/// none of its `method`, or the module's code is not the code that answered it (`differs`: what
+/// the check says when it fails, "its forward is not the proposal head this build runs").
+const Probe& storedProbe(const StoredProbe& p, const std::string& file, const std::string& method,
+                         const std::string& differs);
 
 /// A 3x3 layer's keys: a place's 3x3 of rows of the layer below (-1: zeros).
 template <size_t N>

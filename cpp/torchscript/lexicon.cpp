@@ -1,5 +1,6 @@
 #include "torchscript/lexicon.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
@@ -73,30 +74,14 @@ at::Tensor probeView(torch::jit::Module& m, int size, const std::string& file, c
                    ")");
 }
 
-/// A "windows" CNN's window_cells on one blank window, then mix_cells with every cell of a
-/// (1, grid, grid) view on it: the features' shape, or InputError naming the file.
-at::Tensor probeWindows(torch::jit::Module& m, const WindowGeometry& geo, int grid, const std::string& file) {
-  m.eval();
-  c10::InferenceMode guard;
-  std::string msg;
-  try {
-    const at::Tensor cells = m.get_method("window_cells")({at::zeros({1, 3, geo.side(), geo.side()}, at::kByte),
-                                                           at::full({1}, 4, at::kLong)}).toTensor();
-    return m.get_method("mix_cells")({cells, at::zeros({1, grid, grid}, at::kLong)}).toTensor();
-  } catch (const c10::Error& e) {
-    msg = e.what_without_backtrace();
-  } catch (const std::exception& e) {
-    msg = e.what();
-  }
-  throw InputError(file + ": fails on a blank window (" + msg.substr(0, msg.find('\n')) + ")");
-}
-
 /// A "windows" CNN's mix layer (`mix`, a 3x3 convolution across cells) as the guide's loops run
 /// it (then the layer norm of epsilon `norm_eps` where it is > 0), checked against its scripted
-/// mix_cells on a probe grid (to 1e-4), or InputError.
-kernels::Affine loadMix(torch::jit::Module& m, int channels, int grid, float norm_eps, const std::string& file) {
+/// mix_cells' stored answer on its probe (window cells scattered over a grid, to 1e-4), or InputError.
+kernels::Affine loadMix(const torch::jit::Module& m, int channels, float norm_eps, const std::string& file,
+                        const StoredProbe& mix_cells) {
   auto param = [&](const char* name) {
-    if (!m.hasattr("mix") || !m.attr("mix").isModule() || !m.attr("mix").toModule().hasattr(name))
+    if (!m.hasattr("mix") || !m.attr("mix").isModule() || !m.attr("mix").toModule().hasattr(name) ||
+        !m.attr("mix").toModule().attr(name).isTensor())
       throw InputError(file + ": a 'windows' CNN without its mix layer (mix." + name + ")");
     return m.attr("mix").toModule().attr(name).toTensor().detach().contiguous();
   };
@@ -105,30 +90,31 @@ kernels::Affine loadMix(torch::jit::Module& m, int channels, int grid, float nor
     throw InputError(file + ": mix.weight has shape " + shapeOf(w) + ", expected (" + std::to_string(channels) + ", C, 3, 3)");
   const int cin = static_cast<int>(w.size(1));
   kernels::Affine mix(w.data_ptr<float>(), b.data_ptr<float>(), channels, cin * 9);
-  // A probe: five window cells of both signs, scattered over the grid.
-  c10::InferenceMode guard;
-  const at::Tensor cells = at::linspace(-1.0, 1.7, 5 * cin, at::kFloat).view({5, cin});
-  const at::Tensor index = at::arange(grid * grid, at::kLong).mul_(7).remainder_(5).view({1, grid, grid});
-  const at::Tensor theirs = m.get_method("mix_cells")({cells, index}).toTensor();
-  at::Tensor mine = at::empty({channels, grid, grid}, at::kFloat);
-  std::vector<float> x(cin * 9), y(channels);
+  const std::string differs = "its mix_cells is not the 3x3 mix across cells this build runs";
+  const Probe& p = storedProbe(mix_cells, file, "mix_cells", differs);
+  const at::Tensor cells = p.input(0, at::kFloat, {-1, cin}), index = p.input(1, at::kLong, {1, -1, -1});
+  const int rows = static_cast<int>(index.size(1)), cols = static_cast<int>(index.size(2));
   const int64_t* ix = index.data_ptr<int64_t>();
+  if (!std::all_of(ix, ix + index.numel(), [&](int64_t r) { return r >= 0 && r < cells.size(0); }))
+    throw InputError(p.where + ": input 1: a cell's row beyond the cells (re-export)");
+  at::Tensor mine = at::empty({1, channels, rows, cols}, at::kFloat);
+  std::vector<float> x(cin * 9), y(channels);
   const float* cp = cells.data_ptr<float>();
   float* out = mine.data_ptr<float>();
-  for (int i = 0; i < grid; ++i)
-    for (int j = 0; j < grid; ++j) {
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < cols; ++j) {
       const float* nb[9];
       for (int di = 0; di < 3; ++di)
         for (int dj = 0; dj < 3; ++dj) {
           const int a = i + di - 1, c = j + dj - 1;
-          nb[di * 3 + dj] = a < 0 || c < 0 || a >= grid || c >= grid ? nullptr : cp + ix[a * grid + c] * cin;
+          nb[di * 3 + dj] = a < 0 || c < 0 || a >= rows || c >= cols ? nullptr : cp + ix[a * cols + c] * cin;
         }
       kernels::mixCell(mix, nb, x.data(), y.data());
       if (norm_eps > 0.0f) kernels::layerNorm(y.data(), channels, norm_eps);
-      for (int o = 0; o < channels; ++o) out[(o * grid + i) * grid + j] = y[o];
+      for (int o = 0; o < channels; ++o) out[(o * rows + i) * cols + j] = y[o];
     }
-  if (!at::allclose(mine.unsqueeze(0), theirs, 1e-4, 1e-4))
-    throw InputError(file + ": its mix_cells is not the 3x3 mix across cells this build runs (a probe differs)");
+  if (!(mine.sizes() == p.output.sizes() && at::allclose(mine, p.output, 1e-4, 1e-4)))
+    throw InputError(file + ": " + differs + " (a probe differs)");
   return mix;
 }
 
@@ -218,27 +204,40 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
       co[r * grid + c][1] = static_cast<float>(-cr * half);
     }
 
-  // Every module is in one file, loaded once (its classes' code compiled once, not once a word).
+  // Every module is in one file, read once. A "windows" CNN's export (the shipped one) runs none
+  // of its scripted code here, so its modules are read without their code (readModuleTree: no
+  // TorchScript compiled, a few milliseconds where libtorch's load took 80); a "crop" or "whole"
+  // CNN's forward and the words' projections run as scripted, so that export is loaded whole.
   file_ = (root / field<std::string>(m, "file", mfile)).string();
-  root_ = loadModule(file_, "export module file");
-  root_.eval();
+  const bool scripted = cnn_geometry.kind != CnnGeometry::Kind::Windows;
+  if (!fs::exists(file_)) throw InputError(file_ + ": missing export module file");
+  root_ = scripted ? loadModule(file_, "export module file") : readModuleTree(file_);
+  if (scripted) root_.eval();
+  // What the loops are checked against: the scripted methods' answers on probes, stored by the
+  // export, and the digests of the code that gave them (export_probes.h).
+  const Json probes = field<Json>(m, "probes", mfile);
+  probes_ = ExportProbes((root / field<std::string>(probes, "file", mfile + ": probes")).string());
+  code_ = ExportCode(file_, field<Json>(probes, "code", mfile + ": probes"));
+  auto stored = [&](const std::string& path, const torch::jit::Module& module, const std::string& method) {
+    return StoredProbe{probes_.find(path, method), code_.same(path, module)};
+  };
   const std::string cnn_path = field<std::string>(m, "cnn_module", mfile);
   cnn_ = submodule(cnn_path, "CNN module");
   const std::string cnn_where = file_ + ": " + cnn_path;
-  if (cnn_geometry.kind == CnnGeometry::Kind::Windows &&
-      (!cnn_.find_method("window_cells") || !cnn_.find_method("mix_cells")))
-    throw InputError(cnn_where + ": a 'windows' CNN without window_cells and mix_cells");
-  // A "windows" CNN is checked on what the guide calls, one blank window mixed into a grid: its
-  // whole forward on a blank view costs tens of milliseconds of start-up.
-  const at::Tensor probe = cnn_geometry.kind == CnnGeometry::Kind::Windows ? probeWindows(cnn_, cnn_geometry.windows, grid, cnn_where)
-                                                                           : probeView(cnn_, view_size, cnn_where, "view");
-  expectShape(probe, {1, scene_channels, grid, grid}, cnn_where, "its output");
   if (cnn_geometry.kind == CnnGeometry::Kind::Windows) {
-    window_layers_ = WindowLayers::of(cnn_, cnn_geometry.windows.cell_px, cnn_where);
-    mix_ = loadMix(cnn_, scene_channels, grid, feature_norm_eps, cnn_where);
+    if (!probes_.find(cnn_path, "window_cells") || !probes_.find(cnn_path, "mix_cells"))
+      throw InputError(cnn_where + ": a 'windows' CNN without window_cells and mix_cells");
+    window_layers_ = WindowLayers::of(cnn_, cnn_geometry.windows.cell_px, cnn_where, stored(cnn_path, cnn_, "window_cells"));
+    mix_ = loadMix(cnn_, scene_channels, feature_norm_eps, cnn_where, stored(cnn_path, cnn_, "mix_cells"));
+    if (mix_.in != 9 * window_layers_.c3.out)
+      throw InputError(cnn_where + ": mix.weight reads " + std::to_string(mix_.in / 9) + " channels, its window cells have " +
+                       std::to_string(window_layers_.c3.out));
+  } else {
+    // The scripted forward the guide runs, on a blank view: it runs, and its features are the manifest's.
+    expectShape(probeView(cnn_, view_size, cnn_where, "view"), {1, scene_channels, grid, grid}, cnn_where, "its output");
   }
 
-  // The fovea (absent in exports of models without one): its view and its CNN, checked on a blank view.
+  // The fovea (absent in exports of models without one): its view and its CNN.
   if (m.contains("fovea")) {
     const Json fov = field<Json>(m, "fovea", mfile);
     const std::string where = mfile + ": fovea";
@@ -248,10 +247,9 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
     if (fovea_size < 8 || fovea_size > 1024 || !(fovea_extent > 0) || fovea_channels < 1)
       throw InputError(where + ": size 8 to 1024 px, a positive extent and channels expected");
     const std::string path = field<std::string>(fov, "module", where);
-    torch::jit::Module module = submodule(path, "fovea module");
-    const at::Tensor f = probeView(module, fovea_size, file_ + ": " + path, "fovea");
-    expectShape(f, {1, fovea_channels}, file_ + ": " + path, "its output");
-    fovea_ = FoveaLayers::of(module, fovea_size, file_ + ": " + path);
+    const torch::jit::Module module = submodule(path, "fovea module");
+    fovea_ = FoveaLayers::of(module, fovea_size, file_ + ": " + path, stored(path, module, "forward"));
+    expectShape(at::empty({1, fovea_.out.out}), {1, fovea_channels}, file_ + ": " + path, "its output");
   }
 
   // Every word module read and checked here, in the manifest's order.
@@ -269,28 +267,28 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   }
 
   const Json heads = field<Json>(m, "heads", mfile);
-  auto checkHead = [&](torch::jit::Module head, const std::string& file) {
-    head.eval();
+  auto checkHead = [&](const std::string& path, const std::string& what) {
+    const torch::jit::Module head = submodule(path, what);
+    const std::string file = file_ + ": " + path;
     if (!head.hasattr("linear") || !head.attr("linear").isModule() || !head.attr("linear").toModule().hasattr("weight") ||
         !head.attr("linear").toModule().attr("weight").isTensor())
       throw InputError(file + ": not a proposal head (no linear layer)");
     const at::Tensor lw = head.attr("linear").toModule().attr("weight").toTensor();
     // A peak head (head.py, readout "peak") reads four more inputs and has a second gain.
-    const bool peak = head.hasattr("reads_peak") && head.attr("reads_peak").toBool();
-    if (peak && !head.find_method("peak")) throw InputError(file + ": a peak head without its peak method");
+    const bool peak = head.hasattr("reads_peak") && head.attr("reads_peak").isBool() && head.attr("reads_peak").toBool();
     expectShape(lw, {peak ? 12 : 11, h + 6 + fovea_channels + (peak ? 4 : 0)}, file, "linear.weight");
-    return HeadLayers::of(head, file);
+    return HeadLayers::of(head, file, stored(path, head, "forward"), stored(path, head, "peak"));
   };
   if (compositional_) {
     const std::string path = field<std::string>(heads, "module", mfile + ": heads");
-    head_ = checkHead(submodule(path, "proposal head"), file_ + ": " + path);
+    head_ = checkHead(path, "proposal head");
   } else {
     const Json paths = field<Json>(heads, "modules", mfile + ": heads");
     if (!paths.is_object()) throw InputError(mfile + ": heads: modules: expected an object");
     for (auto it = paths.begin(); it != paths.end(); ++it) {
       if (!it.value().is_string()) throw InputError(mfile + ": heads: modules: " + it.key() + ": expected a module path");
       const std::string path = it.value().get<std::string>();
-      heads_.emplace(it.key(), checkHead(submodule(path, "proposal head of " + it.key()), file_ + ": " + path));
+      heads_.emplace(it.key(), checkHead(path, "proposal head of " + it.key()));
     }
   }
 }
@@ -315,6 +313,8 @@ const WordModule& Lexicon::word(const std::string& word, int arity) const {
   if (it == words_.end())
     throw InputError(folder + "/manifest.json: lexicon: no module for '" + word + "' with " + std::to_string(arity) +
                      " argument(s)");
+  const std::lock_guard<std::mutex> lock(words_mutex_);  // (guides on other threads may share the lexicon)
+  if (it->second.pending) build(it->second);
   return it->second;
 }
 
@@ -334,9 +334,9 @@ WordModule Lexicon::loadWord(const WordEntry& e) const {
   expectShape(in_w, {a * (1 + arity), c, 1, 1}, w.file, "inputs.weight");
   w.inputs_bias = attrTensor(w.module, "inputs", "bias", w.file).unsqueeze(1);
   expectShape(w.inputs_bias, {a * (1 + arity), 1}, w.file, "inputs.bias");
-  const at::Tensor hw = attrTensor(w.module, "from_hidden", "weight", w.file).contiguous();
-  expectShape(hw, {a, h}, w.file, "from_hidden.weight");
-  w.from_hidden = kernels::Affine(hw.data_ptr<float>(), nullptr, a, h);
+  WordModule::Pending p;  // the weights checked here; the loops' layouts are made at the word's first use
+  p.from_hidden = attrTensor(w.module, "from_hidden", "weight", w.file).contiguous();
+  expectShape(p.from_hidden, {a, h}, w.file, "from_hidden.weight");
   w.hidden_bias = attrTensor(w.module, "from_hidden", "bias", w.file).unsqueeze(1);
   expectShape(w.hidden_bias, {a, 1}, w.file, "from_hidden.bias");
   {
@@ -350,22 +350,32 @@ WordModule Lexicon::loadWord(const WordEntry& e) const {
     at::Tensor f = w.inputs_bias.slice(0, 0, a) + w.hidden_bias;
     for (int i = 0; i < arity; ++i) f = f + w.inputs_bias.slice(0, a * (i + 1), a * (i + 2));
     pb.slice(0, 0, a).copy_(f.view({a}));
-    w.project = kernels::Affine(pw.data_ptr<float>(), pb.data_ptr<float>(), a * (1 + arity), c);
+    p.project_w = pw;
+    p.project_b = pb;
   }
-  const at::Tensor out = attrTensor(w.module, "out", "weight", w.file).contiguous();
-  expectShape(out, {1, a, 1, 1}, w.file, "out.weight");
-  w.out_weight.assign(out.data_ptr<float>(), out.data_ptr<float>() + a);
-  const at::Tensor w_ih = attrTensor(w.module, "cell", "weight_ih", w.file).contiguous();
-  expectShape(w_ih, {3 * h, c + robot_inputs_}, w.file, "cell.weight_ih");
-  const at::Tensor w_hh = attrTensor(w.module, "cell", "weight_hh", w.file).contiguous();
-  expectShape(w_hh, {3 * h, h}, w.file, "cell.weight_hh");
-  const at::Tensor b_ih = attrTensor(w.module, "cell", "bias_ih", w.file).contiguous();
-  expectShape(b_ih, {3 * h}, w.file, "cell.bias_ih");
-  const at::Tensor b_hh = attrTensor(w.module, "cell", "bias_hh", w.file).contiguous();
-  expectShape(b_hh, {3 * h}, w.file, "cell.bias_hh");
-  w.gru_ih = kernels::Affine(w_ih.data_ptr<float>(), b_ih.data_ptr<float>(), 3 * h, c + robot_inputs_);
-  w.gru_hh = kernels::Affine(w_hh.data_ptr<float>(), b_hh.data_ptr<float>(), 3 * h, h);
+  p.out = attrTensor(w.module, "out", "weight", w.file).contiguous();
+  expectShape(p.out, {1, a, 1, 1}, w.file, "out.weight");
+  p.w_ih = attrTensor(w.module, "cell", "weight_ih", w.file).contiguous();
+  expectShape(p.w_ih, {3 * h, c + robot_inputs_}, w.file, "cell.weight_ih");
+  p.w_hh = attrTensor(w.module, "cell", "weight_hh", w.file).contiguous();
+  expectShape(p.w_hh, {3 * h, h}, w.file, "cell.weight_hh");
+  p.b_ih = attrTensor(w.module, "cell", "bias_ih", w.file).contiguous();
+  expectShape(p.b_ih, {3 * h}, w.file, "cell.bias_ih");
+  p.b_hh = attrTensor(w.module, "cell", "bias_hh", w.file).contiguous();
+  expectShape(p.b_hh, {3 * h}, w.file, "cell.bias_hh");
+  w.pending = std::move(p);
   return w;
+}
+
+void Lexicon::build(WordModule& w) const {
+  const WordModule::Pending& p = *w.pending;
+  const int a = attention, h = hidden, c = scene_channels, rows = a * (1 + w.arity);
+  w.project = kernels::Affine(p.project_w.data_ptr<float>(), p.project_b.data_ptr<float>(), rows, c);
+  w.from_hidden = kernels::Affine(p.from_hidden.data_ptr<float>(), nullptr, a, h);
+  w.out_weight.assign(p.out.data_ptr<float>(), p.out.data_ptr<float>() + a);
+  w.gru_ih = kernels::Affine(p.w_ih.data_ptr<float>(), p.b_ih.data_ptr<float>(), 3 * h, c + robot_inputs_);
+  w.gru_hh = kernels::Affine(p.w_hh.data_ptr<float>(), p.b_hh.data_ptr<float>(), 3 * h, h);
+  w.pending.reset();
 }
 
 const HeadLayers& Lexicon::head(const std::string& word) const {

@@ -2,11 +2,14 @@
 // each module a submodule the manifest names by its path), loaded through libtorch once and
 // checked against their manifest, so that a planner runs the trained network
 // without Python. The modules are the training modules themselves (scripted, not traced); this
-// file only reads them and the parameters the per-node fast path needs.
+// file only reads them and the parameters the per-node fast path needs, and checks the loops that
+// run them against the answers the export stored (export_probes.h).
 #pragma once
 
 #include <map>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,7 +23,7 @@
 namespace langrrt {
 
 /// Format of `manifest.json` this build reads (python/langrrt/export.py: FORMAT_VERSION).
-constexpr int kExportFormatVersion = 4;
+constexpr int kExportFormatVersion = 5;
 
 /// How a new arrangement's scene features are computed: the scene CNN's own geometry (the
 /// manifest's "cnn_geometry", python/langrrt/models/cnn.py: GEOMETRY).
@@ -36,7 +39,8 @@ struct WordModule {
   std::string word;               ///< the lexicon word
   int arity = 0;                  ///< how many child maps it reads
   std::string file;               ///< its file and module path, for error messages
-  torch::jit::Module module;      ///< `project` runs once per arrangement
+  torch::jit::Module module;      ///< `project` runs once per arrangement ("crop" and "whole" CNNs;
+                                  ///< a "windows" CNN's export is read without its code)
   at::Tensor inputs_bias;         ///< (A(1+arity), 1): the input convolutions' biases (folded in)
   at::Tensor hidden_bias;         ///< (A, 1): the hidden term's bias (folded in)
   kernels::Affine project;        ///< SoftWord.fold(project(.)) of one cell's features: (A(1+arity), C), the
@@ -44,6 +48,13 @@ struct WordModule {
   kernels::Affine from_hidden;    ///< the hidden state's term in the attention, (A, H), its bias left out
   std::vector<float> out_weight;  ///< (A): the attention's output convolution
   kernels::Affine gru_ih, gru_hh;  ///< the GRU cell's input and hidden layers, with their biases
+  /// The weights as checked at load, until the layouts above are made from them at the word's
+  /// first use (Lexicon::word): a command uses a few of the lexicon's words, and transposing
+  /// every word's layers was a third of the export's load.
+  struct Pending {
+    at::Tensor project_w, project_b, from_hidden, out, w_ih, b_ih, w_hh, b_hh;
+  };
+  std::optional<Pending> pending;
 };
 
 /// A word module as the manifest lists it.
@@ -57,11 +68,13 @@ class Lexicon {
  public:
   /// Loads and checks the export in `folder`; throws InputError naming the file and what is wrong
   /// (missing or malformed manifest, another format version, a missing module, a module whose
-  /// arity or shapes disagree with the manifest).
+  /// arity or shapes disagree with the manifest, loops that do not give a module's stored answers
+  /// on its probe, a module whose code is not the code that gave them).
   explicit Lexicon(const std::string& folder);
 
   bool compositional() const { return compositional_; }
-  /// The module a word of the given arity runs (BoW: the word's one module); throws InputError.
+  /// The module a word of the given arity runs (BoW: the word's one module), its loops' layouts
+  /// made at its first use; throws InputError.
   const WordModule& word(const std::string& word, int arity) const;
   /// The proposal head's layers, run in ATen: the shared head's (compositional) or the word's (BoW).
   const HeadLayers& head(const std::string& word) const;
@@ -98,7 +111,10 @@ class Lexicon {
  private:
   bool compositional_ = true;                  ///< architecture: compositional or BoW
   std::string file_;                           ///< the export's one TorchScript file
-  torch::jit::Module root_;                    ///< its root module, which holds all the others
+  torch::jit::Module root_;                    ///< its root module, which holds all the others (a
+                                               ///< "windows" CNN's export: as readModuleTree reads it)
+  ExportProbes probes_;                        ///< the export's stored probes (probes.pt)
+  ExportCode code_;                            ///< the digests of the code that answered them
   /// The submodule at dotted `path` in root_, or InputError naming the file, `what` and the path.
   torch::jit::Module submodule(const std::string& path, const std::string& what) const;
   torch::jit::Module cnn_;                     ///< the shared CNN
@@ -106,7 +122,10 @@ class Lexicon {
   WindowLayers window_layers_;                 ///< a "windows" CNN's per-window layers
   FoveaLayers fovea_;                          ///< the fovea's CNN (where hasFovea())
   WordModule loadWord(const WordEntry& entry) const;
-  std::map<std::string, WordModule> words_;    ///< by "word/arity" (BoW: by word)
+  /// A word's loops' layouts made from its pending weights.
+  void build(WordModule& w) const;
+  mutable std::map<std::string, WordModule> words_;  ///< by "word/arity" (BoW: by word)
+  mutable std::mutex words_mutex_;                   ///< held while a word's layouts are made
   int robot_inputs_ = 0;                       ///< the GRUs' robot-frame inputs beside the features
   HeadLayers head_;                            ///< compositional head
   std::map<std::string, HeadLayers> heads_;    ///< BoW heads by word

@@ -107,10 +107,16 @@ def test_bench_json_prints_every_figure():
             x = sc[planner]
             assert len(x["ms_per_node"]) == len(x["peak_mb"]) == len(sc["nodes"]), planner
             assert min(x["ms_per_node"]) > 0 and min(x["peak_mb"]) > 10 and x["startup_s"] > 0, planner
+            # the start-up beside libtorch's own initialisation (--help, the same run), and what is left the project's
+            assert x["libtorch_startup_s"] > 0, planner
+            assert x["own_startup_s"] == pytest.approx(x["startup_s"] - x["libtorch_startup_s"], abs=2e-4), planner
         assert sc["model"]["ms_per_node"][0] > sc["rrt"]["ms_per_node"][0]  # the network costs something
         from langrrt.evaluation.bench import format_bench
 
-        assert "start-up to the first node" in format_bench(res)
+        text = format_bench(res)
+        assert "start-up to the first node" in text and "libtorch's initialisation (langrrt-plan --help)" in text
+        own = sc["model"]["own_startup_s"]
+        assert f"{sc['model']['libtorch_startup_s']:.3f} + {own:.3f} s" in text
 
 
 def test_demo_plans_a_bundled_episode(tmp_path):

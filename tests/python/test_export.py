@@ -12,7 +12,8 @@ import torch
 import langrrt
 import langrrt.models.export as export
 from langrrt.models.loading import load_model
-from langrrt.models.export import FORMAT_VERSION, LEXICON_FILE, export_model, load_export, load_script, submodule
+from langrrt.models.export import (FORMAT_VERSION, LEXICON_FILE, PROBES_FILE, code_block, code_digests, export_model,
+                                   load_export, load_script, submodule)
 
 DEFAULT = Path(__file__).resolve().parents[2] / "export" / "default"
 
@@ -31,7 +32,8 @@ def test_the_manifest_describes_the_lexicon_and_the_view(exported):
     assert manifest["grid"] == 32 and manifest["hidden"] == 64 and manifest["torch_version"] == torch.__version__
     words = {(e["word"], e["arity"]) for e in manifest["lexicon"]}
     assert {("grab", 1), ("ball", 0), ("push", 2), ("on_the_left_of", 2)} <= words
-    assert manifest["file"] == LEXICON_FILE and sorted(p.name for p in out.iterdir()) == [LEXICON_FILE, "manifest.json"]
+    assert manifest["file"] == LEXICON_FILE and manifest["probes"]["file"] == PROBES_FILE
+    assert sorted(p.name for p in out.iterdir()) == sorted([LEXICON_FILE, "manifest.json", PROBES_FILE])
     root = load_script(out / LEXICON_FILE)  # every module the manifest names is in the one file
     for path in [e["module"] for e in manifest["lexicon"]] + [manifest["cnn_module"], manifest["heads"]["module"]]:
         assert isinstance(submodule(root, path), torch.jit.ScriptModule), path
@@ -70,6 +72,36 @@ def test_every_exported_module_computes_what_the_trained_one_does(exported):
         assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(head(*args), net.head(*args)))
 
 
+def test_the_stored_probes_are_the_trained_modules_answers_and_the_digests_follow_the_code(exported):
+    # What the C++ lexicon checks its loops against at load, in place of running the scripted
+    # methods: the answers of the very modules that were trained, on the inputs stored beside them.
+    out, manifest = exported
+    net = load_model(DEFAULT).eval()
+    probes = torch.load(out / PROBES_FILE)
+    assert set(probes) == {"cnn:window_cells", "cnn:mix_cells", "fovea:forward", "head:forward", "head:peak"}
+    trained = {"cnn": net.cnn, "fovea": net.fovea, "head": net.head}
+    with torch.no_grad():
+        for key, probe in probes.items():
+            path, method = key.split(":")
+            answer = getattr(trained[path], method)(*probe["inputs"])
+            if isinstance(answer, tuple):
+                answer = torch.cat([t.reshape(-1) for t in answer])
+            assert torch.allclose(answer, probe["output"], atol=1e-5), key
+    # The digests: of the code each probed module's classes are written in (its submodules' too)
+    # and of the archive's functions; a block of another module's code is not among them.
+    code = manifest["probes"]["code"]
+    assert set(code) == {"cnn", "fovea", "head"}
+    classes = {path: {header for _, header in e["blocks"] if header.startswith("class ")} for path, e in code.items()}
+    assert "class CentroidHead(Module):" in classes["head"] and "class FoveaCNN(Module):" in classes["fovea"]
+    assert "class FoveaCNN(Module):" not in classes["cnn"] and "class SparseDetectorCNN(Module):" in classes["cnn"]
+    root = load_script(out / LEXICON_FILE)
+    assert code_digests(out / LEXICON_FILE, root, sorted(code)) == code  # the same again from the same file
+    text = b"class A(Module):\n  x : int\n\n  def f(self):\n    pass\ndef g(y: int,\n    z: int) -> int:\n  return y\n"
+    assert code_block(text, "class A(Module):") == b"class A(Module):\n  x : int\n\n  def f(self):\n    pass\n"
+    assert code_block(text, "def g(y: int,") == b"def g(y: int,\n    z: int) -> int:\n  return y\n"
+    assert code_block(text, "class B(Module):") is None and code_block(text, "") == text
+
+
 def test_a_failed_export_leaves_nothing_and_the_old_export_stands(exported, tmp_path, monkeypatch):
     out = tmp_path / "x"
     export_model(DEFAULT, out)
@@ -99,6 +131,9 @@ def test_bad_exports_and_models_are_named(exported, tmp_path):
         load_export(bad)
     (bad / "manifest.json").write_text(json.dumps({"format_version": FORMAT_VERSION, "file": LEXICON_FILE}))
     with pytest.raises(langrrt.InputError, match=f"{LEXICON_FILE}: missing"):
+        load_export(bad)
+    (bad / LEXICON_FILE).write_text("")
+    with pytest.raises(langrrt.InputError, match=f"{PROBES_FILE}: missing"):
         load_export(bad)
     (bad / "manifest.json").write_text("{")
     with pytest.raises(langrrt.InputError, match="not JSON"):

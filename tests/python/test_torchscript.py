@@ -3,6 +3,7 @@ trees as the Python guide, the fast path chosen when an export is fresh, and bad
 episodes named in one line with exit status 2."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -310,6 +311,16 @@ def _edit_code(folder, source, old, new):
     edited.replace(path)
 
 
+def _edit_probe(key, change):
+    """The export's stored probe `key` ("head:forward") with its answer changed: the C++ loops,
+    checked against it at load, no longer give it."""
+    def edit(folder):
+        probes = torch.load(folder / "probes.pt")
+        probes[key]["output"] = change(probes[key]["output"])
+        torch.save(probes, folder / "probes.pt")
+    return edit
+
+
 def _first_word(m):  # (block/0: the test episode's command uses it)
     return m["lexicon"][0]
 
@@ -346,6 +357,21 @@ CASES = {
                                 "feature_norm: kind: expected none or layer, not 'batch'"),
     "a feature norm its CNN does not apply": (_manifest_edit(lambda m: m["feature_norm"].update(kind="layer")),
                                               "its mix_cells is not the 3x3 mix across cells this build runs"),
+    # What the loops are checked against: the scripted methods' answers that the export stored,
+    # and the digest of the code that gave them.
+    "a tampered stored probe of the head": (_edit_probe("head:forward", lambda t: t + 0.01),
+                                            "not the proposal head this build runs (a probe differs)"),
+    "a tampered stored probe of the window CNN": (_edit_probe("cnn:window_cells", lambda t: t * 1.01 + 0.01),
+                                                  "not the window CNN this build runs (a probe differs)"),
+    "a stored probe of another shape": (_edit_probe("fovea:forward", lambda t: t[:, :8]),
+                                        "not the fovea CNN this build runs (a probe differs)"),
+    "no stored probe of the head's peak": (lambda f: torch.save({k: v for k, v in torch.load(f / "probes.pt").items()
+                                                                 if k != "head:peak"}, f / "probes.pt"),
+                                           "no stored probe of its peak"),
+    "a code digest that is not the code's": (_manifest_edit(lambda m: m["probes"]["code"]["head"].update(sha256="0" * 64)),
+                                             "not the proposal head this build runs (its code is not the code"),
+    "missing probes": (lambda f: (f / "probes.pt").unlink(), "probes.pt: missing"),
+    "probes that are no probes": (lambda f: (f / "probes.pt").write_text("junk"), "probes.pt: not a probe file"),
 }
 
 
@@ -359,7 +385,7 @@ def test_a_bad_export_is_named_in_one_line_with_status_2_and_raises_from_python(
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], r.stderr
     assert str(folder) in lines[0]
     ep = json.loads(episode_file.read_text())
-    with pytest.raises(_core.InputError, match=message.split(":")[-1].strip()):
+    with pytest.raises(_core.InputError, match=re.escape(message.split(":")[-1].strip())):
         # (a word module is checked when a command first uses it: this one's does)
         _torch.TorchGuide(_torch.Lexicon(str(folder)), _core.World(ep["map"]), ep["tree"])
 

@@ -387,8 +387,9 @@ def bench_torchscript(quick: bool = False) -> dict:
 
 #: Tree sizes at which `bench_scaling` times a node and weighs the process (quick: the test's).
 SCALING_NODES, SCALING_NODES_QUICK = (500, 2000, 8000), (50, 200)
-#: One-node runs whose median is the start-up figure (quick: the test's).
-STARTUP_RUNS, STARTUP_RUNS_QUICK = 7, 3
+#: One-node runs whose median is the start-up figure (quick: the test's), each after a run of
+#: `langrrt-plan --help`, whose median is libtorch's own initialisation in the same minutes.
+STARTUP_RUNS, STARTUP_RUNS_QUICK = 9, 3
 #: Runs at each tree size whose median time a node is (quick: the test's): one 8,000-node plan on a
 #: shared host varied by a third from run to run.
 SCALING_RUNS, SCALING_RUNS_QUICK = 3, 1
@@ -420,11 +421,23 @@ def plan_process(exe: str, args: list[str]) -> tuple[dict, float, float]:
     return out, wall, float(out["peak_memory_mb"])
 
 
+def help_wall(exe: str) -> float:
+    """The wall seconds of `langrrt-plan --help`: the binary with nothing loaded, so libtorch's own
+    initialisation (its static initialisers, its operator registry) and the process's start and exit."""
+    import subprocess
+
+    t0 = time.perf_counter()
+    subprocess.run([exe, "--help"], capture_output=True, check=True)
+    return time.perf_counter() - t0
+
+
 def bench_scaling(quick: bool = False) -> dict:
     """langrrt-plan (C++, one thread) on one test episode at growing tree sizes, the shipped
     model's guide beside plain RRT and RRT+Oracle in the same run: milliseconds per node (the
     planner's own clock over the nodes, the median of SCALING_RUNS plans), the process's peak memory, and the start-up to the first
-    node (a one-node plan's wall time: loading, the episode, the guide's first scene features).
+    node (a one-node plan's wall time: loading, the episode, the guide's first scene features),
+    beside libtorch's own initialisation (`langrrt-plan --help`, interleaved with them) and what
+    the project adds to it (the difference of the two medians).
     Empty if langrrt-plan or the export is missing."""
     import json
 
@@ -453,10 +466,16 @@ def bench_scaling(quick: bool = False) -> dict:
                 per_node.append(round(times[len(times) // 2], 4))
                 memory.append(round(max(mb for _, _, mb in plans), 1))
             # The median of STARTUP_RUNS one-node runs: a process start on a shared host varies by a
-            # tenth of a second from run to run.
+            # tenth of a second from run to run; each beside a --help run, so that the two medians
+            # come from the same minutes.
             runs = STARTUP_RUNS_QUICK if quick else STARTUP_RUNS
-            starts = sorted(plan_process(exe, ["--episode", str(ep), "--nodes", "1", *how])[1] for _ in range(runs))
-            out[planner] = {"ms_per_node": per_node, "peak_mb": memory, "startup_s": round(starts[runs // 2], 4)}
+            helps, starts = [], []
+            for _ in range(runs):
+                helps.append(help_wall(exe))
+                starts.append(plan_process(exe, ["--episode", str(ep), "--nodes", "1", *how])[1])
+            start, libtorch = float(np.median(starts)), float(np.median(helps))
+            out[planner] = {"ms_per_node": per_node, "peak_mb": memory, "startup_s": round(start, 4),
+                            "libtorch_startup_s": round(libtorch, 4), "own_startup_s": round(start - libtorch, 4)}
     return out
 
 
@@ -525,10 +544,13 @@ def format_bench(r: dict) -> str:
         sc = r["scaling"]
         sizes = ", ".join(f"{n:,}" for n in sc["nodes"])
         lines.append(f"langrrt-plan at {sizes} nodes (test seed {sc['episode']['seed']} episode {sc['episode']['index']}, "
-                     "one thread): ms per node | peak MB | start-up to the first node")
+                     "one thread): ms per node | peak MB | start-up to the first node = libtorch's initialisation "
+                     "(langrrt-plan --help) + the project's own")
         for planner, label in (("model", "shipped model"), ("oracle", "RRT+Oracle"), ("rrt", "plain RRT")):
             x = sc[planner]
             growth = x["ms_per_node"][-1] / max(x["ms_per_node"][0], 1e-9)
             lines.append(f"  {label:<16} {' '.join(f'{v:.3f}' for v in x['ms_per_node'])} ms (x{growth:.2f} from the first) | "
-                         f"{' '.join(f'{v:.0f}' for v in x['peak_mb'])} MB | {x['startup_s']:.3f} s")
+                         f"{' '.join(f'{v:.0f}' for v in x['peak_mb'])} MB | {x['startup_s']:.3f} s = "
+                         f"{x['libtorch_startup_s']:.3f} + {x['own_startup_s']:.3f} s "
+                         f"(x{x['own_startup_s'] / max(x['libtorch_startup_s'], 1e-9):.2f} of libtorch's)")
     return "\n".join(lines)

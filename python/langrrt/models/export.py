@@ -17,6 +17,14 @@ each module class's code once rather than once per word (a per-module file costs
 `manifest.json` says how to put them together: the format version, the file, the architecture,
 the lexicon (word, arity, module), the observation (the scene view's size, scale and frame), the
 grid, the hidden and attention sizes, the move scale, the stop threshold, and the torch version.
+
+`probes.pt` holds what the modules whose arithmetic the C++ guide runs in its own loops (the
+"windows" CNN's window_cells and mix_cells, the fovea CNN, the heads) answer through their
+scripted methods on fixed inputs, asked of the lexicon.pt just written (`probe_answers`), and the
+manifest's `probes.code` the sha256 of the code that answered (`code_digests`): the C++ lexicon
+checks its loops against those answers when it loads the export, and refuses a lexicon.pt whose
+code is not that code, without compiling any TorchScript (compiling it was most of langrrt-plan's
+start-up).
 The export is written to a temporary folder beside `out` and renamed into place: a failed export
 leaves nothing half-written.
 """
@@ -29,6 +37,7 @@ import os
 import shutil
 import tempfile
 import warnings
+import zipfile
 from pathlib import Path
 
 import torch
@@ -37,10 +46,10 @@ from .. import _core
 from .basics import MOVE_SCALE
 from .cnn import FEATURE_NORM_EPS
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 
-#: The one TorchScript file of an export, and the submodule path of its CNN.
-LEXICON_FILE, CNN_MODULE = "lexicon.pt", "cnn"
+#: The one TorchScript file of an export, the submodule path of its CNN, and the file of its probes.
+LEXICON_FILE, CNN_MODULE, PROBES_FILE = "lexicon.pt", "cnn", "probes.pt"
 
 
 class _Exported(torch.nn.Module):
@@ -85,6 +94,110 @@ def load_script(path: str | os.PathLike):
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
         return torch.jit.load(str(path))
+
+
+def _ramp(n: int, scale: float) -> torch.Tensor:
+    """Fixed, unremarkable probe values (1, n): no two alike, of both signs."""
+    return torch.linspace(-scale, 1.3 * scale, n).view(1, n)
+
+
+def probe_answers(root, manifest: dict) -> dict:
+    """What each module whose arithmetic the C++ guide runs in its own loops answers through its
+    scripted method on fixed inputs, `root` being the lexicon.pt the export wrote, loaded back:
+    {"MODULE:METHOD": {"inputs": [...], "output": float32}} (a tuple's parts flattened and
+    concatenated), what probes.pt holds. The windows CNN's window_cells on windows of varied bytes,
+    one of each border class, and its mix_cells on cells of both signs scattered over a 6x6 grid
+    (every corner, edge and inside neighbourhood); the fovea CNN on an image of varied bytes; each
+    head's forward and, where it reads the peak, its peak, on ramps."""
+    probes: dict = {}
+
+    def ask(path: str, method: str, *inputs) -> None:
+        with torch.no_grad():
+            out = getattr(submodule(root, path), method)(*inputs)
+        if isinstance(out, tuple):
+            out = torch.cat([t.reshape(-1) for t in out])
+        probes[f"{path}:{method}"] = {"inputs": list(inputs), "output": out.float().contiguous()}
+
+    geometry = manifest["cnn_geometry"]
+    if geometry["kind"] == "windows":
+        side = int(geometry["cell_px"]) + 2 * int(geometry["halo_px"])
+        windows = torch.arange(9 * 3 * side * side).mul(29).remainder(251).to(torch.uint8).view(9, 3, side, side)
+        ask(CNN_MODULE, "window_cells", windows, torch.arange(9))
+        cin = submodule(root, CNN_MODULE).mix.weight.shape[1]
+        ask(CNN_MODULE, "mix_cells", torch.linspace(-1.0, 1.7, 5 * cin).view(5, cin),
+            torch.arange(36).mul(7).remainder(5).view(1, 6, 6))
+    if "fovea" in manifest:
+        size = int(manifest["fovea"]["size"])
+        ask(manifest["fovea"]["module"], "forward",
+            torch.arange(size * size * 3).mul(37).remainder(256).to(torch.uint8).view(1, size, size, 3))
+    heads = manifest["heads"]
+    for path in [heads["module"]] if "module" in heads else list(heads["modules"].values()):
+        head = submodule(root, path)
+        fovea, peak = int(head.fovea), bool(head.reads_peak)
+        hidden = head.linear.weight.shape[1] - 6 - fovea - (4 if peak else 0)
+        ask(path, "forward", _ramp(hidden, 0.7), _ramp(2, 1.5), _ramp(2, 0.4), _ramp(fovea, 0.9) if fovea else None,
+            _ramp(2, 2.1) if peak else None)
+        if peak:
+            ask(path, "peak", torch.log_softmax(_ramp(16, 3.0), 1), _ramp(32, 4.0).view(16, 2))
+    return probes
+
+
+def _top_level(data: bytes) -> list[str]:
+    """The lines of TorchScript code `data` that start in the first column (a class, a function)."""
+    return [line.decode() for line in data.split(b"\n") if line and not line.startswith(b" ")]
+
+
+def code_block(data: bytes, header: str) -> bytes | None:
+    """The block of code `data` that the line `header` opens: that line and every line after it
+    up to the next one that starts in the first column (cpp/torchscript/export_probes.cpp:
+    codeBlock, the same rule); an empty header, the whole of `data`; None where no line is it."""
+    if not header:
+        return data
+    want, n, pos = header.encode(), len(data), 0
+
+    def line_end(p: int) -> int:
+        e = data.find(b"\n", p)
+        return n if e < 0 else e
+
+    while pos < n:
+        end = line_end(pos)
+        nxt = min(end + 1, n)
+        if data[pos:end] == want:
+            stop = nxt
+            while stop < n and data[stop:stop + 1] in (b" ", b"\n"):
+                stop = min(line_end(stop) + 1, n)
+            return data[pos:stop]
+        pos = nxt
+    return None
+
+
+def code_digests(archive: Path, root, paths: list[str]) -> dict:
+    """For each module path, the blocks of lexicon.pt's code that its probed methods may run and
+    their sha256 (the manifest's probes.code): the classes of the module and of its submodules,
+    every function of the archive (any class may call one) and its constants. Each block is
+    hashed as its record's name, a newline, its text and a NUL, in the order listed (the C++
+    lexicon hashes them again: cpp/torchscript/export_probes.cpp, ExportCode::same)."""
+    with zipfile.ZipFile(archive) as z:  # records named as libtorch's reader names them, without the archive's folder
+        records = {name.split("/", 1)[1]: z.read(name) for name in z.namelist()
+                   if name.split("/", 1)[1].startswith("code/") and name.endswith(".py")
+                   or name.split("/", 1)[1] == "constants.pkl"}
+    functions = [[rec, line] for rec in sorted(r for r in records if r.endswith(".py"))
+                 for line in _top_level(records[rec]) if not line.startswith("class ")]
+    out = {}
+    for path in paths:
+        blocks = []
+        for qualified in sorted({m._c._type().qualified_name() for m in submodule(root, path).modules()}):
+            qualifier, name = qualified.rsplit(".", 1)
+            rec = "code/" + qualifier.replace(".", "/") + ".py"
+            blocks.append([rec, next(line for line in _top_level(records[rec]) if line.startswith(f"class {name}("))])
+        blocks += functions + [["constants.pkl", ""]]
+        digest = hashlib.sha256()
+        for rec, header in blocks:
+            block = code_block(records[rec], header)
+            assert block is not None, (rec, header)
+            digest.update(rec.encode() + b"\n" + block + b"\0")
+        out[path] = {"blocks": blocks, "sha256": digest.hexdigest()}
+    return out
 
 
 def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
@@ -166,6 +279,13 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
             "source_model": str(model),
             "source_sha256": model_digest(model),
         }
+        # The loops' references, asked of the file just written (what the C++ lexicon reads), and
+        # the digests of the code that answered them.
+        root = load_script(tmp / LEXICON_FILE)
+        probes = probe_answers(root, manifest)
+        torch.save(probes, tmp / PROBES_FILE)
+        paths = sorted({key.split(":")[0] for key in probes})
+        manifest["probes"] = {"file": PROBES_FILE, "code": code_digests(tmp / LEXICON_FILE, root, paths)}
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
         old = None
         if out.exists():
@@ -229,8 +349,11 @@ def load_export(folder: str | os.PathLike) -> dict:
         raise _core.InputError(f"{path}: format_version {manifest.get('format_version')!r}, expected {FORMAT_VERSION}")
     if not (folder / LEXICON_FILE).exists():
         raise _core.InputError(f"{folder / LEXICON_FILE}: missing (the export's modules)")
+    if not (folder / PROBES_FILE).exists():
+        raise _core.InputError(f"{folder / PROBES_FILE}: missing (the export's probes)")
     return manifest
 
 
-__all__ = ["CNN_MODULE", "FORMAT_VERSION", "LEXICON_FILE", "export_dir", "export_model", "fresh_export", "load_export",
-           "load_script", "model_digest", "save_script", "submodule"]
+__all__ = ["CNN_MODULE", "FORMAT_VERSION", "LEXICON_FILE", "PROBES_FILE", "code_block", "code_digests", "export_dir",
+           "export_model", "fresh_export", "load_export", "load_script", "model_digest", "probe_answers", "save_script",
+           "submodule"]
