@@ -126,7 +126,7 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500, 
             print(_summary(f"ours (the compositional network as guide, {ours.guide} guide)", ours))
             plans.append((f"Ours ({ours.guide} guide)", ours))
             _standalone(ep, model, nodes, Path(out))
-            _contrast(seed, index, nodes, model, ours.success, Path(out))
+            _contrast(seed, index, nodes, model, bool(ours.success), Path(out))
         figure(world, ep, plans, out)
         drawn = ", then ".join(name for name, _ in plans)
         print(f"wrote {out}" + (f" ({made} made for it)" if made else "") + f": {len(plans)} panel{'s' if len(plans) > 1 else ''}, {drawn}: each its search tree and "
