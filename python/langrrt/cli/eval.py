@@ -22,10 +22,16 @@ def add_parser(sub) -> None:
     ev.add_argument("--all", action="store_true",
                     help="every experiment and planner: JSON under --results; the figures, and the tables between their "
                          "markers in experiments.md, under --docs (what make tables runs)")
+    ev.add_argument("--equal-time", action="store_true",
+                    help="the experiment at equal time: per column, Ours (the shipped model) at the node budget, the "
+                         "median of its planning seconds S, then every planner with S seconds (and at 1/4, 1/2, 2 and "
+                         "4 times S for the figure) on the same episodes; the table between its markers in "
+                         "experiments.md and the figure NAME-equal-time.png, under --docs")
     ev.add_argument("--results", help="keep each episode's outcome in this folder as it finishes, and resume from it "
                                       "(default with --all: out/eval)")
-    ev.add_argument("--docs", default=str(DOCS), help="with --all: where the figures and experiments.md's tables go "
-                                                    "(default: the repository's docs/, from any working directory)")
+    ev.add_argument("--docs", default=str(DOCS), help="with --all or --equal-time: where the figures and "
+                                                    "experiments.md's tables go (default: the repository's docs/, "
+                                                    "from any working directory)")
     ev.add_argument("--planners", default=",".join(TABLE_PLANNERS),
                     help=f"planners separated by commas, any of {', '.join(PLANNERS)} (default: the paper's tables')")
     ev.add_argument("--nodes", type=positive, help="planner budget (default: the experiment's, " +
@@ -66,6 +72,8 @@ def run(args) -> int:
     for flag, path in (("--plot", args.plot), ("--budget-plot", args.budget_plot), ("--ompl-log", args.ompl_log)):
         output_file(path, flag)
     models = {p: args.model for p in ("ours", "rnn") if args.model} | ({"bow": args.bow_model} if args.bow_model else {})
+    if args.equal_time:
+        return _equal_time(args, planners, models)
     if args.all:
         if args.budgets or args.plot or args.budget_plot or args.ompl_log or args.seconds:
             raise UsageError("--all: runs every experiment (or the one --experiment names) with every planner and "
@@ -96,4 +104,27 @@ def run(args) -> int:
     if args.budget_plot:
         budget_plot(res, args.budget_plot)
     print(json.dumps(res) if args.json else format_table(res))
+    return 0
+
+
+def _equal_time(args, planners: list[str], models: dict) -> int:
+    """langrrt eval --equal-time: the table and figure at equal time (evaluation/equal_time.py)."""
+    from ..evaluation.equal_time import format_equal_time, run_equal_time, write_equal_time
+
+    if args.all or args.budgets or args.seconds or args.plot or args.budget_plot or args.ompl_log:
+        raise UsageError("--equal-time: gives every planner the time Ours takes at the node budget, and draws its own "
+                         "figure (no --all, --budgets, --seconds, --plot, --budget-plot or --ompl-log)")
+    if not args.experiment:
+        raise UsageError("--equal-time: needs --experiment")
+    try:
+        res = run_equal_time(args.experiment, planners, args.count, args.seed, args.workers, models, args.nodes,
+                             progress=not args.json, results_dir=args.results, backend=args.backend,
+                             ray_address=args.ray_address)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    command = (f"langrrt eval --experiment {args.experiment} --equal-time --count {args.count} --seed {args.seed} "
+               f"--workers {args.workers}" + (f" --nodes {args.nodes}" if args.nodes else ""))
+    figure, doc = write_equal_time(res, args.docs, command)
+    res.update(figure=str(figure), document=str(doc))
+    print(json.dumps(res) if args.json else format_equal_time(res) + f"\nwrote {figure} and the table in {doc}")
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -175,7 +176,8 @@ def summarise_column(runs: list[dict], planners: list[str]) -> dict:
 def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int, seed: int, workers: int = 1,
              models: dict | None = None, progress: bool = True, budgets: list[int] | None = None,
              results_dir: str | Path | None = None, backend: str = "local", ray_address: str | None = None,
-             ompl_log: str | Path | None = None, seconds: float | None = None) -> dict:
+             ompl_log: str | Path | None = None, seconds: float | None = None, columns: list[str] | None = None,
+             keep_runs: bool = False) -> dict:
     """Every planner on the same `count` episodes per column. With `budgets`, each plan runs once
     at the largest and the success it would have had at every budget is recorded as well
     (`budget_curve` per column), the table's budget among them. With `results_dir`, each
@@ -184,7 +186,11 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
     `backend`: where the episodes run (langrrt.parallel: "local", `workers` processes, or "ray");
     the result is the same. `ompl_log`: also write the runs as OMPL benchmark logs (ompl_log.py).
     `seconds`: a time budget for every plan beside the node budget, whichever comes first (each
-    run records which, and each entry the share of runs the time ended: `stopped_by_seconds`)."""
+    run records which, and each entry the share of runs the time ended, `stopped_by_seconds`, and
+    the median nodes grown, `median_nodes`). `columns`: only these of the experiment's columns.
+    `keep_runs`: the result also holds every episode's outcome, by column (`runs`: the planning
+    seconds of each plan among them, which the summary leaves out: it is the same bytes on any
+    machine)."""
     import time
 
     from tqdm import tqdm
@@ -198,6 +204,10 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
         if p not in PLANNERS:
             raise ValueError(f"planners: unknown planner {p!r} (expected {', '.join(PLANNERS)})")
     spec = EXPERIMENTS[experiment]
+    names = list(cast(dict, spec["columns"]))
+    unknown = [c for c in columns or [] if c not in names]
+    if unknown:
+        raise ValueError(f"columns: {experiment} has no column {unknown[0]!r} (expected {', '.join(names)})")
     nodes = nodes or spec["nodes"]
     models = models or {}
     budgets = sorted(set(budgets) | {nodes}) if budgets else []
@@ -230,7 +240,10 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
         folder.mkdir(parents=True, exist_ok=True)
         write_atomic(folder / "setting.json", (setting + "\n").encode())
     results = {p: {} for p in planners}
+    kept: dict = {}
     for column, split in spec["columns"].items():
+        if columns is not None and column not in columns:
+            continue
         runs: list[dict | None] = [None] * count
         todo = []
         for i in range(count):
@@ -257,9 +270,12 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
             text = column_log(experiment, column, split, runs, {p: NAMES[p] for p in planners}, nodes, seed,
                               EVAL_PLAN_SEED, column_started, time.time() - column_started, seconds)
             write_atomic(column_log_path(ompl_log, column, list(spec["columns"])), text.encode())
+        if keep_runs:
+            kept[column] = runs
         for p, entry in summarise_column(runs, planners).items():
             if seconds is not None:
                 entry["stopped_by_seconds"] = round(sum(r[p].get("stopped_by") == "seconds" for r in runs) / len(runs), 3)
+                entry["median_nodes"] = float(np.median([r[p].get("nodes", 0) for r in runs]))
             if budgets:
                 entry["budget_curve"] = {"budgets": budgets, "success_rate": [
                     round(sum(r[p]["success_at"][k] for r in runs) / len(runs), 3) for k in range(len(budgets))]}
@@ -284,6 +300,8 @@ def run_eval(experiment: str, planners: list[str], nodes: int | None, count: int
         out["parse"] = parse_stats
     if folder is not None:
         out["results_dir"] = str(folder)
+    if keep_runs:
+        out["runs"] = kept
     return out
 
 
