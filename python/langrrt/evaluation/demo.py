@@ -84,13 +84,18 @@ def _standalone(ep: dict, model: str, nodes: int, out: Path) -> None:
     print(f"langrrt-plan (C++ and libtorch, no Python): {line[0] if line else 'exit ' + str(r.returncode)}")
 
 
+def _moves_something(ep: dict) -> bool:
+    """Whether the episode's (first) verb is one of MOVING."""
+    return ep["tree"].split()[0].strip("(") in MOVING
+
+
 def _contrast(seed: int, after: int, nodes: int, model: str, succeeded: bool, out: Path) -> None:
     """The first episode after `after` (of the demo's kind) where Ours's verdict is not
     `succeeded`, planned and drawn into OUT-other.png, and said; or a line saying none was found."""
     want = "fails" if succeeded else "succeeds"
     for index in range(after + 1, after + 1 + CONTRAST_TRIES):
         ep = generate_episode("test-2", seed, index)
-        if ep["tree"].split()[0].strip("(") not in MOVING:
+        if not _moves_something(ep):
             continue
         world = _core.World(ep["map"])
         r = plan(ep, "ours", nodes=nodes, seed=0, world=world, model=model)
@@ -106,7 +111,7 @@ def run_demo(out: str | Path = "out/demo.png", seed: int = 0, nodes: int = 500, 
     """Plans and draws the demo's episode into `out`; `made`: the folder made for it (said)."""
     for index in range(200):
         ep = generate_episode("test-2", seed, index)
-        if ep["tree"].split()[0].strip("(") not in MOVING:
+        if not _moves_something(ep):
             continue
         world = _core.World(ep["map"])
         oracle = plan(ep, "oracle", nodes=nodes, seed=0, world=world)
