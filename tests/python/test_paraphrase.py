@@ -23,7 +23,7 @@ def test_rewordings_differ_from_the_generators_text_and_mostly_parse_back():
     got = [reworded(t, 41, i) for i, t in enumerate(trees)]
     exact = np.mean([g["exact"] for g in got])
     alike = np.mean([g["equivalent"] for g in got])
-    assert 0.6 <= exact <= alike < 1.0  # most parse back; some do not (the experiment measures it)
+    assert 0.6 <= exact <= alike and alike >= 0.95  # most parse back to the true tree, nearly all to one alike
     assert got == [reworded(t, 41, i) for i, t in enumerate(trees)]  # seeded: the same rewording every run
     seq = paraphrase(parse_sexpr("(seq (grab ball) (leave cart))"), np.random.default_rng(0))
     assert len(seq.split()) >= 4

@@ -110,6 +110,10 @@ def _candidates(wn) -> dict[str, set[str]]:
     for lemma in list(out["color"]):  # adjectives sharing a synset with a colour noun (golden, gold)
         for s in wn.synsets(lemma, "a") + wn.synsets(lemma, "s"):
             out["color"].update(s.lemma_names())
+    for lemma in [n for s in colours for n in s.lemma_names()]:  # colour clusters' heads (dark: black.s.06)
+        for s in wn.synsets(lemma, "s"):
+            for head in s.similar_tos():
+                out["color"].update(head.lemma_names())
     # Words that share a synset with a lexicon word (similarity.shared_senses decides what counts).
     for cls, pos in (("verb", ("v",)), ("noun", ("n",)), ("color", ("n", "a", "s")), ("size", ("a", "s"))):
         for lex in lexicon.CLASSES[cls]:

@@ -128,16 +128,22 @@ def _colour_senses(word: str):
     """(sense, rank) of the word's noun senses that are colours; for a word with none, the colour
     senses of the synonyms in its adjective senses about colour (golden is in aureate.s.02 "the
     color of gold" with gold, whose gold.n.03 is a yellow), ranked by the adjective sense they came
-    through. Only senses whose gloss speaks of colour: "dark" is in black.s.03, but that is "evil"."""
+    through. Only senses whose gloss speaks of colour: "dark" is in black.s.03, but that is "evil".
+    A word that is a colour adjective (a sense whose gloss speaks of colour: dark.a.02 "(used of
+    color) having a dark hue") is also read through its adjective clusters, as sizes are: the
+    satellites of its head senses (dark.a.01 holds black.s.06 "extremely dark")."""
     wn = wordnet()
     own = _colour_nouns(word)
     if own:
         return [(s, rank) for rank, s in enumerate(own)]
     out, seen = [], set()
-    for rank, adj in enumerate(wn.synsets(word, "a") + wn.synsets(word, "s")):
-        if not re.search(r"\bcolou?r", adj.definition()):
-            continue
-        for lemma in adj.lemma_names():
+    adjectives = wn.synsets(word, "a") + wn.synsets(word, "s")
+    colour_word = any(_speaks_of_colour(adj) for adj in adjectives)
+    for rank, adj in enumerate(adjectives):
+        names = list(adj.lemma_names()) if _speaks_of_colour(adj) else []
+        if colour_word and adj.pos() == "a":
+            names += [n for sat in adj.similar_tos() for n in sat.lemma_names()]
+        for lemma in names:
             if lemma == word:
                 continue
             for s in _colour_nouns(lemma):
