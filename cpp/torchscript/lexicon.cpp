@@ -174,6 +174,22 @@ Lexicon::Lexicon(const std::string& dir) : folder(dir) {
   } else if (norm_kind != "none") {
     throw InputError(nfile + ": kind: expected none or layer, not '" + norm_kind + "'");
   }
+  const Json rel = field<Json>(m, "relation", mfile);
+  const std::string rfile = mfile + ": relation";
+  relation = field<std::string>(rel, "kind", rfile);
+  if (relation != "none" && relation != "centroid" && relation != "peak" && relation != "centroid-near")
+    throw InputError(rfile + ": kind: expected none, centroid, peak or centroid-near, not '" + relation + "'");
+  if (relation == "centroid-near") {
+    const auto rows = field<std::vector<std::vector<float>>>(rel, "near_kernel", rfile);
+    relation_near = static_cast<int>(rows.size());
+    relation_taps = rows.empty() ? 0 : static_cast<int>(rows[0].size());
+    if (relation_near < 1 || relation_taps < 1 || relation_taps % 2 == 0)
+      throw InputError(rfile + ": near_kernel: expected rows of an odd number of taps");
+    for (const auto& r : rows) {
+      if (static_cast<int>(r.size()) != relation_taps) throw InputError(rfile + ": near_kernel: rows of different lengths");
+      near_kernel.insert(near_kernel.end(), r.begin(), r.end());
+    }
+  }
   const Json obs = field<Json>(m, "observation", mfile);
   view_size = field<int>(obs, "size", mfile + ": observation");
   px_per_m = field<double>(obs, "px_per_m", mfile + ": observation");
@@ -363,6 +379,14 @@ WordModule Lexicon::loadWord(const WordEntry& e) const {
   expectShape(p.b_ih, {3 * h}, w.file, "cell.bias_ih");
   p.b_hh = attrTensor(w.module, "cell", "bias_hh", w.file).contiguous();
   expectShape(p.b_hh, {3 * h}, w.file, "cell.bias_hh");
+  if (relation != "none" && compositional_ && arity > 0) {  // RelationWord: what it reads of where each child attends
+    p.where = attrTensor(w.module, "where", "weight", w.file).contiguous();
+    expectShape(p.where, {a * arity, 3 + relation_near}, w.file, "where.weight (the manifest's relation)");
+    if (relation == "peak")
+      w.relation_temperature = std::exp(attrTensor(w.module, "", "log_temperature", w.file).item<float>());
+  } else if (w.module.hasattr("where")) {
+    throw InputError(w.file + ": reads relation inputs (where), the manifest's relation is none");
+  }
   w.pending = std::move(p);
   return w;
 }
@@ -375,6 +399,7 @@ void Lexicon::build(WordModule& w) const {
   w.out_weight.assign(p.out.data_ptr<float>(), p.out.data_ptr<float>() + a);
   w.gru_ih = kernels::Affine(p.w_ih.data_ptr<float>(), p.b_ih.data_ptr<float>(), 3 * h, c + robot_inputs_);
   w.gru_hh = kernels::Affine(p.w_hh.data_ptr<float>(), p.b_hh.data_ptr<float>(), 3 * h, h);
+  if (p.where.defined()) w.where.assign(p.where.data_ptr<float>(), p.where.data_ptr<float>() + p.where.numel());
   w.pending.reset();
 }
 

@@ -23,7 +23,7 @@
 namespace langrrt {
 
 /// Format of `manifest.json` this build reads (python/langrrt/export.py: FORMAT_VERSION).
-constexpr int kExportFormatVersion = 5;
+constexpr int kExportFormatVersion = 6;
 
 /// How a new arrangement's scene features are computed: the scene CNN's own geometry (the
 /// manifest's "cnn_geometry", python/langrrt/models/cnn.py: GEOMETRY).
@@ -48,11 +48,15 @@ struct WordModule {
   kernels::Affine from_hidden;    ///< the hidden state's term in the attention, (A, H), its bias left out
   std::vector<float> out_weight;  ///< (A): the attention's output convolution
   kernels::Affine gru_ih, gru_hh;  ///< the GRU cell's input and hidden layers, with their biases
+  /// A relation word's projection of what it reads of each child (models.word.RelationWord.where),
+  /// (A arity, 3 + near) row-major; empty for a word without relation inputs.
+  std::vector<float> where;
+  float relation_temperature = 1.0f;  ///< a "peak" relation's softmax temperature, exp(log_temperature)
   /// The weights as checked at load, until the layouts above are made from them at the word's
   /// first use (Lexicon::word): a command uses a few of the lexicon's words, and transposing
   /// every word's layers was a third of the export's load.
   struct Pending {
-    at::Tensor project_w, project_b, from_hidden, out, w_ih, b_ih, w_hh, b_hh;
+    at::Tensor project_w, project_b, from_hidden, out, w_ih, b_ih, w_hh, b_hh, where;
   };
   std::optional<Pending> pending;
 };
@@ -95,6 +99,12 @@ class Lexicon {
   /// that the CNN hands the words (models.cnn.normalised: in its scripted forward, and in the
   /// guide's mix of a "windows" CNN); 0, none.
   float feature_norm_eps = 0.0f;
+  /// The manifest's relation (models.word.RELATIONS): what a word with children reads of where
+  /// each child attends: "none", "centroid", "peak" or "centroid-near".
+  std::string relation = "none";
+  int relation_near = 0;           ///< nearness inputs per child ("centroid-near": the Gaussians)
+  int relation_taps = 0;           ///< each Gaussian's taps (the rows of near_kernel)
+  std::vector<float> near_kernel;  ///< (relation_near, relation_taps): models.word.near_kernel
   int view_size = 256;            ///< the scene view's pixels a side
   double px_per_m = 20.0;         ///< its scale
   int grid = 32;                  ///< the features are grid x grid

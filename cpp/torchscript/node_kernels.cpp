@@ -155,18 +155,23 @@ void expInPlace(float* x, int n) {
   for (; i < n; ++i) x[i] = expOf<float, int32_t>(x[i]);
 }
 
-void wordMap(const float* base, const float* hw, int attention, int cells, int arity, const float* const* kids,
-             const float* const* kid_maps, const float* first_kid_logmap, const float* out_w, float* logmap, float* map,
-             float* tmp) {
+void wordMap(const float* base, const float* extra, const float* hw, int attention, int cells, int arity,
+             const float* const* kids, const float* const* kid_maps, const float* first_kid_logmap, const float* out_w,
+             float* logmap, float* map, float* tmp) {
   // The logits are summed over the attention channels into `logmap`, one channel's row at a time
-  // (each row's pre-activation: the folded projection, the hidden term, each child's map times
-  // its projection, as attend_one adds them).
+  // (each row's pre-activation: the folded projection, the relation term, the hidden term, each
+  // child's map times its projection, as attend_one adds them).
   float* acc = logmap;
   const float scale = static_cast<float>(cells);  // a map's mean is 1/cells: the children's terms in units of it
   for (int c = 0; c < cells; ++c) acc[c] = 0.0f;
   for (int a = 0; a < attention; ++a) {
     const float h = hw[a], w = out_w[a];
     const float* row = base + static_cast<size_t>(a) * cells;
+    if (extra) {  // (base + relation term) + hidden, as RelationWord.attend_one adds them
+      const float* e = extra + static_cast<size_t>(a) * cells;
+      for (int c = 0; c < cells; ++c) tmp[c] = row[c] + e[c];
+      row = tmp;
+    }
     if (arity == 0) {
       for (int c = 0; c < cells; ++c) {
         const float t = row[c] + h;
@@ -200,6 +205,56 @@ void wordMap(const float* base, const float* hw, int attention, int cells, int a
   for (int c = 0; c < cells; ++c) {
     logmap[c] = acc[c] - shift;
     map[c] *= inv;
+  }
+}
+
+void relationInputs(const float* map, const float at[2], const float* px, const float* py, int grid, int near,
+                    const float* kernel, int taps, float* inputs, float* tmp) {
+  const int cells = grid * grid;
+  float* dx = inputs;
+  float* dy = inputs + cells;
+  float* len = inputs + 2 * static_cast<size_t>(cells);
+  for (int c = 0; c < cells; ++c) {
+    dx[c] = px[c] - at[0];
+    dy[c] = py[c] - at[1];
+    len[c] = std::sqrt(dx[c] * dx[c] + dy[c] * dy[c]);
+  }
+  const int r = (taps - 1) / 2;
+  for (int k = 0; k < near; ++k) {
+    const float* g = kernel + static_cast<size_t>(k) * taps;
+    float* out = inputs + static_cast<size_t>(3 + k) * cells;
+    // Along each row (the cell index's last coordinate), then along each column.
+    for (int i = 0; i < grid; ++i)
+      for (int j = 0; j < grid; ++j) {
+        float s = 0.0f;
+        for (int t = 0; t < taps; ++t) {
+          const int jj = j + t - r;
+          if (jj >= 0 && jj < grid) s += g[t] * map[i * grid + jj];
+        }
+        tmp[i * grid + j] = s;
+      }
+    for (int i = 0; i < grid; ++i)
+      for (int j = 0; j < grid; ++j) {
+        float s = 0.0f;
+        for (int t = 0; t < taps; ++t) {
+          const int ii = i + t - r;
+          if (ii >= 0 && ii < grid) s += g[t] * tmp[ii * grid + j];
+        }
+        out[i * grid + j] = s;
+      }
+    const float m = maxOf(out, cells), d = m > 1e-12f ? m : 1e-12f;  // (x / max(x).clamp_min(1e-12))
+    for (int c = 0; c < cells; ++c) out[c] = out[c] / d;
+  }
+}
+
+void addRelationTerm(const float* where, const float* inputs, int attention, int k, int cells, float* extra) {
+  for (int a = 0; a < attention; ++a) {
+    float* e = extra + static_cast<size_t>(a) * cells;
+    for (int q = 0; q < k; ++q) {
+      const float wq = where[static_cast<size_t>(a) * k + q];
+      const float* in = inputs + static_cast<size_t>(q) * cells;
+      for (int c = 0; c < cells; ++c) e[c] += wq * in[c];
+    }
   }
 }
 

@@ -36,12 +36,24 @@ void expInPlace(float* x, int n);
 float maxOf(const float* x, int n);
 
 /// One word's map at one node (models.word.SoftWord.attend_one): `base` (A, cells) its folded
-/// projection (biases in), `hw` (A) the hidden state's term, per child its projection (A, cells),
-/// its map (cells, probabilities) and (the first child's) log-map; `out_w` (A) the output layer.
-/// Writes the log-map and the map (cells each); `tmp` holds `cells` floats of scratch.
-void wordMap(const float* base, const float* hw, int attention, int cells, int arity, const float* const* kids,
-             const float* const* kid_maps, const float* first_kid_logmap, const float* out_w, float* logmap, float* map,
-             float* tmp);
+/// projection (biases in), `extra` (A, cells) a relation word's relation term (null: none), `hw`
+/// (A) the hidden state's term, per child its projection (A, cells), its map (cells,
+/// probabilities) and (the first child's) log-map; `out_w` (A) the output layer. Writes the
+/// log-map and the map (cells each); `tmp` holds `cells` floats of scratch.
+void wordMap(const float* base, const float* extra, const float* hw, int attention, int cells, int arity,
+             const float* const* kids, const float* const* kid_maps, const float* first_kid_logmap, const float* out_w,
+             float* logmap, float* map, float* tmp);
+
+/// What a relation word reads of one child (models.word.RelationWord.relation_inputs), on a
+/// grid x grid of cells whose places (px, py) are in units of the grid's half-width: the child's
+/// place `at` (its map's centroid, or a peak word's soft peak), then per cell the offset from it
+/// and its length, and for each of `near` Gaussians (rows of `kernel`, `taps` long, centred) the
+/// child's map blurred along the rows then the columns (zero outside the grid) over its maximum.
+/// Writes (3 + near, cells) into `inputs`; `tmp` holds 2 cells floats of scratch.
+void relationInputs(const float* map, const float at[2], const float* px, const float* py, int grid, int near,
+                    const float* kernel, int taps, float* inputs, float* tmp);
+/// extra (A, cells) += W inputs: `where` (A, k) one child's rows of the relation projection.
+void addRelationTerm(const float* where, const float* inputs, int attention, int k, int cells, float* extra);
 
 /// A GRU cell (torch.gru_cell): x (in), h (H) -> h_out (H); `gi`, `gh` hold 3H floats of scratch.
 void gruCell(const Affine& ih, const Affine& hh, const float* x, const float* h, float* h_out, float* gi, float* gh);

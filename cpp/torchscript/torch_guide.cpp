@@ -77,6 +77,13 @@ TorchGuide::TorchGuide(std::shared_ptr<Lexicon> lexicon, const World& world, con
     cell_xs_.push_back(offsets[c][0].item<float>());
     cell_ys_.push_back(offsets[c][1].item<float>());
   }
+  // RelationWord.places: the offsets over the largest |x| (in float, as the Python buffer is made).
+  float half = 0.0f;
+  for (float x : cell_xs_) half = std::max(half, std::abs(x));
+  for (int64_t c = 0; c < g2; ++c) {
+    places_x_.push_back(cell_xs_[c] / half);
+    places_y_.push_back(cell_ys_[c] / half);
+  }
   image_.resize(static_cast<size_t>(spec_.size) * spec_.size * 3);
   parent_image_.resize(image_.size());
   // How a new arrangement's features are computed: the CNN's own geometry (the manifest's).
@@ -349,7 +356,30 @@ void TorchGuide::forward(int clause, int row, const WorldState& s, const float* 
       kid_p[i] = f.kids[i].data_ptr<float>();
       kid_maps[i] = maps_.data() + static_cast<size_t>(kids[i]) * g2;
     }
-    kernels::wordMap(f.base.data_ptr<float>(), hw, A, g2, static_cast<int>(kids.size()), kid_p, kid_maps,
+    // A relation word's term: what it reads of where each child attends (RelationWord.where_term).
+    const float* extra = nullptr;
+    if (!m->where.empty()) {
+      const int k = 3 + lex_->relation_near;
+      extra_.assign(static_cast<size_t>(A) * g2, 0.0f);
+      rel_inputs_.resize(static_cast<size_t>(k) * g2);
+      rel_tmp_.resize(2 * static_cast<size_t>(g2));
+      for (size_t i = 0; i < kids.size(); ++i) {
+        float at[2];
+        if (lex_->relation == "peak") {
+          kernels::softArgmax(logmaps_.data() + static_cast<size_t>(kids[i]) * g2, m->relation_temperature,
+                              places_x_.data(), places_y_.data(), g2, rel_tmp_.data(), at);
+        } else {
+          at[0] = kernels::dot(kid_maps[i], places_x_.data(), g2);
+          at[1] = kernels::dot(kid_maps[i], places_y_.data(), g2);
+        }
+        kernels::relationInputs(kid_maps[i], at, places_x_.data(), places_y_.data(), lex_->grid, lex_->relation_near,
+                                lex_->near_kernel.data(), lex_->relation_taps, rel_inputs_.data(), rel_tmp_.data());
+        kernels::addRelationTerm(m->where.data() + static_cast<size_t>(A) * i * k, rel_inputs_.data(), A, k, g2,
+                                 extra_.data());
+      }
+      extra = extra_.data();
+    }
+    kernels::wordMap(f.base.data_ptr<float>(), extra, hw, A, g2, static_cast<int>(kids.size()), kid_p, kid_maps,
                      kids.empty() ? nullptr : logmaps_.data() + static_cast<size_t>(kids[0]) * g2, m->out_weight.data(),
                      logmaps_.data() + static_cast<size_t>(j) * g2, maps_.data() + static_cast<size_t>(j) * g2, tmp_.data());
   }

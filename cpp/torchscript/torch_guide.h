@@ -106,6 +106,7 @@ class TorchGuide : public Guide {
   SceneSpec spec_;                               ///< the scene view's size and scale
   float centre_x_ = 0, centre_y_ = 0;            ///< the view's centre in the world, float32
   std::vector<float> cell_xs_, cell_ys_;         ///< each cell's offset from the view's centre (m)
+  std::vector<float> places_x_, places_y_;       ///< the same in units of the grid's half-width (RelationWord.places)
   std::vector<Plan> plans_;                      ///< per clause
   std::unordered_map<std::string, int> rows_;    ///< arrangement (sceneKey) -> row in features_
   std::vector<at::Tensor> features_;             ///< per arrangement (C, G, G); undefined for a let-go row
@@ -157,6 +158,7 @@ class TorchGuide : public Guide {
   static constexpr int kMaxAttention = 256, kMaxArity = 8;  ///< the largest A and arity a word may have here
   std::vector<float> maps_, logmaps_;            ///< (words, G*G): a node's maps and log-maps
   std::vector<float> tmp_, x_, gi_, gh_;         ///< scratch: a map's row, a GRU's input and gates
+  std::vector<float> extra_, rel_inputs_, rel_tmp_;  ///< scratch: a relation word's term, one child's inputs, a blur
   std::vector<const float*> pool_rows_;          ///< what a map pools: the feature channels, the cells' places
   std::vector<float> pooled_;                    ///< scratch: their sums under a map
   std::vector<float> rels_;                      ///< scratch: (words, 2) where each map lies in the robot's frame

@@ -1,6 +1,8 @@
 """The proposal head's readouts of the root's map (models.head): the centroid, and the peak (the
 map's soft-argmax at a learned temperature) that the move's mean drives at."""
 
+import warnings
+
 import pytest
 import torch
 
@@ -61,3 +63,35 @@ def test_a_centroid_heads_file_holds_what_it_always_did():
     with pytest.raises(ValueError, match="head: expected one of"):
         CentroidHead(readout="argmax")
     assert HEADS == ("centroid", "peak")
+
+
+def test_a_gated_stop_starts_as_the_linear_one_and_can_slope_each_way_by_the_hidden_state():
+    from langrrt.models.head import STOP_RANK
+
+    torch.manual_seed(0)
+    linear, gated = CentroidHead(readout="peak"), CentroidHead(readout="peak", stop="gated")
+    gated.linear.load_state_dict(linear.linear.state_dict())
+    gated.log_temperature.data.copy_(linear.log_temperature.data)
+    h = torch.randn(2, HIDDEN)
+    near, far = torch.tensor([[0.3, 0.0]]), torch.tensor([[4.0, 0.0]])
+    prop = torch.zeros(1, 2)
+
+    def stop(head, hi, at):
+        return head(h[hi:hi + 1], at, prop, None, at)[3].item()
+
+    assert stop(gated, 0, near) == stop(linear, 0, near)  # the gates start at zero
+    # One read-out of the distance, its sign set by the hidden state: h0 ("approach") stops
+    # nearer, h1 ("leave") farther, which one shared slope cannot give both.
+    with torch.no_grad():
+        gated.linear.weight.zero_()
+        gated.stop_read.weight.zero_()
+        gated.stop_read.weight[0, 2] = 1.0  # the distance to the map's centroid
+        gated.stop_gate.weight.zero_()
+        gated.stop_gate.weight[0] = (h[1] - h[0]) / (h[1] - h[0]).norm() ** 2  # gate 0 at h0 -> -1/2 .. +1/2 at h1
+        gated.stop_gate.bias[0] = -(gated.stop_gate.weight[0] @ (h[0] + h[1]) / 2)
+    assert STOP_RANK >= 1
+    assert stop(gated, 0, near) > stop(gated, 0, far) and stop(gated, 1, near) < stop(gated, 1, far)
+    with warnings.catch_warnings():  # (torch 2.13 deprecates TorchScript; the export still writes it)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        scripted = torch.jit.script(gated)
+    assert scripted(h[:1], far, prop, None, far)[3].item() == pytest.approx(stop(gated, 0, far))

@@ -95,7 +95,8 @@ def test_a_push_recomputes_only_the_window_it_reaches_and_gives_the_features_and
 
 @pytest.mark.parametrize("arch,readout,relation", [
     ("compositional", "centroid", "none"), ("bow", "centroid", "none"), ("compositional", "peak", "none"),
-    ("bow", "peak", "none"), ("compositional", "peak", "centroid"), ("compositional", "centroid", "peak")])
+    ("bow", "peak", "none"), ("compositional", "peak", "centroid"), ("compositional", "centroid", "peak"),
+    ("compositional", "peak", "centroid-near")])
 def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch, readout, relation):
     torch.manual_seed(1)
     net = SceneNet(arch, readout=readout, relation=relation)
@@ -131,7 +132,7 @@ def test_batching_across_trees_gives_the_per_tree_loss_and_gradients(arch, reado
 
 @pytest.mark.parametrize("arch,readout,relation", [
     ("compositional", "centroid", "none"), ("bow", "centroid", "none"), ("compositional", "peak", "none"),
-    ("compositional", "peak", "centroid"), ("compositional", "centroid", "peak")])
+    ("compositional", "peak", "centroid"), ("compositional", "centroid", "peak"), ("compositional", "peak", "centroid-near")])
 def test_a_tree_node_alone_gives_what_the_batch_gives_and_zero_hidden_states_may_be_shared(arch, readout, relation):
     # One node at a time (the planner's case: folded projections, stacked GRUs) against a batch
     # of two; and hidden None (frames training: maps once per command and arrangement) against

@@ -76,6 +76,21 @@ def exports(tmp_path_factory):
         torch.save({"arch": arch, "view": "scene", "fovea": fovea, "readout": "peak", "model": net.state_dict()},
                    folder / "model.pt")
         MODELS[name] = folder
+    # Words that read where their children attend (--relation): the offsets from each child's
+    # centroid (and its nearness), or from its soft peak, in the C++ guide's loops as in Python.
+    for relation in ("centroid", "peak", "centroid-near"):
+        folder = tmp_path_factory.mktemp(relation)
+        torch.manual_seed(8)
+        net = SceneNet(cnn="sparse", relation=relation)
+        with torch.no_grad():
+            for name, p in net.named_parameters():
+                if name.endswith("where.weight"):  # (a term that moves the maps: larger than its start)
+                    p.mul_(4.0)
+                elif p.dim() == 0:
+                    p.fill_(0.9)
+        torch.save({"arch": "compositional", "view": "scene", "cnn": "sparse", "relation": relation,
+                    "model": net.state_dict()}, folder / "model.pt")
+        MODELS["relation-" + relation] = folder
     for arch, model in MODELS.items():
         folder = tmp_path_factory.mktemp("exp") / arch
         export_model(model, folder)
@@ -134,7 +149,8 @@ def _assert_answers_agree(pairs):
 
 
 @pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "sparse-norm", "fovea",
-                                  "fovea-bow", "peak", "peak-bow"])
+                                  "fovea-bow", "peak", "peak-bow", "relation-centroid", "relation-peak",
+                                  "relation-centroid-near"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_on_every_node_of_its_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)
@@ -357,6 +373,13 @@ CASES = {
                                 "feature_norm: kind: expected none or layer, not 'batch'"),
     "a feature norm its CNN does not apply": (_manifest_edit(lambda m: m["feature_norm"].update(kind="layer")),
                                               "its mix_cells is not the 3x3 mix across cells this build runs"),
+    "no relation": (_manifest_edit(lambda m: m.pop("relation")), "relation: missing field"),
+    "an unknown relation": (_manifest_edit(lambda m: m["relation"].update(kind="grid")),
+                            "relation: kind: expected none, centroid, peak or centroid-near, not 'grid'"),
+    "a relation its words do not read": (_manifest_edit(lambda m: m["relation"].update(kind="centroid")),
+                                         "not a word module (no where.weight)"),
+    "a nearness kernel of an even length": (_manifest_edit(lambda m: m.update(relation={
+        "kind": "centroid-near", "near_kernel": [[0.5, 0.5]]})), "near_kernel: expected rows of an odd number of taps"),
     # What the loops are checked against: the scripted methods' answers that the export stored,
     # and the digest of the code that gave them.
     "a tampered stored probe of the head": (_edit_probe("head:forward", lambda t: t + 0.01),
@@ -441,3 +464,11 @@ def test_langrrt_plan_takes_a_model_folder_as_langrrt_plan_does_and_refuses_a_st
     empty.mkdir()
     r = _run_plan("--episode", tmp_path / "missing.json", "--model", empty)
     assert r.returncode == 2 and r.stderr.startswith(f"error: model: {empty}: no model.pt or manifest.json")
+
+
+def test_an_export_whose_words_read_relations_its_manifest_does_not_name_is_refused(exports, tmp_path):
+    folder = tmp_path / "relation-unnamed"
+    shutil.copytree(exports["relation-centroid"], folder)
+    _manifest_edit(lambda m: m["relation"].update(kind="none"))(folder)
+    with pytest.raises(_core.InputError, match="reads relation inputs"):
+        _torch.Lexicon(str(folder))

@@ -12,7 +12,7 @@ from .common import episode_files, model_folder, positive, seed_number, UsageErr
 def add_parser(sub) -> None:
     from ..models.cnn import CNNS, FEATURE_NORMS
     from ..models.frames import CNN_PRECISIONS
-    from ..models.head import HEADS
+    from ..models.head import HEADS, STOPS
     from ..models.network import ARCHITECTURES, WORD_SCENE
     from ..models.word import RELATIONS
     from ..models.train import SceneTrainConfig
@@ -57,6 +57,10 @@ def add_parser(sub) -> None:
                    help="what the proposal head reads of the root's map: centroid (its mean place; the default), "
                         "or peak (also its soft-argmax at a learned temperature, driven at directly; the shipped "
                         "models')")
+    t.add_argument("--stop", choices=list(STOPS), default=cfg.stop,
+                   help="how the proposal head reads the stop: linear (the default: one read-out shared by every "
+                        "verb), or gated (also a read-out whose weights the root word's hidden state gates, so that "
+                        "leave can learn 'far' where approach learns 'near'; Python guide only for now)")
     t.add_argument("--relation", choices=list(RELATIONS), default=cfg.relation,
                    help="what a word with children reads of where they attend: none (the default: a 1x1 attention "
                         "over the features and the children's maps), centroid or peak (at each cell, its offset from "
@@ -172,8 +176,9 @@ def run(args) -> int:
 
         model_folder(args.init, "--from")
         base = load_model(args.init)  # the architecture, CNN, fovea and head are the model's
-        args.arch, args.word_scene, args.cnn, args.fovea, args.head, args.feature_norm, args.relation = (
-            base.arch, base.word_scene, base.cnn_name, base.uses_fovea, base.readout, base.feature_norm, base.relation)
+        args.arch, args.word_scene, args.cnn, args.fovea, args.head, args.feature_norm, args.relation, args.stop = (
+            base.arch, base.word_scene, base.cnn_name, base.uses_fovea, base.readout, base.feature_norm, base.relation,
+            base.stop)
     val_episodes = episode_files(args.val_episodes, "--val-episodes", args.val_episode_limit) if args.val_episodes else None
     cfg = SceneTrainConfig(arch=args.arch, epochs_frames=args.epochs_frames, epochs_recurrent=args.epochs_recurrent,
                            epochs_stop=args.epochs2, batch=args.batch, lr=args.lr, aux_weight=args.aux_weight,
@@ -181,7 +186,7 @@ def run(args) -> int:
                            cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
                            pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
                            init_model=args.init, ceiling=args.ceiling, readout=args.head, feature_norm=args.feature_norm,
-                           relation=args.relation,
+                           relation=args.relation, stop=args.stop,
                            features_ceiling=args.features_ceiling, feature_scale=args.feature_scale,
                            new_word=args.new_word, exclude_words=excluded,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)

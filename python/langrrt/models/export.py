@@ -45,8 +45,9 @@ import torch
 from .. import _core
 from .basics import MOVE_SCALE
 from .cnn import FEATURE_NORM_EPS
+from .word import near_kernel
 
-FORMAT_VERSION = 5
+FORMAT_VERSION = 6
 
 #: The one TorchScript file of an export, the submodule path of its CNN, and the file of its probes.
 LEXICON_FILE, CNN_MODULE, PROBES_FILE = "lexicon.pt", "cnn", "probes.pt"
@@ -232,9 +233,9 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     if not getattr(type(net.cnn), "EXPORTS", True):
         raise _core.InputError(f"model: {model}: its CNN ({net.cnn_name}) is not one the C++ guide runs yet; it "
                                "plans through the Python guide (langrrt plan / eval)")
-    if net.relation != "none":
-        raise _core.InputError(f"model: {model}: its words read relation inputs (--relation {net.relation}), which "
-                               "the C++ guide does not compute yet; it plans through the Python guide")
+    if getattr(net, "stop", "linear") != "linear":
+        raise _core.InputError(f"model: {model}: its heads read a gated stop (--stop {net.stop}), which the C++ guide "
+                               "does not compute yet; it plans through the Python guide")
     if net.exact_features:
         raise _core.InputError(f"model: {model} is a features-ceiling model (its features come from the world): "
                                "diagnostic only, it does not export")
@@ -266,6 +267,9 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
             "cnn_geometry": type(net.cnn).GEOMETRY,  # how the guides compute a new arrangement's features
             # what the CNN's forward and mix_cells apply last (models.cnn.normalised); the C++ guide's mix too
             "feature_norm": {"kind": net.feature_norm, "eps": FEATURE_NORM_EPS},
+            # what a word with children reads of where each child attends (models.word.RELATIONS)
+            "relation": {"kind": net.relation,
+                         **({"near_kernel": near_kernel().tolist()} if net.relation == "centroid-near" else {})},
             "lexicon": lexicon,
             "heads": heads,
             "observation": {"view": "scene", "size": SCENE_SIZE, "px_per_m": SCENE_PPM,

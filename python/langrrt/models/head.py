@@ -20,6 +20,14 @@ from .view import COORD_SCALE, HIDDEN, STEP
 HEADS = ("centroid", "peak")
 #: The peak readout's temperature at first: softmax(T x log-map) is the map raised to the power T.
 PEAK_TEMPERATURE = 4.0
+#: How the heads read the stop (a model's file records which): "linear", one row of the linear
+#: layer, a slope on each input shared by every verb; "gated", that row plus a read-out whose
+#: weights the root's hidden state gates (issue 45: leave is done far from its map, approach near
+#: it, and one shared slope on the distance cannot say both): sum_r (U h)_r (V x)_r over the
+#: inputs other than h, U starting at zero (so the head starts as the linear one).
+STOPS = ("linear", "gated")
+#: The gated stop's rank (R above).
+STOP_RANK = 8
 #: The linear layer's output row that is the stop logit (forward's y[:, 9], written there as a
 #: literal: TorchScript reads no globals).
 STOP_ROW = 9
@@ -32,14 +40,25 @@ class CentroidHead(nn.Module):
     it hold something). With a fovea (`fovea` features > 0) it reads the fovea's features too: what
     lies between the fingers, which the grip and the stop need."""
 
-    def __init__(self, fovea: int = 0, readout: str = "centroid"):
+    __constants__ = ["gated"]  # (a constant to TorchScript: the gated branch is compiled only where it exists)
+
+    def __init__(self, fovea: int = 0, readout: str = "centroid", stop: str = "linear"):
         super().__init__()
         if readout not in HEADS:
             raise ValueError(f"head: expected one of {', '.join(HEADS)}, not {readout!r}")
+        if stop not in STOPS:
+            raise ValueError(f"stop: expected one of {', '.join(STOPS)}, not {stop!r}")
         self.step, self.coord_scale = float(STEP), COORD_SCALE  # attributes: TorchScript reads no globals
         self.fovea = fovea  #: how many fovea features it reads (0: none)
         self.reads_peak = readout == "peak"  #: whether it reads the root map's peak (the C++ guide asks this)
         self.linear = nn.Linear(HIDDEN + 6 + fovea + (4 if self.reads_peak else 0), 12 if self.reads_peak else 11)
+        self.gated = stop == "gated"  #: whether the stop has the gated read-out (STOPS)
+        if self.gated:
+            self.stop_gate = nn.Linear(HIDDEN, STOP_RANK)  #: U: the hidden state's gates (zero at first)
+            self.stop_read = nn.Linear(6 + fovea + (4 if self.reads_peak else 0), STOP_RANK, bias=False)  #: V
+            with torch.no_grad():
+                self.stop_gate.weight.zero_()
+                self.stop_gate.bias.zero_()
         if self.reads_peak:  # the peak's temperature, learned (log scale)
             self.log_temperature = nn.Parameter(torch.tensor(math.log(PEAK_TEMPERATURE)))
         else:  # (a constant outside the state dict, so a centroid head's file holds what it always did)
@@ -85,11 +104,15 @@ class CentroidHead(nn.Module):
                 raise ValueError("head: this head reads the map's peak; none was given")
             to_peak = self._bearing(peak)
             parts.extend(to_peak)
-        y = self.linear(torch.cat(parts, 1))
+        x = torch.cat(parts, 1)
+        y = self.linear(x)
+        stop = y[:, 9]
+        if self.gated:
+            stop = stop + (self.stop_gate(h) * self.stop_read(x[:, h.shape[1]:])).sum(1)
         gain = y[:, 10:11]
         move = gain * torch.cat(at[:2], 1) + y[:, 0:2]
         if self.reads_peak:
             move = move + y[:, 11:12] * torch.cat(to_peak[:2], 1)
         mean = torch.cat([move, y[:, 2:3]], 1)
-        return mean, y[:, 3:6].clamp(-5.0, 2.0), y[:, 6:9], y[:, 9]
+        return mean, y[:, 3:6].clamp(-5.0, 2.0), y[:, 6:9], stop
 

@@ -44,7 +44,8 @@ def from_checkpoint(ck: dict) -> SceneNet:
     """A network from a checkpoint's architecture and weights, in eval mode."""
     args = (ck["arch"], ck.get("word_scene", "all"), ck.get("cnn", DEFAULT_CNN), bool(ck.get("fovea", False)),
             ck.get("readout", "centroid"))
-    kw = {"feature_norm": ck.get("feature_norm", "none"), "relation": ck.get("relation", "none")}  # (older: none)
+    kw = {"feature_norm": ck.get("feature_norm", "none"), "relation": ck.get("relation", "none"),  # (older: none)
+          "stop": ck.get("stop", "linear")}
     if ck.get("ceiling"):
         from .ceiling import CeilingNet
 

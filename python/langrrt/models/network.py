@@ -138,7 +138,7 @@ class SceneNet(nn.Module):
     one_frame_path = True  #: whether one frame takes _forward_one (a tree node's cost), not the batched path
 
     def __init__(self, arch: str = "compositional", word_scene: str = "all", cnn: str = DEFAULT_CNN, fovea: bool = False,
-                 readout: str = "centroid", feature_norm: str = "none", relation: str = "none"):
+                 readout: str = "centroid", feature_norm: str = "none", relation: str = "none", stop: str = "linear"):
         super().__init__()
         if word_scene not in WORD_SCENE:
             raise ValueError(f"word scene: expected one of {', '.join(WORD_SCENE)}, not {word_scene!r}")
@@ -146,6 +146,7 @@ class SceneNet(nn.Module):
             raise ValueError(f"cnn: expected one of {', '.join(CNNS)}, not {cnn!r}")
         self.arch, self.word_scene, self.cnn_name = arch, word_scene, cnn
         self.readout = readout  #: what the heads read of their map (head.HEADS)
+        self.stop = stop  #: how the heads read the stop (head.STOPS)
         if feature_norm not in FEATURE_NORMS:
             raise ValueError(f"feature norm: expected one of {', '.join(FEATURE_NORMS)}, not {feature_norm!r}")
         self.feature_norm = feature_norm  #: how the CNN's features are normalised for the words (cnn.FEATURE_NORMS)
@@ -164,11 +165,11 @@ class SceneNet(nn.Module):
             def word(a: int) -> SoftWord:
                 return RelationWord(a, sees, relation) if a > 0 and relation != "none" else SoftWord(a, sees)
             self.words = nn.ModuleDict({module_key(w, a).replace("/", "_"): word(a) for w, a in WORD_ARITIES})
-            self.head = CentroidHead(nf, readout)
+            self.head = CentroidHead(nf, readout, stop)
         elif arch == "bow":
             words = sorted({w for w, _ in WORD_ARITIES})
             self.words = nn.ModuleDict({w: SoftWord(0) for w in words})
-            self.heads = nn.ModuleDict({w: CentroidHead(nf, readout) for w in words})
+            self.heads = nn.ModuleDict({w: CentroidHead(nf, readout, stop) for w in words})
         else:
             raise ValueError(f"arch: unknown architecture {arch!r} (expected {', '.join(ARCHITECTURES)})")
         self._plans: dict = {}

@@ -72,6 +72,7 @@ class SceneTrainConfig:
     features_ceiling: bool = False  #: the features ceiling: F is each cell's exact attributes (models.features_ceiling)
     feature_scale: float = 1.0  #: the features ceiling's features multiplied by this (a diagnostic of scale)
     readout: str = "centroid"  #: what the proposal heads read of the root's map (models.head.HEADS)
+    stop: str = "linear"  #: how the proposal heads read the stop (models.head.STOPS)
     feature_norm: str = "none"  #: how the scene features are normalised for the words (models.cnn.FEATURE_NORMS)
     relation: str = "none"  #: what a word with children reads of where they attend (models.word.RELATIONS)
     exclude_words: tuple = ()  #: leave out every demonstration whose command uses one of these words
@@ -330,7 +331,7 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
                                  "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "ceiling": cfg.ceiling,
                                  "features_ceiling": cfg.features_ceiling, "feature_scale": cfg.feature_scale,
                                  "readout": cfg.readout, "feature_norm": cfg.feature_norm,
-                                 "relation": cfg.relation, "model": net.state_dict()})
+                                 "relation": cfg.relation, "stop": cfg.stop, "model": net.state_dict()})
         write_atomic(out / "training.json", (json.dumps(record, indent=1) + "\n").encode())
         if val or val_episodes:
             learning_curves(record, out / "curves.png")
@@ -346,13 +347,13 @@ def build_network(cfg: SceneTrainConfig) -> SceneNet:
     if cfg.ceiling:
         from .ceiling import CeilingNet
 
-        return CeilingNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation)
+        return CeilingNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation, stop=cfg.stop)
     if cfg.features_ceiling:
         from .features_ceiling import FeaturesCeilingNet
 
-        return FeaturesCeilingNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation,
+        return FeaturesCeilingNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation, stop=cfg.stop,
                                   feature_scale=cfg.feature_scale)
-    return SceneNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation)
+    return SceneNet(*args, feature_norm=cfg.feature_norm, relation=cfg.relation, stop=cfg.stop)
 
 
 def init_mismatch(other: SceneNet, cfg: SceneTrainConfig) -> str | None:
@@ -379,10 +380,10 @@ def _initialise(net: SceneNet, cfg: SceneTrainConfig) -> None:
     why = init_mismatch(other, cfg)
     if why:
         raise ValueError(f"init model {cfg.init_model}: {why}")
-    if other.readout == cfg.readout:
+    if (other.readout, other.stop) == (cfg.readout, cfg.stop):
         net.load_state_dict(other.state_dict())
         return
-    # Another head readout: everything but the heads from the model, the heads as they start.
+    # Another head readout or stop: everything but the heads from the model, the heads as they start.
     state = {k: v for k, v in other.state_dict().items() if not k.startswith(("head.", "heads."))}
     missing, unexpected = net.load_state_dict(state, strict=False)
     assert not unexpected and all(k.startswith(("head.", "heads.")) for k in missing), (missing, unexpected)

@@ -12,6 +12,7 @@ then lands on the attention logits directly.
 
 from __future__ import annotations
 
+import math
 from typing import List, Optional
 
 import torch
@@ -26,8 +27,37 @@ from .view import ATTENTION, C_F, C_SCENE, CELL_OFFSETS, GRID, HIDDEN
 #: the same from the map's soft peak (a softmax of the log-map at a learned temperature: one
 #: place, where a two-peaked map's centroid falls between its peaks). In units of the grid's
 #: half-width, through a learned 3 -> A projection per child added to the attention
-#: (RelationWord).
-RELATIONS = ("none", "centroid", "peak")
+#: (RelationWord); "centroid-near", the centroid's three and, for each of NEAR_SIGMAS, the child's
+#: map blurred by a Gaussian of that width over its own maximum (how much of the child's attention
+#: lies near the cell, 1 at every peak: a two-peaked map is near both its peaks, where its centroid
+#: is near neither), 5 -> A.
+RELATIONS = ("none", "centroid", "peak", "centroid-near")
+#: the widths, in cells, of the Gaussians "centroid-near" blurs a child's map with (a cell is 0.4 m;
+#: the oracle's "near" is 0.6 m from the landmark's outline)
+NEAR_SIGMAS = (1.5, 3.0)
+
+
+def near_kernel(sigmas=NEAR_SIGMAS) -> Tensor:
+    """The 1-D Gaussians of `sigmas` (in cells, out to 3 sigma, each summing to 1), one row each,
+    centred in rows of the widest one's length (the narrower ones padded with zeros) -> (K, 2R+1)."""
+    r = max(int(math.ceil(3 * s)) for s in sigmas)
+    rows = torch.zeros(len(sigmas), 2 * r + 1)
+    for k, sigma in enumerate(sigmas):
+        rk = int(math.ceil(3 * sigma))
+        x = torch.arange(-rk, rk + 1, dtype=torch.float32)
+        g = torch.exp(-0.5 * (x / sigma) ** 2)
+        rows[k, r - rk:r + rk + 1] = g / g.sum()
+    return rows
+
+
+def nearness(maps: Tensor, kernel: Tensor, grid: int = GRID) -> Tensor:
+    """maps (B, G*G) blurred by each row of `kernel` (K, 2R+1) along the rows then the columns
+    (zero outside the grid), each blurred map over its maximum -> (B, K, G*G) in [0, 1]."""
+    b, k, r = maps.shape[0], kernel.shape[0], (kernel.shape[1] - 1) // 2
+    x = maps.view(b, 1, grid, grid)
+    x = nn.functional.conv2d(x, kernel.view(k, 1, 1, -1), padding=(0, r))
+    x = nn.functional.conv2d(x, kernel.view(k, 1, -1, 1), padding=(r, 0), groups=k).reshape(b, k, grid * grid)
+    return x / x.amax(2, keepdim=True).clamp_min(1e-12)
 
 
 class SoftWord(nn.Module):
@@ -75,11 +105,19 @@ class SoftWord(nn.Module):
     def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:
         """projected (B, A(1+arity), G*G), child log-maps [(B, G*G)], h (B, H) or None (zero)
         -> this word's log-map (B, G*G)."""
+        return self.attend_with(projected, child_logmaps, h, None)
+
+    def attend_with(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor],
+                    extra: Optional[Tensor]) -> Tensor:
+        """`attend` with `extra` (B, A, G*G) added to the attention's pre-activation (a
+        RelationWord's relation term; None: nothing)."""
         in_bias, out_bias = self.inputs.bias, self.out.bias
         assert in_bias is not None and out_bias is not None  # (for TorchScript: convolutions with biases)
         bias = in_bias.unsqueeze(1)
         hb = self.from_hidden.bias if h is None else nn.functional.linear(h, self.from_hidden.weight, self.from_hidden.bias)
         z = projected[:, :self.att] + (bias[:self.att] + hb.unsqueeze(-1))
+        if extra is not None:
+            z = z + extra
         for i in range(self.arity):
             lo, hi = self.att * (i + 1), self.att * (i + 2)
             m = child_logmaps[i].exp().unsqueeze(1) * float(projected.shape[-1])
@@ -133,39 +171,52 @@ class SoftWord(nn.Module):
 
 class RelationWord(SoftWord):
     """SoftWord with the relation inputs (RELATIONS): at every cell, for each child, the offset
-    from the child's place to the cell and its length, through a learned projection, added to the
-    attention's pre-activation. What it reads of a child is computed from the child's map alone.
-    Python only for now (the export refuses it: the C++ guide's loops do not compute it yet)."""
+    from the child's place to the cell and its length (and for "centroid-near" the child's
+    nearness at each of NEAR_SIGMAS), through a learned projection, added to the attention's
+    pre-activation. What it reads of a child is computed from the child's map alone. The C++
+    guide's loops compute the same (node_kernels: relationTerm)."""
 
     def __init__(self, arity: int, sees_scene: bool = True, relation: str = "centroid"):
         super().__init__(arity, sees_scene)
         if relation not in RELATIONS[1:]:
             raise ValueError(f"relation: expected one of {', '.join(RELATIONS[1:])}, not {relation!r}")
-        self.relation = relation  #: RELATIONS: the child's place it measures from
-        #: per child, the (dx, dy, length) of each cell from the child's place -> the attention
-        self.where = nn.Linear(3, ATTENTION * arity, bias=False)
+        self.relation = relation  #: RELATIONS: the child's place it measures from, and what else it reads
+        self.near = len(NEAR_SIGMAS) if relation == "centroid-near" else 0  #: nearness inputs per child
+        #: per child, the (dx, dy, length) of each cell from the child's place, then its nearness
+        #: at each of NEAR_SIGMAS -> the attention
+        self.where = nn.Linear(3 + self.near, ATTENTION * arity, bias=False)
         #: the cells' places in units of the grid's half-width
         self.register_buffer("places", CELL_OFFSETS / float(CELL_OFFSETS[:, 0].abs().max()), persistent=False)
         if relation == "peak":
             self.log_temperature = nn.Parameter(torch.tensor(1.3862944))  # T = 4, the peak head's start
+        else:  # (unused: a constant outside the state dict)
+            self.register_buffer("log_temperature", torch.tensor(0.0), persistent=False)
+        #: the Gaussians the nearness blurs a child's map with (near_kernel; none: a row of zeros)
+        self.register_buffer("near_kernel", near_kernel() if self.near else torch.zeros(1, 1), persistent=False)
+
+    @torch.jit.export
+    def relation_inputs(self, child_logmap: Tensor) -> Tensor:
+        """One child's log-map (B, G*G) -> its relation inputs at every cell (B, G*G, 3 + near)."""
+        w = torch.softmax(child_logmap * self.log_temperature.exp(), 1) if self.relation == "peak" else child_logmap.exp()
+        d = self.places.unsqueeze(0) - (w @ self.places).unsqueeze(1)  # (B, G*G, 2)
+        parts = [d, d.norm(2, 2, True)]
+        if self.near > 0:
+            parts.append(nearness(w, self.near_kernel).transpose(1, 2))
+        return torch.cat(parts, 2)
 
     def where_term(self, child_logmaps: List[Tensor]) -> Tensor:
         """The relation inputs' part of the attention (B, A, G*G)."""
-        out = torch.zeros(())
+        out = torch.zeros(1)
         for i in range(self.arity):
-            lm = child_logmaps[i]
-            w = torch.softmax(lm * self.log_temperature.exp(), 1) if self.relation == "peak" else lm.exp()
-            d = self.places.unsqueeze(0) - (w @ self.places).unsqueeze(1)  # (B, G*G, 2)
-            r = torch.cat([d, d.norm(dim=2, keepdim=True)], 2)  # (B, G*G, 3)
+            r = self.relation_inputs(child_logmaps[i])
             out = out + torch.matmul(self.where.weight[self.att * i:self.att * (i + 1)], r.transpose(1, 2))
         return out
 
+    @torch.jit.export
     def attend(self, projected: Tensor, child_logmaps: List[Tensor], h: Optional[Tensor]) -> Tensor:
-        # (the scene's own rows enter the pre-activation as a sum: the relation term joins them)
-        a = self.att
-        return super().attend(torch.cat([projected[:, :a] + self.where_term(child_logmaps), projected[:, a:]], 1),
-                              child_logmaps, h)
+        return self.attend_with(projected, child_logmaps, h, self.where_term(child_logmaps))
 
+    @torch.jit.ignore
     def attend_one(self, folded: tuple, child_maps: List[Tensor], child_logmaps: List[Tensor], h: Tensor | None) -> Tensor:
         base, kids, out_w, w_h, ones = folded
         return super().attend_one((base + self.where_term(child_logmaps)[0], kids, out_w, w_h, ones), child_maps,
