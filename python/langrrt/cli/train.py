@@ -64,7 +64,8 @@ def add_parser(sub) -> None:
     t.add_argument("--relation", choices=list(RELATIONS), default=cfg.relation,
                    help="what a word with children reads of where they attend: none (the default: a 1x1 attention "
                         "over the features and the children's maps), centroid or peak (at each cell, its offset from "
-                        "each child map's centroid, or soft peak, and its length; Python guide only for now)")
+                        "each child map's centroid, or soft peak, and its length), centroid-near (the centroid's, and "
+                        "each child's map blurred at 0.6 and 1.2 m over its maximum: near any of its peaks)")
     t.add_argument("--feature-norm", choices=list(FEATURE_NORMS), default=cfg.feature_norm,
                    help="how the scene features are normalised where the CNN hands them to the words: none (the "
                         "default), or layer (each cell's channels to mean 0 and variance 1, no learned scale: the "
