@@ -78,6 +78,18 @@ HeadLayers HeadLayers::of(const torch::jit::Module& head, const std::string& fil
     throw InputError(file + ": not " + what + " (linear.weight too narrow)");
   l.linear = kernels::Affine(weight.data_ptr<float>(), bias.data_ptr<float>(), static_cast<int>(weight.size(0)),
                              static_cast<int>(weight.size(1)));
+  if (head.hasattr("stop_gate")) {  // a gated stop; its answers are checked on the probe below with the rest
+    const at::Tensor gw = layer(head, "stop_gate", "weight", file, what).contiguous();
+    const at::Tensor gb = layer(head, "stop_gate", "bias", file, what).contiguous();
+    const at::Tensor rw = layer(head, "stop_read", "weight", file, what).contiguous();
+    if (gw.dim() != 2 || gw.size(1) != l.hidden || gb.dim() != 1 || gb.size(0) != gw.size(0) || rw.dim() != 2 ||
+        rw.size(0) != gw.size(0) || rw.size(1) != weight.size(1) - l.hidden || gw.size(0) > kMaxOutputs)
+      throw InputError(file + ": not " + what + " (stop_gate.weight " + shapeOf(gw) + ", stop_read.weight " +
+                       shapeOf(rw) + ")");
+    l.gated = true;
+    l.stop_gate = kernels::Affine(gw.data_ptr<float>(), gb.data_ptr<float>(), static_cast<int>(gw.size(0)), l.hidden);
+    l.stop_read = kernels::Affine(rw.data_ptr<float>(), nullptr, static_cast<int>(rw.size(0)), static_cast<int>(rw.size(1)));
+  }
   // Its scripted forward's answers on the stored probe, or this build does not run it.
   const std::string differs = "its forward is not the proposal head this build runs";
   const Probe& p = storedProbe(forward_probe, file, "forward", differs);
@@ -124,6 +136,14 @@ void HeadLayers::forward(const float* h, const float* centroid, const float* pro
   out[2] = y[2];
   for (int k = 3; k < 6; ++k) out[k] = std::min(std::max(y[k], -5.0f), 2.0f);
   for (int k = 6; k < 10; ++k) out[k] = y[k];
+  if (gated) {
+    float g[kMaxOutputs], r[kMaxOutputs];
+    stop_gate.apply(h, g);
+    stop_read.apply(x + hidden, r);
+    float s = 0.0f;
+    for (int k = 0; k < stop_gate.out; ++k) s += g[k] * r[k];
+    out[9] = y[9] + s;
+  }
 }
 
 FoveaLayers FoveaLayers::of(const torch::jit::Module& fovea, int size, const std::string& file,

@@ -28,6 +28,11 @@ struct HeadLayers {
   double coord_scale = 1.0;      ///< metres per unit of a distance input
   int fovea = 0;                 ///< fovea features it reads (0: none)
   bool reads_peak = false;       ///< whether it reads its map's peak
+  /// A gated stop (head.py STOPS "gated"): the stop logit plus sum_r gate(h)_r read(x)_r, x the
+  /// inputs after h; `gated` false: the linear layer's row alone.
+  bool gated = false;
+  kernels::Affine stop_gate;     ///< (R, hidden), with its bias
+  kernels::Affine stop_read;     ///< (R, inputs - hidden), no bias
 
   /// The layers of `head` (an exported CentroidHead); InputError naming `file` if it is not one,
   /// or if these loops do not give its scripted forward's (and peak's, where it reads the peak)

@@ -91,6 +91,18 @@ def exports(tmp_path_factory):
         torch.save({"arch": "compositional", "view": "scene", "cnn": "sparse", "relation": relation,
                     "model": net.state_dict()}, folder / "model.pt")
         MODELS["relation-" + relation] = folder
+    # A gated stop (the root's hidden state gates a second read-out of the stop), both architectures.
+    for name, arch in (("gated-stop", "compositional"), ("gated-stop-bow", "bow")):
+        folder = tmp_path_factory.mktemp(name)
+        torch.manual_seed(9)
+        net = SceneNet(arch, readout="peak", stop="gated")
+        with torch.no_grad():
+            for key, p in net.named_parameters():
+                if "stop_gate" in key:  # (zero at first: the test wants the gated term in the stop)
+                    p.normal_(0.0, 0.5)
+        torch.save({"arch": arch, "view": "scene", "readout": "peak", "stop": "gated", "model": net.state_dict()},
+                   folder / "model.pt")
+        MODELS[name] = folder
     for arch, model in MODELS.items():
         folder = tmp_path_factory.mktemp("exp") / arch
         export_model(model, folder)
@@ -150,7 +162,7 @@ def _assert_answers_agree(pairs):
 
 @pytest.mark.parametrize("arch", ["compositional", "bow", "leaves", "overlap", "sparse", "sparse-norm", "fovea",
                                   "fovea-bow", "peak", "peak-bow", "relation-centroid", "relation-peak",
-                                  "relation-centroid-near"])
+                                  "relation-centroid-near", "gated-stop", "gated-stop-bow"])
 @pytest.mark.parametrize("split", ["test-56", "seq-2"])
 def test_the_cpp_guide_answers_as_the_python_guide_on_every_node_of_its_tree(arch, split, exports):
     ep = generate_episode(split, 5, 1)

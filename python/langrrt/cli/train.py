@@ -60,7 +60,7 @@ def add_parser(sub) -> None:
     t.add_argument("--stop", choices=list(STOPS), default=cfg.stop,
                    help="how the proposal head reads the stop: linear (the default: one read-out shared by every "
                         "verb), or gated (also a read-out whose weights the root word's hidden state gates, so that "
-                        "leave can learn 'far' where approach learns 'near'; Python guide only for now)")
+                        "leave can learn 'far' where approach learns 'near')")
     t.add_argument("--relation", choices=list(RELATIONS), default=cfg.relation,
                    help="what a word with children reads of where they attend: none (the default: a 1x1 attention "
                         "over the features and the children's maps), centroid or peak (at each cell, its offset from "

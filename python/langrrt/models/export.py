@@ -233,9 +233,6 @@ def export_model(model: str | os.PathLike, out: str | os.PathLike) -> dict:
     if not getattr(type(net.cnn), "EXPORTS", True):
         raise _core.InputError(f"model: {model}: its CNN ({net.cnn_name}) is not one the C++ guide runs yet; it "
                                "plans through the Python guide (langrrt plan / eval)")
-    if getattr(net, "stop", "linear") != "linear":
-        raise _core.InputError(f"model: {model}: its heads read a gated stop (--stop {net.stop}), which the C++ guide "
-                               "does not compute yet; it plans through the Python guide")
     if net.exact_features:
         raise _core.InputError(f"model: {model} is a features-ceiling model (its features come from the world): "
                                "diagnostic only, it does not export")
