@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
                         "independent network per word, a product of experts (the BoW baseline)")
     t.add_argument("--out", required=True, metavar="DIR", help="the model folder to write (model.pt, training.json, "
                                                                "checkpoints; made if missing)")
-    t.add_argument("--epochs2", type=positive, default=cfg.epochs_stop, help="phase 2 epochs (stop probability)")
+    t.add_argument("--epochs2", type=seed_number, default=cfg.epochs_stop, help="phase 2 epochs (stop probability; 0: none)")
     t.add_argument("--batch", type=positive, default=cfg.batch, help="demonstrations per batch")
     t.add_argument("--lr", type=float, default=cfg.lr, help="phase 1's learning rate")
     t.add_argument("--seed", type=seed_number, default=cfg.seed, help="the seed of the initial weights and the batches")
@@ -61,6 +61,10 @@ def add_parser(sub) -> None:
                    help="how the proposal head reads the stop: linear (the default: one read-out shared by every "
                         "verb), or gated (also a read-out whose weights the root word's hidden state gates, so that "
                         "leave can learn 'far' where approach learns 'near')")
+    t.add_argument("--stop-trees", type=int, default=cfg.stop_trees, metavar="N",
+                   help="after the stages, grow N trees with the model on train-split maps, label their nodes with "
+                        "the oracle and fit the head's stop on them (the states the planner asks it about; default: "
+                        "0, the demonstrations' frames alone)")
     t.add_argument("--relation", choices=list(RELATIONS), default=cfg.relation,
                    help="what a word with children reads of where they attend: none (the default: a 1x1 attention "
                         "over the features and the children's maps), centroid or peak (at each cell, its offset from "
@@ -187,7 +191,7 @@ def run(args) -> int:
                            cnn=args.cnn, fovea=args.fovea, backbone=args.backbone,
                            pretrain_minutes=args.pretrain_minutes, backbone_lr_scale=args.backbone_lr_scale,
                            init_model=args.init, ceiling=args.ceiling, readout=args.head, feature_norm=args.feature_norm,
-                           relation=args.relation, stop=args.stop,
+                           relation=args.relation, stop=args.stop, stop_trees=args.stop_trees,
                            features_ceiling=args.features_ceiling, feature_scale=args.feature_scale,
                            new_word=args.new_word, exclude_words=excluded,
                            seed=args.seed, limit=args.limit, threads=args.threads, minutes=args.minutes)

@@ -73,6 +73,7 @@ class SceneTrainConfig:
     feature_scale: float = 1.0  #: the features ceiling's features multiplied by this (a diagnostic of scale)
     readout: str = "centroid"  #: what the proposal heads read of the root's map (models.head.HEADS)
     stop: str = "linear"  #: how the proposal heads read the stop (models.head.STOPS)
+    stop_trees: int = 0  #: then fit the stop on the nodes of this many train-split trees (models.stop_trees; 0: no)
     feature_norm: str = "none"  #: how the scene features are normalised for the words (models.cnn.FEATURE_NORMS)
     relation: str = "none"  #: what a word with children reads of where they attend (models.word.RELATIONS)
     exclude_words: tuple = ()  #: leave out every demonstration whose command uses one of these words
@@ -326,6 +327,13 @@ def train_scene(data: str | Path, out: str | Path, cfg: SceneTrainConfig, val_da
         if stage < len(STAGES):
             opt = _optimiser(net, STAGES[stage] == "stop", cfg.stop_lr if STAGES[stage] == "stop" else cfg.lr,
                              cfg.backbone_lr_scale, cfg.new_word)
+    if ranks.main and cfg.stop_trees > 0:
+        from .stop_trees import collect_trees, fit_stop
+
+        net.eval()
+        record["stop_trees"] = fit_stop(net, collect_trees(net, cfg.stop_trees, progress=progress))
+        if progress:
+            print(f"stop on {cfg.stop_trees} train-split trees: {json.dumps(record['stop_trees'])}")
     if ranks.main:
         _save(out / "model.pt", {"arch": cfg.arch, "view": "scene", "word_scene": cfg.word_scene, "cnn": cfg.cnn,
                                  "cnn_geometry": type(net.cnn).GEOMETRY, "fovea": cfg.fovea, "ceiling": cfg.ceiling,
