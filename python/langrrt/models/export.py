@@ -15,6 +15,7 @@ each module class's code once rather than once per word (a per-module file costs
   the heads' fourth input.
 
 `manifest.json` says how to put them together: the format version, the file, the architecture,
+the relation (what a word with children reads of where its children attend: models.word.RELATIONS),
 the lexicon (word, arity, module), the observation (the scene view's size, scale and frame), the
 grid, the hidden and attention sizes, the move scale, the stop threshold, and the torch version.
 
