@@ -96,14 +96,14 @@ def fit_stop(net, trees: list[dict], steps: int = STOP_TREES_STEPS, lr: float = 
     head = net.head
     hidden = head.linear.in_features - 6 - head.fovea - (4 if head.reads_peak else 0)
     start = stop_parameters(head)
-    params = {k: torch.nn.Parameter(v.clone()) for k, v in start.items()}
+    params: dict[str, Tensor] = {k: torch.nn.Parameter(v.clone()) for k, v in start.items()}
     # Trees whose nodes after the start both complete and do not: what the ranking can learn from.
     ranked = [(t["x"][1:], t["done"][1:]) for t in trees if t["done"][1:].any() and not t["done"][1:].all()]
 
     def aucs(p) -> float | None:
         with torch.no_grad():
-            a = [stop_auc(stop_logits(p, x, hidden).tolist(), d.tolist()) for x, d in ranked]
-        a = [v for v in a if v is not None]
+            got = [stop_auc(stop_logits(p, x, hidden).tolist(), d.tolist()) for x, d in ranked]
+        a = [float(v) for v in got if v is not None]
         return round(sum(a) / len(a), 4) if a else None
 
     before = aucs(start)
@@ -111,7 +111,9 @@ def fit_stop(net, trees: list[dict], steps: int = STOP_TREES_STEPS, lr: float = 
         opt = torch.optim.Adam(list(params.values()), lr=lr)
         for _ in range(steps):
             opt.zero_grad()
-            loss = l2 * sum(((params[k] - start[k]) ** 2).sum() for k in params)
+            loss = torch.zeros(())
+            for k in params:
+                loss = loss + l2 * ((params[k] - start[k]) ** 2).sum()
             for x, d in ranked:
                 z = stop_logits(params, x, hidden)
                 listwise = -(torch.logsumexp(z[d], 0) - torch.logsumexp(z, 0))

@@ -201,7 +201,7 @@ class RelationWord(SoftWord):
         d = self.places.unsqueeze(0) - (w @ self.places).unsqueeze(1)  # (B, G*G, 2)
         parts = [d, d.norm(2, 2, True)]
         if self.near > 0:
-            parts.append(nearness(w, self.near_kernel).transpose(1, 2))
+            parts.append(nearness(w, torch.as_tensor(self.near_kernel)).transpose(1, 2))  # (as_tensor: a buffer, typed)
         return torch.cat(parts, 2)
 
     def where_term(self, child_logmaps: List[Tensor]) -> Tensor:
