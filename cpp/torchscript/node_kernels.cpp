@@ -208,6 +208,27 @@ void wordMap(const float* base, const float* extra, const float* hw, int attenti
   }
 }
 
+namespace {
+
+/// `in` (grid x grid, row-major) convolved with the centred taps `g` along each row (columns
+/// false) or each column, zero outside the grid, into `out`.
+void blurAlong(const float* in, float* out, int grid, const float* g, int taps, bool columns) {
+  const int r = (taps - 1) / 2, step = columns ? grid : 1;
+  for (int i = 0; i < grid; ++i)
+    for (int j = 0; j < grid; ++j) {
+      const int along = columns ? i : j;
+      const float* centre = in + i * grid + j;
+      float s = 0.0f;
+      for (int t = 0; t < taps; ++t) {
+        const int q = along + t - r;
+        if (q >= 0 && q < grid) s += g[t] * centre[(t - r) * step];
+      }
+      out[i * grid + j] = s;
+    }
+}
+
+}  // namespace
+
 void relationInputs(const float* map, const float at[2], const float* px, const float* py, int grid, int near,
                     const float* kernel, int taps, float* inputs, float* tmp) {
   const int cells = grid * grid;
@@ -219,29 +240,11 @@ void relationInputs(const float* map, const float at[2], const float* px, const 
     dy[c] = py[c] - at[1];
     len[c] = std::sqrt(dx[c] * dx[c] + dy[c] * dy[c]);
   }
-  const int r = (taps - 1) / 2;
   for (int k = 0; k < near; ++k) {
     const float* g = kernel + static_cast<size_t>(k) * taps;
     float* out = inputs + static_cast<size_t>(3 + k) * cells;
-    // Along each row (the cell index's last coordinate), then along each column.
-    for (int i = 0; i < grid; ++i)
-      for (int j = 0; j < grid; ++j) {
-        float s = 0.0f;
-        for (int t = 0; t < taps; ++t) {
-          const int jj = j + t - r;
-          if (jj >= 0 && jj < grid) s += g[t] * map[i * grid + jj];
-        }
-        tmp[i * grid + j] = s;
-      }
-    for (int i = 0; i < grid; ++i)
-      for (int j = 0; j < grid; ++j) {
-        float s = 0.0f;
-        for (int t = 0; t < taps; ++t) {
-          const int ii = i + t - r;
-          if (ii >= 0 && ii < grid) s += g[t] * tmp[ii * grid + j];
-        }
-        out[i * grid + j] = s;
-      }
+    blurAlong(map, tmp, grid, g, taps, false);  // along each row (the cell index's last coordinate),
+    blurAlong(tmp, out, grid, g, taps, true);   // then along each column
     const float m = maxOf(out, cells), d = m > 1e-12f ? m : 1e-12f;  // (x / max(x).clamp_min(1e-12))
     for (int c = 0; c < cells; ++c) out[c] = out[c] / d;
   }

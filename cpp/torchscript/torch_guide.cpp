@@ -359,13 +359,14 @@ void TorchGuide::forward(int clause, int row, const WorldState& s, const float* 
     // A relation word's term: what it reads of where each child attends (RelationWord.where_term).
     const float* extra = nullptr;
     if (!m->where.empty()) {
+      const bool peak_relation = lex_->relation == "peak";  // (a peak word measures from its child's soft peak)
       const int k = 3 + lex_->relation_near;
       extra_.assign(static_cast<size_t>(A) * g2, 0.0f);
       rel_inputs_.resize(static_cast<size_t>(k) * g2);
       rel_tmp_.resize(2 * static_cast<size_t>(g2));
       for (size_t i = 0; i < kids.size(); ++i) {
         float at[2];
-        if (lex_->relation == "peak") {
+        if (peak_relation) {
           kernels::softArgmax(logmaps_.data() + static_cast<size_t>(kids[i]) * g2, m->relation_temperature,
                               places_x_.data(), places_y_.data(), g2, rel_tmp_.data(), at);
         } else {
